@@ -1,0 +1,26 @@
+# The only set-up a fresh machine with Python 3.11 needs: `make demo` or `make test`.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+BIN := $(VENV)/bin
+
+.PHONY: demo test lint clean
+
+$(BIN)/activate:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+$(VENV)/.installed: $(BIN)/activate pyproject.toml
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $@
+
+demo: $(VENV)/.installed
+	$(BIN)/drake-sdre model spherical_3dof.urdf
+	$(BIN)/drake-sdre model spherical_3dof.urdf --literal-inertias
+
+# pytest exits 5 when it collects no tests; like any non-zero exit it fails the target.
+test: $(VENV)/.installed
+	$(BIN)/ruff check drake_sdre tests
+	$(BIN)/python -m pytest
+
+clean:
+	rm -rf $(VENV) build *.egg-info results
