@@ -1,0 +1,362 @@
+"""Dynamics terms of a fully actuated mechanical system, from a MultibodyPlant.
+
+The plant model is [E6]:  M(q) q'' + C(q, q') q' + g(q) + D_f q' = u,  and its
+state-dependent coefficient form with gravity left out is [E7]:
+
+    A(x) = [[0, I], [0, -M^-1 (C + D_f)]],   B(x) = [[0], [M^-1]].
+
+C is the Christoffel Coriolis matrix. Drake's bias term c(q, v) = C(q, v) v is quadratic
+in v with symmetric Christoffel symbols, so C = (1/2) dc/dv exactly, and a central
+difference with unit steps is exact for a quadratic: C[:, j] = (c(v + e_j) - c(v - e_j)) / 4.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import BodyIndex, SpatialInertia, UnitInertia
+
+from drake_sdre import _validation
+
+_LOGGER = logging.getLogger(__name__)
+_WARNED_NONPHYSICAL: set[tuple[str, ...]] = set()
+
+
+class ModelError(ValueError):
+    """A model (URDF or plant) that drake-sdre cannot use: the message says why."""
+
+
+def parse_urdf(path: str | Path, plant: MultibodyPlant) -> None:
+    """Adds the URDF at ``path`` to ``plant`` with Drake's strict parsing.
+
+    Strict parsing turns Drake's warnings into errors; in particular a non-physical
+    inertia (one that breaks the triangle inequality), which the lenient parser silently
+    replaces by a different one, is refused here.
+
+    Args:
+        path: the URDF file.
+        plant: an unfinalized MultibodyPlant.
+
+    Raises:
+        ModelError: the file is missing or does not parse.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ModelError(f"URDF not found: {path}")
+    parser = Parser(plant)
+    parser.SetStrictParsing()
+    try:
+        parser.AddModels(str(path))
+    except RuntimeError as error:
+        raise ModelError(f"URDF {path} does not parse: {error}") from None
+
+
+def _check_fully_actuated(plant: MultibodyPlant, source: str) -> np.ndarray:
+    """Checks every degree of freedom has its own actuator; returns the actuation matrix."""
+    floating = sorted(plant.get_body(index).name() for index in plant.GetFloatingBaseBodies())
+    if floating:
+        raise ModelError(
+            f"{source} has a floating base (bodies {floating}); weld its root link to "
+            "'world' with a fixed joint"
+        )
+    if plant.num_positions() != plant.num_velocities():
+        raise ModelError(
+            f"{source} has joints with more positions than velocities (e.g. ball or "
+            "quaternion joints); only revolute and prismatic joints are supported"
+        )
+    if plant.num_velocities() == 0:
+        raise ModelError(f"{source} has no degrees of freedom")
+    actuated = {plant.get_joint_actuator(index).joint().name()
+                for index in plant.GetJointActuatorIndices()}
+    unactuated = [plant.get_joint(index).name() for index in plant.GetJointIndices()
+                  if plant.get_joint(index).num_velocities() > 0
+                  and plant.get_joint(index).name() not in actuated]
+    if unactuated:
+        raise ModelError(
+            f"{source}: joint(s) {unactuated} have no actuator; every joint must be "
+            "actuated (add a <transmission> per joint)"
+        )
+    actuation = plant.MakeActuationMatrix()
+    is_permutation = (actuation.shape[0] == actuation.shape[1]
+                      and np.array_equal(np.sort(actuation, axis=None),
+                                         np.sort(np.eye(actuation.shape[0]), axis=None))
+                      and np.all(actuation.sum(axis=0) == 1)
+                      and np.all(actuation.sum(axis=1) == 1))
+    if not is_permutation:
+        raise ModelError(f"{source}: each joint must have exactly one actuator")
+    return actuation
+
+
+def _apply_inertias(plant: MultibodyPlant, context, overrides: Mapping[str, SpatialInertia],
+                    source: str) -> None:
+    nonphysical = []
+    for body_name, inertia in overrides.items():
+        if not plant.HasBodyNamed(body_name):
+            raise ModelError(f"{source} has no body named {body_name!r} (inertia override)")
+        plant.GetBodyByName(body_name).SetSpatialInertiaInBodyFrame(context, inertia)
+        if not inertia.IsPhysicallyValid():
+            nonphysical.append(body_name)
+    key = tuple(sorted(nonphysical))
+    if nonphysical and key not in _WARNED_NONPHYSICAL:
+        _WARNED_NONPHYSICAL.add(key)
+        _LOGGER.warning(
+            "applying non-physical spatial inertias to %s in the Context, validity check "
+            "skipped (the source's literal table)", ", ".join(key))
+
+
+class ManipulatorModel:
+    """M, C, g, D_f, the SDC pair and forward kinematics of a fully actuated plant.
+
+    The model owns its MultibodyPlant (continuous, finalized) and one scratch Context;
+    it is the controller's model of SPEC.md section 1 and is never the simulated plant.
+    Generalized coordinates are in the plant's order; the actuation matrix maps them to
+    actuators (a permutation, checked).
+    """
+
+    def __init__(self, plant: MultibodyPlant, *, end_effector: str | None = None,
+                 inertia_overrides: Mapping[str, SpatialInertia] | None = None,
+                 payload_body: str = "payload", payload_mass: float | None = None,
+                 source: str = "plant"):
+        """Wraps a finalized continuous plant.
+
+        Args:
+            plant: a finalized MultibodyPlant with time_step 0, every joint actuated.
+            end_effector: name of the body whose origin is the end effector; by default
+                the last body added (the tip link of a URDF that lists it last).
+            inertia_overrides: body name -> SpatialInertia about the body origin, in the
+                body frame, set in the Context (validity check skipped; warned once).
+            payload_body: the body whose mass ``payload_mass`` sets.
+            payload_mass: the payload's mass in kg (None keeps the model's).
+            source: how to name the model in error messages.
+
+        Raises:
+            ModelError: a floating base, an unactuated joint, an unknown body name, a
+                negative payload mass.
+        """
+        if not plant.is_finalized():
+            raise ModelError(f"{source}: the plant must be finalized")
+        if plant.time_step() != 0.0:
+            raise ModelError(f"{source}: the controller's model must be a continuous plant")
+        self._actuation = _check_fully_actuated(plant, source)
+        self._plant = plant
+        self._context = plant.CreateDefaultContext()
+        self._size = plant.num_velocities()
+        self._source = source
+        _apply_inertias(plant, self._context, inertia_overrides or {}, source)
+        if payload_mass is not None:
+            if not plant.HasBodyNamed(payload_body):
+                raise ModelError(f"{source} has no payload body named {payload_body!r}")
+            if not np.isfinite(payload_mass) or payload_mass < 0:
+                raise ModelError(f"payload_mass must be finite and >= 0, got {payload_mass}")
+            plant.GetBodyByName(payload_body).SetMass(self._context, float(payload_mass))
+        if end_effector is None:
+            body = plant.get_body(BodyIndex(plant.num_bodies() - 1))
+        else:
+            if not plant.HasBodyNamed(end_effector):
+                raise ModelError(f"{source} has no body named {end_effector!r} (end effector)")
+            body = plant.GetBodyByName(end_effector)
+        self._end_effector = body.body_frame()
+        self._damping = np.zeros(self._size)
+        for index in plant.GetJointIndices():
+            joint = plant.get_joint(index)
+            if joint.num_velocities() > 0:
+                self._damping[joint.velocity_start()] = joint.default_damping()
+
+    @classmethod
+    def from_urdf(cls, path: str | Path, payload_mass: float | None = None, *,
+                  end_effector: str | None = None,
+                  inertia_overrides: Mapping[str, SpatialInertia] | None = None,
+                  payload_body: str = "payload") -> ManipulatorModel:
+        """Loads a URDF (strict parsing) into a new continuous plant and wraps it.
+
+        Args:
+            path: the URDF file.
+            payload_mass: the payload's mass in kg (None keeps the URDF's).
+            end_effector: body whose origin is the end effector (default: last body).
+            inertia_overrides: body name -> SpatialInertia set in the Context.
+            payload_body: the body whose mass ``payload_mass`` sets.
+
+        Returns:
+            The ManipulatorModel.
+
+        Raises:
+            ModelError: the URDF is missing or does not parse, or the model is unusable.
+        """
+        plant = MultibodyPlant(time_step=0.0)
+        parse_urdf(path, plant)
+        plant.Finalize()
+        return cls(plant, end_effector=end_effector, inertia_overrides=inertia_overrides,
+                   payload_body=payload_body, payload_mass=payload_mass,
+                   source=f"URDF {path}")
+
+    @property
+    def plant(self) -> MultibodyPlant:
+        """The model's MultibodyPlant."""
+        return self._plant
+
+    @property
+    def context(self):
+        """The model's Context (holds the inertia and payload settings)."""
+        return self._context
+
+    @property
+    def num_coordinates(self) -> int:
+        """N, the number of generalized coordinates (= velocities = actuators)."""
+        return self._size
+
+    @property
+    def actuation_matrix(self) -> np.ndarray:
+        """B_act with tau = B_act u (a permutation matrix)."""
+        return self._actuation.copy()
+
+    @property
+    def end_effector_frame(self):
+        """The frame whose origin is the end effector."""
+        return self._end_effector
+
+    def _set_positions(self, q) -> None:
+        self._plant.SetPositions(self._context, _validation.as_vector("q", q, self._size))
+
+    def _set_state(self, q, v) -> None:
+        self._set_positions(q)
+        self._plant.SetVelocities(self._context, _validation.as_vector("v", v, self._size))
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """Returns M(q), N x N symmetric positive definite [E6]."""
+        self._set_positions(q)
+        return self._plant.CalcMassMatrix(self._context)
+
+    def bias(self, q, v) -> np.ndarray:
+        """Returns c(q, v) = C(q, v) v (Coriolis, centripetal; no gravity or damping)."""
+        self._set_state(q, v)
+        return self._plant.CalcBiasTerm(self._context)
+
+    def coriolis_matrix(self, q, v) -> np.ndarray:
+        """Returns the Christoffel Coriolis matrix C(q, v), so that M' - 2C is skew [E6].
+
+        Exact: C[:, j] = (c(v + e_j) - c(v - e_j)) / 4 for the quadratic c(v).
+        """
+        self._set_state(q, v)
+        v = self._plant.GetVelocities(self._context)
+        coriolis = np.empty((self._size, self._size))
+        for j in range(self._size):
+            shifted = v.copy()
+            shifted[j] += 1.0
+            self._plant.SetVelocities(self._context, shifted)
+            forward = self._plant.CalcBiasTerm(self._context)
+            shifted[j] -= 2.0
+            self._plant.SetVelocities(self._context, shifted)
+            backward = self._plant.CalcBiasTerm(self._context)
+            coriolis[:, j] = 0.25 * (forward - backward)
+        return coriolis
+
+    def gravity(self, q) -> np.ndarray:
+        """Returns g(q) of [E6], the torque that gravity compensation applies (u = g)."""
+        self._set_positions(q)
+        return -self._plant.CalcGravityGeneralizedForces(self._context)
+
+    def damping(self) -> np.ndarray:
+        """Returns D_f, the N x N diagonal viscous friction from the URDF's damping."""
+        return np.diag(self._damping)
+
+    def sdc(self, q, v) -> tuple[np.ndarray, np.ndarray]:
+        """Returns the SDC pair (A, B) of [E7] at x = [q; v], gravity left out.
+
+        Returns:
+            A (2N x 2N) and B (2N x N).
+        """
+        size = self._size
+        mass = self.mass_matrix(q)
+        coriolis = self.coriolis_matrix(q, v)
+        mass_inverse = np.linalg.inv(mass)
+        A = np.zeros((2 * size, 2 * size))
+        A[:size, size:] = np.eye(size)
+        A[size:, size:] = -mass_inverse @ (coriolis + np.diag(self._damping))
+        B = np.zeros((2 * size, size))
+        B[size:, :] = mass_inverse
+        return A, B
+
+    def end_effector_position(self, q) -> np.ndarray:
+        """Returns the end effector's position in the world frame (m)."""
+        self._set_positions(q)
+        return self._plant.CalcRelativeTransform(
+            self._context, self._plant.world_frame(), self._end_effector).translation().copy()
+
+    def summary(self, q=None) -> str:
+        """Returns a text summary: bodies with masses, joints with damping, M(q).
+
+        Args:
+            q: the pose for M(q) (default: zeros, the home pose).
+        """
+        q = np.zeros(self._size) if q is None else q
+        lines = [f"model: {self._source}", "bodies (mass, kg):"]
+        for index in range(1, self._plant.num_bodies()):
+            body = self._plant.get_body(BodyIndex(index))
+            lines.append(f"  {body.name():<12} {body.get_mass(self._context):.4f}")
+        lines.append("joints (damping, N m s/rad):")
+        for index in self._plant.GetJointIndices():
+            joint = self._plant.get_joint(index)
+            if joint.num_velocities() > 0:
+                lines.append(f"  {joint.name():<12} {joint.default_damping():.4f}")
+        with np.printoptions(precision=6, suppress=True):
+            lines.append(f"M(q) at q = {np.asarray(q)}:")
+            lines.extend("  " + row for row in str(self.mass_matrix(q)).splitlines())
+            lines.append(f"end effector at {self.end_effector_position(q)} m")
+        return "\n".join(lines)
+
+
+
+def _spatial_inertia(mass: float, center_of_mass, central_moments) -> SpatialInertia:
+    """SpatialInertia about the body origin from mass, CoM and central principal moments."""
+    center_of_mass = np.asarray(center_of_mass, dtype=float)
+    unit_central = UnitInertia(*(np.asarray(central_moments, dtype=float) / mass))
+    return SpatialInertia(mass, center_of_mass,
+                          unit_central.ShiftFromCenterOfMass(-center_of_mass),
+                          skip_validity_check=True)
+
+
+# The source's inertia table for the 3-DoF arm (SPEC.md section 10), per link:
+# (mass kg, CoM in the link frame m, central moments Ixx, Iyy, Izz kg m^2 in the link
+# frame). The large value, m L^2 / 12, is about the axis each link turns about (z for
+# link 1, the joint axis y for links 2 and 3); the table breaks the triangle inequality.
+SPHERICAL_ARM_LITERAL_TABLE = {
+    "link1": (2.0, (0.0, 0.0, 0.3), (6.25e-4, 6.25e-4, 0.06)),
+    "link2": (2.0, (0.25, 0.0, 0.0), (6.25e-4, 0.0417, 6.25e-4)),
+    "link3": (2.0, (0.2, 0.0, 0.0), (6.25e-4, 0.0267, 6.25e-4)),
+}
+
+
+def literal_spherical_arm_inertias() -> dict[str, SpatialInertia]:
+    """Returns the source's literal inertia table as ``inertia_overrides`` for the arm.
+
+    These inertias are not physically valid (SPEC.md section 10); Drake's parser would
+    replace them, so they are set in the Context with the validity check skipped.
+    """
+    return {name: _spatial_inertia(*row) for name, row in SPHERICAL_ARM_LITERAL_TABLE.items()}
+
+
+VP_PENDULUM_MASS = 0.870
+VP_PENDULUM_INERTIA_YY = 9.354e-3
+VP_PENDULUM_DEFAULT_COM_DISTANCE = 0.29
+
+
+def vp_pendulum_inertia(com_distance: float) -> dict[str, SpatialInertia]:
+    """Returns ``inertia_overrides`` placing the VP pendulum's CoM at ``com_distance``.
+
+    Args:
+        com_distance: r_c, the distance from the pivot to the centre of mass (m), > 0.
+
+    Returns:
+        {"pendulum": SpatialInertia} with m = 0.870 kg and I_yy = 9.354e-3 kg m^2 about
+        the CoM, so that M = m r_c^2 + I_yy (SPEC.md section 10).
+    """
+    if not np.isfinite(com_distance) or com_distance <= 0:
+        raise ValueError(f"com_distance (r_c) must be > 0, got {com_distance}")
+    return {"pendulum": _spatial_inertia(
+        VP_PENDULUM_MASS, (0.0, 0.0, -float(com_distance)),
+        (VP_PENDULUM_INERTIA_YY, VP_PENDULUM_INERTIA_YY, 1e-4))}
