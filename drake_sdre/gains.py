@@ -1,0 +1,260 @@
+"""PD-type symmetric gains [E15] and the pieces of the scaling-factor law [E16], [E34].
+
+Notation (SPEC.md sections 3-5): K = [[K11, K12], [K12^T, K22]] is the Riccati gain in
+N x N blocks, M the mass matrix, R^-1 = R0 / r the inverse input weight,
+G = K12 M^-1 and H = K22 M^-1. Pure numerics: nothing here builds a Drake system.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from drake_sdre import _validation
+
+
+def _riccati_blocks(K, M) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    size = _validation.square_size("M", M)
+    M = _validation.as_matrix("M", M, size)
+    K = _validation.as_matrix("K", K, 2 * size)
+    return K[:size, size:], K[size:, size:], M, size
+
+
+def position_factor(K, M) -> np.ndarray:
+    """Returns G = K12 M^-1 (N x N) for a 2N x 2N Riccati gain K and mass matrix M."""
+    K12, _, M, _ = _riccati_blocks(K, M)
+    return np.linalg.solve(M, K12.T).T
+
+
+def _symmetric_gain(factor: np.ndarray, R_inv: np.ndarray) -> np.ndarray:
+    """Returns factor R^-1 factor^T / ||factor||_2, and 0 for factor = 0 (its limit)."""
+    norm = float(np.linalg.norm(factor, 2))
+    if norm == 0.0:
+        return np.zeros_like(R_inv)
+    gain = factor @ R_inv @ factor.T / norm
+    return 0.5 * (gain + gain.T)
+
+
+def pd_type_gains(K, M, R_inv) -> tuple[np.ndarray, np.ndarray]:
+    """Returns the PD-type symmetric gains (K_SP, K_SD) of [E15].
+
+    K_SP = G R^-1 G^T / ||G||_2 and K_SD = H R^-1 H^T / ||H||_2 with G = K12 M^-1 and
+    H = K22 M^-1; a zero factor gives a zero gain (the limit of the formula).
+
+    Args:
+        K: the 2N x 2N Riccati gain.
+        M: the N x N mass matrix.
+        R_inv: the N x N inverse input weight R^-1 = R0 / r.
+
+    Returns:
+        (K_SP, K_SD), each N x N and exactly symmetric.
+    """
+    K12, K22, M, size = _riccati_blocks(K, M)
+    R_inv = _validation.as_matrix("R_inv", R_inv, size)
+    mass_inverse = np.linalg.inv(M)
+    return (_symmetric_gain(K12 @ mass_inverse, R_inv),
+            _symmetric_gain(K22 @ mass_inverse, R_inv))
+
+
+def untransformed_gains(K, M, R_inv) -> tuple[np.ndarray, np.ndarray]:
+    """Returns the plain SDDRE gains X1 = R^-1 M^-1 K12^T, X2 = R^-1 M^-1 K22 [E12-E14].
+
+    The feedback u = -X1 e - X2 e' equals -R^-1 B^T K x for the SDC pair of [E7].
+    """
+    K12, K22, M, size = _riccati_blocks(K, M)
+    R_inv = _validation.as_matrix("R_inv", R_inv, size)
+    return R_inv @ np.linalg.solve(M, K12.T), R_inv @ np.linalg.solve(M, K22)
+
+
+def lyapunov_function(e, e_dot, M, K_SP) -> float:
+    """Returns V = (e'^T M e' + e^T K_SP e) / 2 [E18, E27]."""
+    size = _validation.square_size("M", M)
+    e = _validation.as_vector("e", e, size)
+    e_dot = _validation.as_vector("e_dot", e_dot, size)
+    return 0.5 * float(e_dot @ M @ e_dot + e @ K_SP @ e)
+
+
+class NormOption(enum.StrEnum):
+    """Which norm's derivative enters gamma'/gamma in [E16] (SPEC.md §11 b)."""
+
+    SPECTRAL = "spectral"  # gamma = ||G||_2, gamma' = u1^T G' v1 (exact, the default)
+    FROBENIUS = "frobenius"  # gamma = ||G||_F, gamma' = tr(G^T G') / ||G||_F (the source's)
+
+
+class RLaw(enum.StrEnum):
+    """The candidates of SPEC.md §11 f for keeping r bounded."""
+
+    LITERAL = "literal"  # [E16] as written
+    SATURATION = "saturation"  # [E16], with r' = 0 once r >= r_max and r' > 0
+    EIGENVALUE_FLOOR = "eigenvalue_floor"  # lambda_min(beta) floored at eps * ||beta||_2
+    TIME_TO_GO_FLOOR = "time_to_go_floor"  # the r law evaluated at max(tau, tau_min)
+    CONSTANT = "constant"  # r = r0 (rho1 = 0 and no rho2): the plain PD-type SDDRE
+
+
+class RiccatiWeight(enum.StrEnum):
+    """Which input weight the Riccati solve uses (SPEC.md §11 a)."""
+
+    NOMINAL = "nominal"  # R_nom = (R0 / r0)^-1; r enters only through R^-1 = R0 / r [E15]
+    CURRENT = "current"  # R = (R0 / r)^-1 at the current r
+
+
+def riccati_input_weight(R0: np.ndarray, r: float, r0: float,
+                         mode: RiccatiWeight | str = RiccatiWeight.NOMINAL) -> np.ndarray:
+    """Returns the input weight R for the Riccati solve: (R0 / r0)^-1 or (R0 / r)^-1."""
+    scale = r0 if RiccatiWeight(mode) is RiccatiWeight.NOMINAL else r
+    if not scale > 0:
+        raise ValueError(f"the scaling factor must be > 0, got {scale}")
+    return np.linalg.inv(R0 / scale)
+
+
+@dataclass(frozen=True)
+class RLawOptions:
+    """The settings of the scaling-factor law (SPEC.md §11 b, f).
+
+    Attributes:
+        law: the §11 f candidate.
+        norm: the norm whose derivative enters gamma'/gamma.
+        r_max: the bound of the SATURATION law.
+        eigenvalue_floor: eps of the EIGENVALUE_FLOOR law (relative to ||beta||_2).
+        time_to_go_floor: tau_min of the TIME_TO_GO_FLOOR law (s).
+    """
+
+    law: RLaw = RLaw.LITERAL
+    norm: NormOption = NormOption.SPECTRAL
+    r_max: float = 100.0
+    eigenvalue_floor: float = 1e-2
+    time_to_go_floor: float = 0.2
+
+    def __post_init__(self):
+        object.__setattr__(self, "law", RLaw(self.law))
+        object.__setattr__(self, "norm", NormOption(self.norm))
+        for name in ("r_max", "eigenvalue_floor", "time_to_go_floor"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value}")
+
+
+@dataclass(frozen=True)
+class ScalingTerms:
+    """beta, beta', gamma, gamma' of SPEC.md §5 at one instant.
+
+    Attributes:
+        beta: G R0 G^T (N x N, symmetric PSD).
+        beta_dot: alpha + alpha^T with alpha = G' R0 G^T.
+        spectral_norm: ||G||_2 (the gamma of [E15] and [E34]).
+        gamma: the norm of G selected by NormOption (used in gamma'/gamma of [E16]).
+        gamma_dot: the time derivative of ``gamma``.
+    """
+
+    beta: np.ndarray
+    beta_dot: np.ndarray
+    spectral_norm: float
+    gamma: float
+    gamma_dot: float
+
+
+def scaling_terms(G, G_dot, R0, norm: NormOption | str = NormOption.SPECTRAL) -> ScalingTerms:
+    """Returns beta, beta', gamma, gamma' for G = K12 M^-1 and its time derivative G'.
+
+    Args:
+        G: N x N.
+        G_dot: N x N, dG/dt along the motion (r held fixed, SPEC.md §5).
+        R0: N x N nominal inverse input weight.
+        norm: which norm gamma is (SPEC.md §11 b).
+
+    Returns:
+        The ScalingTerms.
+    """
+    size = _validation.square_size("G", G)
+    G = _validation.as_matrix("G", G, size)
+    G_dot = _validation.as_matrix("G_dot", G_dot, size)
+    R0 = _validation.as_matrix("R0", R0, size)
+    beta = G @ R0 @ G.T
+    alpha = G_dot @ R0 @ G.T
+    left, singular_values, right_t = np.linalg.svd(G)
+    spectral_norm = float(singular_values[0])
+    if NormOption(norm) is NormOption.SPECTRAL:
+        gamma = spectral_norm
+        gamma_dot = float(left[:, 0] @ G_dot @ right_t[0, :]) if gamma > 0 else 0.0
+    else:
+        gamma = float(np.linalg.norm(G, "fro"))
+        gamma_dot = float(np.sum(G * G_dot)) / gamma if gamma > 0 else 0.0
+    return ScalingTerms(0.5 * (beta + beta.T), alpha + alpha.T, spectral_norm, gamma, gamma_dot)
+
+
+def rho1_rate(r: float, rho1: float, terms: ScalingTerms, eigenvalue_floor: float = 0.0) -> float:
+    """Returns the first term of [E16]: rho1 r ||beta' - (gamma'/gamma) beta||_2 / lambda_min(beta).
+
+    Args:
+        r: the current scaling factor.
+        rho1: the gain rho1 >= 0.
+        terms: the ScalingTerms.
+        eigenvalue_floor: eps >= 0; lambda_min(beta) is replaced by
+            max(lambda_min(beta), eps ||beta||_2) (0 keeps the literal law).
+
+    Returns:
+        The rate (1/s); 0 where the numerator vanishes (G = 0 included), ``inf`` where
+        lambda_min(beta) = 0 and the numerator does not.
+    """
+    if rho1 == 0.0:
+        return 0.0
+    ratio = terms.gamma_dot / terms.gamma if terms.gamma > 0 else 0.0
+    numerator = float(np.linalg.norm(terms.beta_dot - ratio * terms.beta, 2))
+    if numerator == 0.0:
+        return 0.0
+    eigenvalues = np.linalg.eigvalsh(terms.beta)
+    smallest = max(float(eigenvalues[0]), eigenvalue_floor * float(np.max(np.abs(eigenvalues))))
+    if smallest <= 0.0:
+        return math.inf
+    return rho1 * r * numerator / smallest
+
+
+def rho2_rate(r: float, r0: float, rho2_bar: float, terms: ScalingTerms, e, e_dot,
+              damping_min: float) -> float:
+    """Returns [E34]: -rho2_bar 2 gamma / (1 + e^T beta e) lambda_min(D_f) ||e'||^2 (r - r0) / r.
+
+    gamma here is ||G||_2 whatever NormOption is selected.
+
+    Args:
+        r: the current scaling factor (> 0).
+        r0: its initial value.
+        rho2_bar: the gain >= 0 (0 removes the term).
+        terms: the ScalingTerms.
+        e: position error q - q_d.
+        e_dot: velocity error q' - q'_d.
+        damping_min: lambda_min(D_f).
+    """
+    if rho2_bar == 0.0:
+        return 0.0
+    size = terms.beta.shape[0]
+    e = _validation.as_vector("e", e, size)
+    e_dot = _validation.as_vector("e_dot", e_dot, size)
+    return (-rho2_bar * 2.0 * terms.spectral_norm / (1.0 + float(e @ terms.beta @ e))
+            * damping_min * float(e_dot @ e_dot) * (r - r0) / r)
+
+
+def r_law_time_to_go(time_to_go: float, options: RLawOptions) -> float:
+    """Returns the time-to-go at which the r law's gains are evaluated (§11 f)."""
+    if options.law is RLaw.TIME_TO_GO_FLOOR:
+        return max(time_to_go, options.time_to_go_floor)
+    return time_to_go
+
+
+def scaling_rate(r: float, r0: float, rho1: float, rho2_bar: float, terms: ScalingTerms,
+                 e, e_dot, damping_min: float, options: RLawOptions) -> float:
+    """Returns r' of [E16] with the rho2 term of [E34], under the chosen §11 f candidate.
+
+    For TIME_TO_GO_FLOOR the caller builds ``terms`` from the gains at
+    ``r_law_time_to_go(tau, options)``; the rate formula itself is the literal one.
+    """
+    if options.law is RLaw.CONSTANT:
+        return 0.0
+    floor = options.eigenvalue_floor if options.law is RLaw.EIGENVALUE_FLOOR else 0.0
+    rate = (rho1_rate(r, rho1, terms, floor)
+            + rho2_rate(r, r0, rho2_bar, terms, e, e_dot, damping_min))
+    if options.law is RLaw.SATURATION and r >= options.r_max and rate > 0.0:
+        return 0.0
+    return rate
