@@ -88,7 +88,7 @@ class RLaw(enum.StrEnum):
     """The candidates of SPEC.md §11 f for keeping r bounded."""
 
     LITERAL = "literal"  # [E16] as written
-    SATURATION = "saturation"  # [E16], with r' = 0 once r >= r_max and r' > 0
+    SATURATION = "saturation"  # [E16], with r' = 0 once r >= r_max and r' > 0 (default)
     EIGENVALUE_FLOOR = "eigenvalue_floor"  # lambda_min(beta) floored at eps * ||beta||_2
     TIME_TO_GO_FLOOR = "time_to_go_floor"  # the r law evaluated at max(tau, tau_min)
     CONSTANT = "constant"  # r = r0 (rho1 = 0 and no rho2): the plain PD-type SDDRE
@@ -117,24 +117,26 @@ class RLawOptions:
     Attributes:
         law: the §11 f candidate.
         norm: the norm whose derivative enters gamma'/gamma.
-        r_max: the bound of the SATURATION law.
+        r_max_over_r0: r_max / r0 of the SATURATION law (> 1).
         eigenvalue_floor: eps of the EIGENVALUE_FLOOR law (relative to ||beta||_2).
         time_to_go_floor: tau_min of the TIME_TO_GO_FLOOR law (s).
     """
 
-    law: RLaw = RLaw.LITERAL
+    law: RLaw = RLaw.SATURATION
     norm: NormOption = NormOption.SPECTRAL
-    r_max: float = 100.0
+    r_max_over_r0: float = 2.0
     eigenvalue_floor: float = 1e-2
     time_to_go_floor: float = 0.2
 
     def __post_init__(self):
         object.__setattr__(self, "law", RLaw(self.law))
         object.__setattr__(self, "norm", NormOption(self.norm))
-        for name in ("r_max", "eigenvalue_floor", "time_to_go_floor"):
+        for name in ("eigenvalue_floor", "time_to_go_floor"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {value}")
+        if not (math.isfinite(self.r_max_over_r0) and self.r_max_over_r0 > 1.0):
+            raise ValueError(f"r_max_over_r0 must be finite and > 1, got {self.r_max_over_r0}")
 
 
 @dataclass(frozen=True)
@@ -236,6 +238,14 @@ def rho2_rate(r: float, r0: float, rho2_bar: float, terms: ScalingTerms, e, e_do
             * damping_min * float(e_dot @ e_dot) * (r - r0) / r)
 
 
+def effective_scaling(r: float, r0: float, options: RLawOptions) -> float:
+    """Returns the r that acts: min(r, r_max) under SATURATION (exact even where the
+    integrator's last step overshoots r_max), r otherwise."""
+    if options.law is RLaw.SATURATION:
+        return min(r, options.r_max_over_r0 * r0)
+    return r
+
+
 def r_law_time_to_go(time_to_go: float, options: RLawOptions) -> float:
     """Returns the time-to-go at which the r law's gains are evaluated (§11 f)."""
     if options.law is RLaw.TIME_TO_GO_FLOOR:
@@ -255,6 +265,6 @@ def scaling_rate(r: float, r0: float, rho1: float, rho2_bar: float, terms: Scali
     floor = options.eigenvalue_floor if options.law is RLaw.EIGENVALUE_FLOOR else 0.0
     rate = (rho1_rate(r, rho1, terms, floor)
             + rho2_rate(r, r0, rho2_bar, terms, e, e_dot, damping_min))
-    if options.law is RLaw.SATURATION and r >= options.r_max and rate > 0.0:
+    if options.law is RLaw.SATURATION and r >= options.r_max_over_r0 * r0 and rate > 0.0:
         return 0.0
     return rate

@@ -158,7 +158,7 @@ def test_scaling_rate_under_each_law():
     literal = scaling_rate(r=1.5, options=RLawOptions(RLaw.LITERAL), **arguments)
     assert literal == pytest.approx(rho1_rate(1.5, 1.5, terms)) and literal > 0
     assert scaling_rate(r=1.5, options=RLawOptions(RLaw.CONSTANT), **arguments) == 0.0
-    saturation = RLawOptions(RLaw.SATURATION, r_max=2.0)
+    saturation = RLawOptions(RLaw.SATURATION, r_max_over_r0=2.0 / 1.1)
     assert scaling_rate(r=1.5, options=saturation, **arguments) == pytest.approx(literal)
     assert scaling_rate(r=2.0, options=saturation, **arguments) == 0.0
     floored = RLawOptions(RLaw.EIGENVALUE_FLOOR, eigenvalue_floor=0.5)
@@ -177,7 +177,7 @@ def test_time_to_go_floor():
 @pytest.mark.parametrize(("kwargs", "message"), [
     (dict(law="clamp"), "'clamp' is not a valid RLaw"),
     (dict(norm="nuclear"), "'nuclear' is not a valid NormOption"),
-    (dict(r_max=-1.0), "r_max must be finite and > 0"),
+    (dict(r_max_over_r0=1.0), "r_max_over_r0 must be finite and > 1"),
     (dict(eigenvalue_floor=0.0), "eigenvalue_floor must be finite and > 0"),
     (dict(time_to_go_floor=math.nan), "time_to_go_floor must be finite and > 0"),
 ])
