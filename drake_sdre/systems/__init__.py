@@ -1,0 +1,16 @@
+"""The Drake LeafSystems of drake-sdre (SPEC.md section 6)."""
+
+from drake_sdre.systems.feedforward_source import FeedforwardSource
+from drake_sdre.systems.gravity_compensation import GravityCompensation
+from drake_sdre.systems.pd_controller import PDController, PDParameters
+from drake_sdre.systems.sddre_controller import GainMode, SDDREController, SDDREParameters
+
+__all__ = [
+    "FeedforwardSource",
+    "GainMode",
+    "GravityCompensation",
+    "PDController",
+    "PDParameters",
+    "SDDREController",
+    "SDDREParameters",
+]

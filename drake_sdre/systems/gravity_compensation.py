@@ -1,0 +1,29 @@
+"""GravityCompensation: u = g(q) from the controller's model [E8]."""
+
+from __future__ import annotations
+
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drake_sdre.dynamics import ManipulatorModel
+
+
+class GravityCompensation(LeafSystem):
+    """Outputs the gravity torque g(q) of [E6] computed with the controller's model.
+
+    Ports: input ``state`` (x = [q; v], 2N); output ``generalized_force`` (g(q), N).
+    """
+
+    def __init__(self, model: ManipulatorModel):
+        """Args:
+        model: the controller's model (never the simulated plant).
+        """
+        super().__init__()
+        self._model = model
+        size = model.num_coordinates
+        self._state_port = self.DeclareVectorInputPort("state", 2 * size)
+        self.DeclareVectorOutputPort("generalized_force", size, self.CalcGeneralizedForce)
+
+    def CalcGeneralizedForce(self, context, output: BasicVector) -> None:
+        """Writes g(q) for the q of the ``state`` input."""
+        state = self._state_port.Eval(context)
+        output.SetFromVector(self._model.gravity(state[: self._model.num_coordinates]))

@@ -1,0 +1,306 @@
+"""SDDREController: the PD-type SDRE/SDDRE feedback [E15] with the scaling factor r [E16].
+
+The continuous state is [r, vec(z)]: r the scaling factor of [E16] and z (N x N) the
+filter state of the "dirty derivative" that estimates G' (SPEC.md §11 c):
+
+    z' = (G - z) / tau_d,   G' ~= (G - z) / tau_d,   z(0) = G(x(0)).
+
+G = K12 M^-1 is taken from the Riccati gain at which the r law is evaluated (the gain
+at max(tau, tau_min) under the TIME_TO_GO_FLOOR law, the control's gain otherwise). An
+initialization event sets r = r0 and z = G(x(0)) at every Simulator.Initialize(), so a
+trial loop needs no extra reset. Under RiccatiWeight.CURRENT the control's K depends on
+r, and so does the filtered G: the estimate then includes r's own change (SPEC.md §5 warns
+that this feeds the r equation on itself; it is an option for comparison, not the default).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue, Value
+from pydrake.systems.framework import (
+    AbstractParameterIndex,
+    BasicVector,
+    LeafSystem,
+    ValueProducer,
+)
+
+from drake_sdre import _validation
+from drake_sdre.dynamics import ManipulatorModel
+from drake_sdre.gains import (
+    RiccatiWeight,
+    RLawOptions,
+    effective_scaling,
+    lyapunov_function,
+    pd_type_gains,
+    r_law_time_to_go,
+    riccati_input_weight,
+    scaling_rate,
+    scaling_terms,
+)
+from drake_sdre.riccati import RiccatiError, solve_frozen_riccati
+
+
+class GainMode(enum.StrEnum):
+    """Which Riccati gain the controller uses (SPEC.md §3)."""
+
+    SDRE = "sdre"  # K = K_ss, the algebraic solution [E4]
+    SDDRE = "sddre"  # K(t_f - t) of the differential equation [E5] (the default)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SDDREParameters:
+    """Every tunable of the SDDRE controller; held in the Context (SPEC.md §6).
+
+    Attributes:
+        Q: 2N x 2N state weight, symmetric PSD.
+        F: 2N x 2N final-time weight, symmetric PSD.
+        R0: N x N nominal inverse input weight, symmetric PD (R^-1 = R0 / r).
+        r0: r(0), > ||R0||_2 [E16].
+        rho1: the gain of the first term of [E16], >= 0.
+        rho2_bar: the gain of [E34], >= 0.
+        t_final: t_f (s), > 0.
+        gain_mode: SDRE or SDDRE.
+        riccati_weight: the input weight of the Riccati solve (SPEC.md §11 a).
+        r_law: the r law's candidate and norm options (SPEC.md §11 b, f).
+        derivative_time_constant: tau_d of the G' estimator (s), > 0.
+    """
+
+    Q: np.ndarray
+    F: np.ndarray
+    R0: np.ndarray
+    r0: float
+    rho1: float = 1.5
+    rho2_bar: float = 0.0
+    t_final: float = 4.0
+    gain_mode: GainMode = GainMode.SDDRE
+    riccati_weight: RiccatiWeight = RiccatiWeight.NOMINAL
+    r_law: RLawOptions = dataclasses.field(default_factory=RLawOptions)
+    derivative_time_constant: float = 5e-3
+
+    def __post_init__(self):
+        size = _validation.square_size("R0", self.R0)
+        R0 = _validation.positive_definite("R0", _validation.as_matrix("R0", self.R0, size))
+        Q = _validation.positive_semidefinite("Q", _validation.as_matrix("Q", self.Q, 2 * size))
+        F = _validation.positive_semidefinite("F", _validation.as_matrix("F", self.F, 2 * size))
+        for name, value in (("Q", Q), ("F", F), ("R0", R0)):
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        norm_R0 = float(np.linalg.norm(R0, 2))
+        if not (math.isfinite(self.r0) and self.r0 > norm_R0):
+            raise ValueError(f"r0 must be > ||R0||_2 = {norm_R0:.6g}, got {self.r0}")
+        for name in ("rho1", "rho2_bar"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value}")
+        for name in ("t_final", "derivative_time_constant"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value}")
+        object.__setattr__(self, "gain_mode", GainMode(self.gain_mode))
+        object.__setattr__(self, "riccati_weight", RiccatiWeight(self.riccati_weight))
+
+    @property
+    def size(self) -> int:
+        """N, the number of generalized coordinates."""
+        return self.R0.shape[0]
+
+    def replace(self, **changes) -> SDDREParameters:
+        """Returns a copy with ``changes`` applied (and checked)."""
+        return dataclasses.replace(self, **changes)
+
+
+
+@dataclasses.dataclass(frozen=True)
+class SDDREEvaluation:
+    """One evaluation of the controller's gains, shared by its ports through a cache entry.
+
+    Attributes:
+        time_to_go: tau = t_f - t clipped at 0 (inf in SDRE mode).
+        mass_matrix: M(q) of the controller's model.
+        riccati_gain: K, 2N x 2N.
+        position_gain: K_SP [E15].
+        velocity_gain: K_SD [E15].
+        law_factor: G = K12 M^-1 at the r law's time-to-go.
+    """
+
+    time_to_go: float
+    mass_matrix: np.ndarray
+    riccati_gain: np.ndarray
+    position_gain: np.ndarray
+    velocity_gain: np.ndarray
+    law_factor: np.ndarray
+
+
+class SDDREController(LeafSystem):
+    """The PD-type SDDRE (or SDRE) controller u_S = -K_SP e - K_SD e' [E15], [E16].
+
+    Ports:
+        inputs ``estimated_state`` (x = [q; v], 2N), ``desired_state`` ([q_d; v_d], 2N);
+        outputs ``control`` (u_S, N), ``gains`` ([vec K_SP; vec K_SD] row-major, 2N^2),
+        ``scaling`` (r, 1), ``lyapunov`` (V of [E18], 1).
+
+    ``gains`` and ``scaling`` do not depend on ``desired_state``; ``scaling`` depends on
+    the state alone. All M, C, D_f come from the controller's model. A Riccati failure
+    raises RiccatiError naming the time and the state.
+    """
+
+    def __init__(self, model: ManipulatorModel, parameters: SDDREParameters):
+        """Args:
+        model: the controller's model.
+        parameters: the default tunables (each Context may hold others).
+        """
+        super().__init__()
+        size = model.num_coordinates
+        self._check_size(parameters, size)
+        self._model = model
+        self._size = size
+        self._damping_min = float(np.min(np.diag(model.damping())))
+        self.evaluation_count = 0
+        self._parameters_index = AbstractParameterIndex(
+            self.DeclareAbstractParameter(Value(parameters)))
+        self.DeclareContinuousState(1 + size * size)
+        self._estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * size)
+        self._desired_state = self.DeclareVectorInputPort("desired_state", 2 * size)
+        self._evaluation = self.DeclareCacheEntry(
+            "SDDRE gain evaluation",
+            ValueProducer(allocate=lambda: AbstractValue.Make(object()),
+                          calc=self._CalcEvaluation),
+            prerequisites_of_calc={
+                self._estimated_state.ticket(), self.time_ticket(), self.xc_ticket(),
+                self.abstract_parameter_ticket(self._parameters_index)})
+        errors = {self._evaluation.ticket(), self._estimated_state.ticket(),
+                  self._desired_state.ticket()}
+        self.DeclareVectorOutputPort("control", size, self.CalcControl,
+                                     prerequisites_of_calc=errors)
+        self.DeclareVectorOutputPort("gains", 2 * size * size, self.CalcGains,
+                                     prerequisites_of_calc={self._evaluation.ticket()})
+        self.DeclareVectorOutputPort("scaling", 1, self.CalcScaling,
+                                     prerequisites_of_calc={self.xc_ticket()})
+        self.DeclareVectorOutputPort("lyapunov", 1, self.CalcLyapunov,
+                                     prerequisites_of_calc=errors)
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._Initialize)
+
+    @staticmethod
+    def _check_size(parameters: SDDREParameters, size: int) -> None:
+        if not isinstance(parameters, SDDREParameters):
+            raise TypeError(f"parameters must be SDDREParameters, got {type(parameters)}")
+        if parameters.size != size:
+            raise ValueError(f"the parameters are for N = {parameters.size}, the model has "
+                             f"N = {size} coordinates")
+
+    # --- parameters -------------------------------------------------------------------
+
+    def GetParameters(self, context) -> SDDREParameters:
+        """Returns the tunables held in ``context``."""
+        return context.get_abstract_parameter(self._parameters_index).get_value()
+
+    def SetParameters(self, context, parameters: SDDREParameters) -> None:
+        """Replaces the tunables held in ``context``."""
+        self._check_size(parameters, self._size)
+        context.get_mutable_abstract_parameter(self._parameters_index).set_value(parameters)
+
+    # --- the gain evaluation ------------------------------------------------------------
+
+    def _evaluate(self, state: np.ndarray, time: float, r: float,
+                  parameters: SDDREParameters) -> SDDREEvaluation:
+        size = self._size
+        if not np.all(np.isfinite(state)) or not math.isfinite(r):
+            raise RiccatiError(f"non-finite state at t = {time:.6g} s: x = {state}, r = {r}")
+        q, v = state[:size], state[size:]
+        try:
+            A, B = self._model.sdc(q, v)
+            weight = riccati_input_weight(parameters.R0, r, parameters.r0,
+                                          parameters.riccati_weight)
+            frozen = solve_frozen_riccati(A, B, parameters.Q, weight, validate=False)
+            if parameters.gain_mode is GainMode.SDRE:
+                time_to_go = math.inf
+            else:
+                time_to_go = max(parameters.t_final - time, 0.0)
+            gain = frozen.gain(parameters.F, time_to_go)
+            law_time_to_go = r_law_time_to_go(time_to_go, parameters.r_law)
+            law_gain = gain if law_time_to_go == time_to_go else frozen.gain(
+                parameters.F, law_time_to_go)
+        except (RiccatiError, ValueError) as error:
+            raise RiccatiError(
+                f"SDDRE gain failed at t = {time:.6g} s, x = {np.array2string(state, precision=5)}"
+                f": {error}") from None
+        mass = self._model.mass_matrix(q)
+        position_gain, velocity_gain = pd_type_gains(gain, mass, parameters.R0 / r)
+        law_factor = np.linalg.solve(mass, law_gain[:size, size:].T).T
+        return SDDREEvaluation(time_to_go, mass, gain, position_gain, velocity_gain, law_factor)
+
+    def _scaling(self, context, parameters: SDDREParameters) -> float:
+        r = context.get_continuous_state_vector().GetAtIndex(0)
+        return effective_scaling(r, parameters.r0, parameters.r_law)
+
+    def _CalcEvaluation(self, context, value: AbstractValue) -> None:
+        self.evaluation_count += 1
+        parameters = self.GetParameters(context)
+        value.set_value(self._evaluate(self._estimated_state.Eval(context), context.get_time(),
+                                       self._scaling(context, parameters), parameters))
+
+    def GetEvaluation(self, context) -> SDDREEvaluation:
+        """Returns the (cached) gain evaluation at ``context``."""
+        return self._evaluation.Eval(context)
+
+    def _errors(self, context) -> tuple[np.ndarray, np.ndarray]:
+        error = self._estimated_state.Eval(context) - self._desired_state.Eval(context)
+        return error[: self._size], error[self._size:]
+
+    # --- outputs ------------------------------------------------------------------------
+
+    def CalcControl(self, context, output: BasicVector) -> None:
+        """Writes u_S = -K_SP e - K_SD e' [E15]."""
+        evaluation = self._evaluation.Eval(context)
+        e, e_dot = self._errors(context)
+        output.SetFromVector(-evaluation.position_gain @ e - evaluation.velocity_gain @ e_dot)
+
+    def CalcGains(self, context, output: BasicVector) -> None:
+        """Writes [vec K_SP; vec K_SD] (row-major)."""
+        evaluation = self._evaluation.Eval(context)
+        output.SetFromVector(np.concatenate([evaluation.position_gain.ravel(),
+                                             evaluation.velocity_gain.ravel()]))
+
+    def CalcScaling(self, context, output: BasicVector) -> None:
+        """Writes r (the r that acts: min(r, r_max) under the SATURATION law)."""
+        output.SetAtIndex(0, self._scaling(context, self.GetParameters(context)))
+
+    def CalcLyapunov(self, context, output: BasicVector) -> None:
+        """Writes V = (e'^T M e' + e^T K_SP e) / 2 [E18]."""
+        evaluation = self._evaluation.Eval(context)
+        e, e_dot = self._errors(context)
+        output.SetAtIndex(0, lyapunov_function(e, e_dot, evaluation.mass_matrix,
+                                               evaluation.position_gain))
+
+    # --- dynamics of r and of the G' estimator ---------------------------------------------
+
+    def DoCalcTimeDerivatives(self, context, derivatives) -> None:
+        """r' of [E16] + [E34] under the chosen law; z' = (G - z) / tau_d."""
+        parameters = self.GetParameters(context)
+        evaluation = self._evaluation.Eval(context)
+        xc = context.get_continuous_state_vector().CopyToVector()
+        r = self._scaling(context, parameters)
+        filtered = xc[1:].reshape(self._size, self._size)
+        factor_rate = (evaluation.law_factor - filtered) / parameters.derivative_time_constant
+        terms = scaling_terms(evaluation.law_factor, factor_rate, parameters.R0,
+                              parameters.r_law.norm)
+        e, e_dot = self._errors(context)
+        r_rate = scaling_rate(r, parameters.r0, parameters.rho1, parameters.rho2_bar, terms,
+                              e, e_dot, self._damping_min, parameters.r_law)
+        if not math.isfinite(r_rate):
+            raise RiccatiError(
+                f"the r law is undefined at t = {context.get_time():.6g} s (lambda_min(beta) = 0"
+                f", r = {r:.6g}); use a bounded r law (SPEC.md §11 f)")
+        derivatives.get_mutable_vector().SetFromVector(
+            np.concatenate([[r_rate], factor_rate.ravel()]))
+
+    def _Initialize(self, context, state) -> None:
+        parameters = self.GetParameters(context)
+        evaluation = self._evaluate(self._estimated_state.Eval(context), context.get_time(),
+                                    parameters.r0, parameters)
+        state.get_mutable_continuous_state().SetFromVector(
+            np.concatenate([[parameters.r0], evaluation.law_factor.ravel()]))

@@ -1,0 +1,243 @@
+"""The LeafSystems alone and wired: ports, prerequisites, outputs against the numerics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_sdre.diagram import build_controlled_plant
+from drake_sdre.gains import RLawOptions, pd_type_gains, position_factor, riccati_input_weight
+from drake_sdre.model_files import model_path
+from drake_sdre.riccati import sddre_gain
+from drake_sdre.systems import (
+    FeedforwardSource,
+    GravityCompensation,
+    PDController,
+    PDParameters,
+    SDDREController,
+    SDDREParameters,
+)
+
+Q = 10.0 * np.diag([1, 1, 1, 2, 2, 2])
+
+
+def parameters(**changes) -> SDDREParameters:
+    values = dict(Q=Q, F=5 * Q, R0=np.eye(3), r0=1.1, rho1=1.5, rho2_bar=8.1675, t_final=4.0)
+    values.update(changes)
+    return SDDREParameters(**values)
+
+
+def port_layout(system):
+    inputs = {system.get_input_port(i).get_name(): system.get_input_port(i).size()
+              for i in range(system.num_input_ports())}
+    outputs = {system.get_output_port(i).get_name(): system.get_output_port(i).size()
+               for i in range(system.num_output_ports())}
+    return inputs, outputs
+
+
+def test_port_names_and_sizes(literal_arm):
+    assert port_layout(SDDREController(literal_arm, parameters())) == (
+        {"estimated_state": 6, "desired_state": 6},
+        {"control": 3, "gains": 18, "scaling": 1, "lyapunov": 1})
+    assert port_layout(PDController(PDParameters(np.eye(3), 2 * np.eye(3)))) == (
+        {"estimated_state": 6, "desired_state": 6}, {"control": 3, "gains": 18})
+    assert port_layout(GravityCompensation(literal_arm)) == (
+        {"state": 6}, {"generalized_force": 3})
+    assert port_layout(FeedforwardSource(3, [0.0, 1.0])) == ({}, {"feedforward": 3})
+
+
+def test_outputs_declare_their_true_prerequisites(literal_arm):
+    controller = SDDREController(literal_arm, parameters())
+    estimated, desired = 0, 1
+    outputs = {controller.get_output_port(i).get_name(): i
+               for i in range(controller.num_output_ports())}
+    assert controller.HasDirectFeedthrough(estimated, outputs["control"])
+    assert controller.HasDirectFeedthrough(desired, outputs["control"])
+    assert controller.HasDirectFeedthrough(estimated, outputs["gains"])
+    assert not controller.HasDirectFeedthrough(desired, outputs["gains"])
+    assert not controller.HasDirectFeedthrough(estimated, outputs["scaling"])
+    assert not controller.HasDirectFeedthrough(desired, outputs["scaling"])
+    pd = PDController(PDParameters(np.eye(3), np.eye(3)))
+    assert not pd.HasDirectFeedthrough(0, 1) and not pd.HasDirectFeedthrough(1, 1)
+    assert not FeedforwardSource(3, [0.0, 1.0]).HasAnyDirectFeedthrough()
+
+
+def test_a_fully_wired_diagram_builds_and_runs(literal_arm):
+    controller = SDDREController(literal_arm, parameters())
+    controlled = build_controlled_plant(model_path("spherical_3dof.urdf"), literal_arm,
+                                        controller, np.linspace(0, 4, 5),
+                                        desired_state=np.zeros(6))
+    simulator = Simulator(controlled.diagram)
+    simulator.AdvanceTo(0.01)  # would raise on an algebraic loop
+    assert set(controlled.loggers) == {"state", "torque", "desired", "gains", "scaling",
+                                       "lyapunov"}
+
+
+@pytest.mark.parametrize("time", [0.0, 2.5, 3.99, 4.0, 5.0])
+def test_control_equals_pd_type_gains_of_the_current_error(literal_arm, rng, time):
+    params = parameters()
+    controller = SDDREController(literal_arm, params)
+    context = controller.CreateDefaultContext()
+    x, x_d = rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 6)
+    r = 1.7
+    context.SetTime(time)
+    context.get_mutable_continuous_state_vector().SetAtIndex(0, r)
+    controller.get_input_port(0).FixValue(context, x)
+    controller.get_input_port(1).FixValue(context, x_d)
+    # Independent: SDC pair, Riccati with the nominal weight, [E15] at R^-1 = R0 / r.
+    A, B = literal_arm.sdc(x[:3], x[3:])
+    K = sddre_gain(A, B, Q, riccati_input_weight(np.eye(3), r, 1.1), 5 * Q, 4.0 - time)
+    K_SP, K_SD = pd_type_gains(K, literal_arm.mass_matrix(x[:3]), np.eye(3) / r)
+    e, e_dot = x[:3] - x_d[:3], x[3:] - x_d[3:]
+    np.testing.assert_allclose(controller.GetOutputPort("control").Eval(context),
+                               -K_SP @ e - K_SD @ e_dot, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(controller.GetOutputPort("gains").Eval(context),
+                               np.concatenate([K_SP.ravel(), K_SD.ravel()]), rtol=1e-10,
+                               atol=1e-12)
+    assert controller.GetOutputPort("scaling").Eval(context)[0] == r
+    M = literal_arm.mass_matrix(x[:3])
+    assert controller.GetOutputPort("lyapunov").Eval(context)[0] == pytest.approx(
+        0.5 * (e_dot @ M @ e_dot + e @ K_SP @ e), rel=1e-10)
+
+
+def test_sdre_mode_uses_the_algebraic_gain(literal_arm, rng):
+    controller = SDDREController(literal_arm, parameters(gain_mode="sdre"))
+    context = controller.CreateDefaultContext()
+    x = rng.uniform(-1, 1, 6)
+    context.get_mutable_continuous_state_vector().SetAtIndex(0, 1.1)
+    controller.get_input_port(0).FixValue(context, x)
+    controller.get_input_port(1).FixValue(context, np.zeros(6))
+    A, B = literal_arm.sdc(x[:3], x[3:])
+    K = sddre_gain(A, B, Q, 1.1 * np.eye(3), 5 * Q, np.inf)
+    np.testing.assert_allclose(controller.GetEvaluation(context).riccati_gain, K, rtol=1e-12)
+
+
+def test_each_context_holds_its_own_parameters(literal_arm):
+    controller = SDDREController(literal_arm, parameters())
+    first, second = controller.CreateDefaultContext(), controller.CreateDefaultContext()
+    controller.SetParameters(second, parameters(rho1=0.0, t_final=2.0))
+    assert controller.GetParameters(first).rho1 == 1.5
+    assert controller.GetParameters(second).t_final == 2.0
+
+
+def test_derivative_estimator_follows_the_rate_of_g(literal_arm):
+    """z' = (G - z)/tau_d against a central difference of G(t) along a smooth input."""
+    tau_d = 1e-3
+    controller = SDDREController(literal_arm, parameters(
+        rho1=0.0, derivative_time_constant=tau_d, r_law=RLawOptions("constant")))
+    times = np.linspace(0.0, 2.0, 401)
+    positions = np.array([0.3 * np.sin(times), 0.5 + 0.2 * np.cos(2 * times),
+                          -1.0 + 0.3 * np.sin(1.5 * times)])
+    velocities = np.gradient(positions, times, axis=1)
+    trajectory = PiecewisePolynomial.CubicShapePreserving(
+        times, np.vstack([positions, velocities]), zero_end_point_derivatives=False)
+    builder = DiagramBuilder()
+    source = builder.AddSystem(TrajectorySource(trajectory))
+    builder.AddSystem(controller)
+    builder.Connect(source.get_output_port(), controller.get_input_port(0))
+    builder.Connect(source.get_output_port(), controller.get_input_port(1))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.get_mutable_integrator().set_target_accuracy(1e-8)
+    root = simulator.get_mutable_context()
+    controller_context = controller.GetMyMutableContextFromRoot(root)
+
+    def factor_at(t):
+        x = trajectory.value(t).ravel()
+        A, B = literal_arm.sdc(x[:3], x[3:])
+        K = sddre_gain(A, B, Q, 1.1 * np.eye(3), 5 * Q, 4.0 - t)
+        return position_factor(K, literal_arm.mass_matrix(x[:3]))
+
+    simulator.Initialize()
+    np.testing.assert_allclose(
+        controller_context.get_continuous_state_vector().CopyToVector()[1:],
+        factor_at(0.0).ravel(), rtol=1e-12)  # z(0) = G(x(0))
+    for t in (0.5, 1.0, 1.5):
+        simulator.AdvanceTo(t)
+        z = controller_context.get_continuous_state_vector().CopyToVector()[1:].reshape(3, 3)
+        estimate = (controller.GetEvaluation(controller_context).law_factor - z) / tau_d
+        h = 1e-4
+        central = (factor_at(t + h) - factor_at(t - h)) / (2 * h)
+        assert np.linalg.norm(estimate - central) <= 0.02 * np.linalg.norm(central)
+
+
+def test_feedforward_interpolates_and_holds_its_ends():
+    source = FeedforwardSource(2, [0.0, 1.0])
+    context = source.CreateDefaultContext()
+    source.SetTable(context, [0.0, 1.0, 2.0], [[0.0, 2.0, 4.0], [1.0, -1.0, 5.0]])
+    port = source.get_output_port()
+    for time, expected in [(0.5, [1.0, 0.0]), (1.25, [2.5, 0.5]), (2.0, [4.0, 5.0]),
+                           (7.0, [4.0, 5.0]), (0.0, [0.0, 1.0])]:
+        context.SetTime(time)
+        np.testing.assert_allclose(port.Eval(context), expected, atol=1e-14)
+    times, values = source.GetTable(context)
+    np.testing.assert_array_equal(times, [0.0, 1.0, 2.0])
+    np.testing.assert_array_equal(values, [[0.0, 2.0, 4.0], [1.0, -1.0, 5.0]])
+
+
+@pytest.mark.parametrize(("times", "values", "message"), [
+    ([0.0], [[0.0]], "vector of >= 2 entries"),
+    ([0.0, 0.0], [[0.0, 1.0]], "strictly increasing"),
+    ([0.0, 1.0], [[0.0, 1.0, 2.0]], "must be 1x2"),
+    ([0.0, 1.0], [[0.0, np.nan]], "non-finite"),
+])
+def test_feedforward_table_errors(times, values, message):
+    source = FeedforwardSource(1, [0.0, 1.0])
+    with pytest.raises(ValueError, match=message):
+        source.SetTable(source.CreateDefaultContext(), times, values)
+
+
+def test_gravity_compensation_outputs_g(literal_arm, rng):
+    system = GravityCompensation(literal_arm)
+    context = system.CreateDefaultContext()
+    x = rng.uniform(-1, 1, 6)
+    system.get_input_port().FixValue(context, x)
+    np.testing.assert_array_equal(system.get_output_port().Eval(context),
+                                  literal_arm.gravity(x[:3]))
+
+
+def test_pd_controller_output():
+    pd = PDController(PDParameters(np.diag([1.0, 2.0]), np.diag([3.0, 4.0])))
+    context = pd.CreateDefaultContext()
+    pd.get_input_port(0).FixValue(context, [1.0, 1.0, 1.0, 1.0])
+    pd.get_input_port(1).FixValue(context, [0.5, 0.0, 0.0, 2.0])
+    np.testing.assert_allclose(pd.GetOutputPort("control").Eval(context), [-3.5, -2.0 + 4.0])
+
+
+@pytest.mark.parametrize(("changes", "message"), [
+    (dict(Q=-Q), "Q must be positive semidefinite"),
+    (dict(F=Q + np.triu(np.ones((6, 6)), 1)), "F must be symmetric"),
+    (dict(R0=np.eye(3) * -1), "R0 must be positive definite"),
+    (dict(r0=1.0), r"r0 must be > \|\|R0\|\|_2"),
+    (dict(rho1=-1.0), "rho1 must be finite and >= 0"),
+    (dict(t_final=0.0), "t_final must be finite and > 0"),
+    (dict(Q=np.eye(4)), "Q must be 6x6"),
+    (dict(gain_mode="lqr"), "'lqr' is not a valid GainMode"),
+])
+def test_bad_parameters_name_the_problem(changes, message):
+    with pytest.raises(ValueError, match=message):
+        parameters(**changes)
+
+
+def test_parameters_for_another_size_are_refused(pendulum):
+    with pytest.raises(ValueError, match="N = 3, the model has N = 1"):
+        SDDREController(pendulum, parameters())
+
+
+def test_log_of_a_controller_alone_in_a_users_diagram(literal_arm):
+    """The controller composes without the package's diagram builder."""
+    builder = DiagramBuilder()
+    controller = builder.AddSystem(SDDREController(literal_arm, parameters()))
+    source = builder.AddSystem(TrajectorySource(PiecewisePolynomial(np.ones((6, 1)) * 0.1)))
+    builder.Connect(source.get_output_port(), controller.get_input_port(0))
+    builder.Connect(source.get_output_port(), controller.get_input_port(1))
+    log = LogVectorOutput(controller.GetOutputPort("scaling"), builder)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.5)
+    r = log.FindLog(simulator.get_context()).data()[0]
+    assert r[0] == 1.1 and np.all(np.isfinite(r))
