@@ -1,0 +1,181 @@
+"""The Drake diagram around a simulated MultibodyPlant (SPEC.md section 6).
+
+    desired_state ─┬──────────────► controller ──control──┐
+    plant state ───┼─► estimated_state                    ├─► Adder ─► plant actuation
+                   ├─► GravityCompensation ───────────────┤
+                   └   FeedforwardSource ─────────────────┘
+
+The simulated plant is its own MultibodyPlant (+ SceneGraph) loaded from the URDF; the
+controller and the gravity compensation use the controller's ManipulatorModel, a separate
+plant (SPEC.md §1). Log sinks record state, torque, gains, r and V at every integrator
+step; the trial loop resamples them onto the table grid.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.multibody.tree import SpatialInertia
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    LogVectorOutput,
+    MatrixGain,
+    TrajectorySource,
+    VectorLogSink,
+)
+from pydrake.trajectories import Trajectory
+
+from drake_sdre.dynamics import ManipulatorModel, parse_urdf
+from drake_sdre.systems.feedforward_source import FeedforwardSource
+from drake_sdre.systems.gravity_compensation import GravityCompensation
+
+LOGGED_CONTROLLER_PORTS = ("gains", "scaling", "lyapunov")
+
+
+@dataclasses.dataclass
+class ControlledPlant:
+    """A built diagram and the handles the trial loop needs.
+
+    Attributes:
+        diagram: the Diagram.
+        plant: the simulated MultibodyPlant.
+        plant_model: a ManipulatorModel view of the simulated plant's own settings (for
+            forward kinematics and the simulated payload), never used by the controller.
+        controller_model: the controller's ManipulatorModel.
+        controller: the controller system (SDDREController, PDController or a user's).
+        feedforward: the FeedforwardSource.
+        torque_sum: the Adder whose output is the plant's total actuation.
+        desired_source: the ConstantVectorSource or TrajectorySource of desired_state.
+        loggers: "state", "torque", "desired" and those of LOGGED_CONTROLLER_PORTS that the
+            controller has -> VectorLogSink.
+        plant_inertia_overrides: body -> SpatialInertia set in the simulated plant.
+        plant_payload_mass: the simulated payload mass (None: the URDF's).
+        visualizer: the MeshcatVisualizer, or None.
+    """
+
+    diagram: object
+    plant: object
+    plant_model: ManipulatorModel
+    controller_model: ManipulatorModel
+    controller: LeafSystem
+    feedforward: FeedforwardSource
+    torque_sum: Adder
+    desired_source: object
+    loggers: dict[str, VectorLogSink]
+    plant_inertia_overrides: Mapping[str, SpatialInertia]
+    plant_payload_mass: float | None
+    payload_body: str = "payload"
+    visualizer: object = None
+
+    def apply_plant_settings(self, root_context) -> None:
+        """Writes the simulated plant's inertias and payload mass into ``root_context``.
+
+        (Full context resets restore the URDF's values; call this after any.)
+        """
+        plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
+        for body_name, inertia in self.plant_inertia_overrides.items():
+            self.plant.GetBodyByName(body_name).SetSpatialInertiaInBodyFrame(
+                plant_context, inertia)
+        if self.plant_payload_mass is not None:
+            self.plant.GetBodyByName(self.payload_body).SetMass(
+                plant_context, self.plant_payload_mass)
+
+    def set_desired_state(self, root_context, desired_state) -> None:
+        """Sets a constant desired state [q_d; v_d] (regulation diagrams)."""
+        if not isinstance(self.desired_source, ConstantVectorSource):
+            raise TypeError("this diagram's desired state is a trajectory")
+        source_context = self.desired_source.GetMyMutableContextFromRoot(root_context)
+        self.desired_source.get_mutable_source_value(source_context).set_value(
+            np.asarray(desired_state, dtype=float))
+
+
+def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
+                           controller: LeafSystem, feedforward_times, *,
+                           desired_state=None, desired_trajectory: Trajectory | None = None,
+                           plant_inertia_overrides: Mapping[str, SpatialInertia] | None = None,
+                           plant_payload_mass: float | None = None,
+                           payload_body: str = "payload", meshcat=None) -> ControlledPlant:
+    """Builds the diagram of SPEC.md §6 around a plant simulated from ``urdf``.
+
+    Args:
+        urdf: the simulated plant's URDF.
+        controller_model: the controller's model (used by GravityCompensation too).
+        controller: a system with ports ``estimated_state``, ``desired_state``, ``control``.
+        feedforward_times: the FeedforwardSource's default grid.
+        desired_state: a constant [q_d; v_d] (regulation); or
+        desired_trajectory: a trajectory of [q_d; v_d] (tracking).
+        plant_inertia_overrides: body -> SpatialInertia for the simulated plant.
+        plant_payload_mass: the simulated payload mass (None: the URDF's).
+        payload_body: the payload's body name.
+        meshcat: a Meshcat instance to visualize in, or None for no visualizer at all.
+
+    Returns:
+        The ControlledPlant.
+    """
+    if (desired_state is None) == (desired_trajectory is None):
+        raise ValueError("give exactly one of desired_state and desired_trajectory")
+    size = controller_model.num_coordinates
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    parse_urdf(urdf, plant)
+    plant.Finalize()
+    plant.set_name("plant")
+    if plant.num_velocities() != size:
+        raise ValueError(f"the simulated plant has {plant.num_velocities()} coordinates, the "
+                         f"controller's model {size}")
+    overrides = dict(plant_inertia_overrides or {})
+    plant_model = ManipulatorModel.from_urdf(urdf, plant_payload_mass,
+                                             inertia_overrides=overrides,
+                                             payload_body=payload_body)
+
+    builder.AddSystem(controller)
+    gravity = builder.AddNamedSystem("gravity_compensation", GravityCompensation(controller_model))
+    feedforward = builder.AddNamedSystem("feedforward", FeedforwardSource(size, feedforward_times))
+    if desired_trajectory is not None:
+        desired_source = builder.AddNamedSystem("desired_state",
+                                                TrajectorySource(desired_trajectory))
+    else:
+        desired = np.asarray(desired_state, dtype=float)
+        if desired.shape != (2 * size,):
+            raise ValueError(f"desired_state must have {2 * size} entries, got {desired.shape}")
+        desired_source = builder.AddNamedSystem("desired_state", ConstantVectorSource(desired))
+
+    adder = builder.AddNamedSystem("torque_sum", Adder(3, size))
+    state = plant.get_state_output_port()
+    builder.Connect(state, controller.GetInputPort("estimated_state"))
+    builder.Connect(desired_source.get_output_port(), controller.GetInputPort("desired_state"))
+    builder.Connect(state, gravity.GetInputPort("state"))
+    builder.Connect(controller.GetOutputPort("control"), adder.get_input_port(0))
+    builder.Connect(gravity.GetOutputPort("generalized_force"), adder.get_input_port(1))
+    builder.Connect(feedforward.GetOutputPort("feedforward"), adder.get_input_port(2))
+    actuation = plant.MakeActuationMatrix()
+    if np.array_equal(actuation, np.eye(size)):
+        builder.Connect(adder.get_output_port(), plant.get_actuation_input_port())
+    else:
+        to_actuators = builder.AddNamedSystem("to_actuators", MatrixGain(actuation.T))
+        builder.Connect(adder.get_output_port(), to_actuators.get_input_port())
+        builder.Connect(to_actuators.get_output_port(), plant.get_actuation_input_port())
+
+    loggers = {"state": LogVectorOutput(state, builder),
+               "torque": LogVectorOutput(adder.get_output_port(), builder),
+               "desired": LogVectorOutput(desired_source.get_output_port(), builder)}
+    for name in LOGGED_CONTROLLER_PORTS:
+        if controller.HasOutputPort(name):
+            loggers[name] = LogVectorOutput(controller.GetOutputPort(name), builder)
+
+    visualizer = None
+    if meshcat is not None:
+        from pydrake.geometry import MeshcatVisualizer
+
+        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
+    diagram = builder.Build()
+    diagram.set_name("sdre_controlled_plant")
+    return ControlledPlant(diagram, plant, plant_model, controller_model, controller,
+                           feedforward, adder, desired_source, loggers, overrides,
+                           plant_payload_mass, payload_body, visualizer)

@@ -1,0 +1,101 @@
+"""Learning rules applied between trials on the table's time grid (SPEC.md section 7).
+
+A rule is any object with a ``name`` and ``update(table, trial) -> new_table``, where
+``table`` is the N x K feedforward H^{i-1} used in trial i-1 and ``trial`` its TrialData
+(logs resampled on the same grid). The trial loop knows nothing else about rules, so an
+error-driven PD-type ILC, for one, plugs in unchanged:
+
+    class ArimotoRule:
+        name = "pd_type"
+        def update(self, table, trial):
+            return table + Gamma_P @ trial.position_error + Gamma_D @ trial.velocity_error
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+import numpy as np
+
+from drake_sdre.trial_data import TrialData
+
+
+class LearningRule(Protocol):
+    """The interface of a learning rule."""
+
+    name: str
+
+    def update(self, table: np.ndarray, trial: TrialData) -> np.ndarray:
+        """Returns H^i (N x K) from H^{i-1} and trial i-1's data."""
+
+
+def _unit_interval(name: str, value: float) -> float:
+    if not (math.isfinite(value) and 0.0 < value < 1.0):
+        raise ValueError(f"{name} must lie in (0, 1), got {value}")
+    return float(value)
+
+
+class RegulationRule:
+    """[E30-E31]: H^i = H^{i-1} - beta_R alpha_L (alpha_L H^{i-1} - W^{i-1} / alpha_L).
+
+    W^{i-1}(t) = -K_SP^{i-1}(t) e^{i-1}(t_f) - K_SD^{i-1}(t) e'^{i-1}(t_f): the gains
+    logged along trial i-1 times its final errors. With ``position_only`` W keeps only the
+    position term (SPEC.md §11 g).
+    """
+
+    name = "regulation"
+
+    def __init__(self, beta_R: float, alpha_L: float, position_only: bool = False):
+        """Args:
+        beta_R: the learning rate, in (0, 1).
+        alpha_L: in (0, 1).
+        position_only: drop the K_SD e'(t_f) term of W.
+        """
+        self.beta_R = _unit_interval("beta_R", beta_R)
+        self.alpha_L = _unit_interval("alpha_L", alpha_L)
+        self.position_only = position_only
+
+    def correction(self, trial: TrialData) -> np.ndarray:
+        """Returns W^{i-1} (N x K)."""
+        correction = -np.einsum("kij,j->ik", trial.position_gain, trial.final_position_error)
+        if not self.position_only:
+            correction -= np.einsum("kij,j->ik", trial.velocity_gain,
+                                    trial.final_velocity_error)
+        return correction
+
+    def update(self, table: np.ndarray, trial: TrialData) -> np.ndarray:
+        """Returns H^i."""
+        alpha = self.alpha_L
+        return table - self.beta_R * alpha * (alpha * table - self.correction(trial) / alpha)
+
+
+class TrackingRule:
+    """[E32-E33]: H^i = H^{i-1} - beta_T (H^{i-1} - S_d), S_d of [E25] on the grid."""
+
+    name = "tracking"
+
+    def __init__(self, beta_T: float, desired_torque: np.ndarray):
+        """Args:
+        beta_T: the learning rate, in (0, 1).
+        desired_torque: S_d(t) = M(q_d) q''_d + C(q_d, q'_d) q'_d + D_f q'_d (N x K), from
+            the controller's model.
+        """
+        self.beta_T = _unit_interval("beta_T", beta_T)
+        self.desired_torque = np.asarray(desired_torque, dtype=float)
+
+    def update(self, table: np.ndarray, trial: TrialData) -> np.ndarray:
+        """Returns H^i."""
+        if self.desired_torque.shape != table.shape:
+            raise ValueError(f"S_d is {self.desired_torque.shape}, the table {table.shape}")
+        return table - self.beta_T * (table - self.desired_torque)
+
+
+class NoLearning:
+    """Keeps the table (H^i = H^{i-1}); for runs without learning."""
+
+    name = "none"
+
+    def update(self, table: np.ndarray, trial: TrialData) -> np.ndarray:
+        """Returns H^{i-1} unchanged."""
+        return table

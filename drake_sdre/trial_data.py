@@ -1,0 +1,61 @@
+"""TrialData: one trial's logs resampled onto the table's time grid."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+@dataclasses.dataclass
+class TrialData:
+    """A trial's signals on the grid (K points); N x K arrays unless noted.
+
+    Attributes:
+        times: the grid (K,).
+        position, velocity: q, v of the simulated plant.
+        desired_position, desired_velocity: q_d, v_d.
+        torque: the total actuation u = u_S + g + H.
+        position_gain, velocity_gain: K_SP(t), K_SD(t) (K x N x N).
+        scaling: r(t) (K,), NaN where the controller has none.
+        lyapunov: V(t) (K,), NaN where the controller has none.
+    """
+
+    times: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    desired_position: np.ndarray
+    desired_velocity: np.ndarray
+    torque: np.ndarray
+    position_gain: np.ndarray
+    velocity_gain: np.ndarray
+    scaling: np.ndarray
+    lyapunov: np.ndarray
+
+    @property
+    def position_error(self) -> np.ndarray:
+        """e(t) = q - q_d."""
+        return self.position - self.desired_position
+
+    @property
+    def velocity_error(self) -> np.ndarray:
+        """e'(t) = v - v_d."""
+        return self.velocity - self.desired_velocity
+
+    @property
+    def final_position_error(self) -> np.ndarray:
+        """e(t_f) (N,)."""
+        return self.position_error[:, -1]
+
+    @property
+    def final_velocity_error(self) -> np.ndarray:
+        """e'(t_f) (N,)."""
+        return self.velocity_error[:, -1]
+
+    def lyapunov_rate(self) -> np.ndarray:
+        """V'(t) by central differences of the logged V (SPEC.md §5)."""
+        return np.gradient(self.lyapunov, self.times)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Returns the fields as a dict (for saving)."""
+        return dataclasses.asdict(self)

@@ -1,0 +1,312 @@
+"""The trial loop (SPEC.md §8): one built diagram, reset and re-run per trial.
+
+Per trial: a fresh integrator configuration (so trials are bitwise repeatable), time 0,
+the plant's settings and initial state, the current feedforward table, cleared logs, then
+Simulator.Initialize() (the controller's initialization event resets r and its
+estimator) and AdvanceTo(t_f). The logs are resampled onto the table grid, the metrics
+of §9 computed, and the learning rule produces the next table. A trial that diverges
+(non-finite or out-of-bound state, torque or r; a Riccati or integrator failure) ends
+with a recorded reason; the loop stops there and keeps the history and the last good
+table.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import EventStatus
+
+from drake_sdre.diagram import ControlledPlant
+from drake_sdre.learning import LearningRule
+from drake_sdre.trial_data import TrialData
+
+
+@dataclasses.dataclass(frozen=True)
+class DivergenceBounds:
+    """The bounds beyond which a trial is stopped as diverged.
+
+    Attributes:
+        max_abs_velocity: |v_i| (rad/s or m/s).
+        max_abs_torque: |u_i| (N m or N).
+        max_scaling: r.
+    """
+
+    max_abs_velocity: float = 100.0
+    max_abs_torque: float = 1e4
+    max_scaling: float = 1e6
+
+
+@dataclasses.dataclass
+class TrialRecord:
+    """The metrics of one trial (SPEC.md §9); ``as_summary`` gives the §12 schema."""
+
+    trial: int
+    status: str
+    final_ee_error_m: float
+    final_joint_error: float
+    final_velocity_error: float
+    rms_ee_error_m: float | None
+    max_ee_error_m: float | None
+    max_abs_torque: list[float]
+    max_scaling: float
+    scaling_saturation_time_s: float | None
+    evaluations: int | None
+    wall_time_s: float
+
+    def as_summary(self) -> dict:
+        """Returns the record as a JSON-ready dict (NaN becomes None)."""
+        def clean(value):
+            if isinstance(value, float) and not math.isfinite(value):
+                return None
+            if isinstance(value, list):
+                return [clean(item) for item in value]
+            return value
+
+        return {key: clean(value) for key, value in dataclasses.asdict(self).items()}
+
+
+@dataclasses.dataclass
+class TrialHistory:
+    """Every trial's record, table and resampled logs.
+
+    Attributes:
+        grid: the table grid (K,).
+        records: one TrialRecord per trial run.
+        tables: the feedforward H (N x K) each trial used.
+        data: each trial's TrialData.
+        last_good_table: the table learned from the last trial that completed.
+    """
+
+    grid: np.ndarray
+    records: list[TrialRecord] = dataclasses.field(default_factory=list)
+    tables: list[np.ndarray] = dataclasses.field(default_factory=list)
+    data: list[TrialData] = dataclasses.field(default_factory=list)
+    last_good_table: np.ndarray | None = None
+
+    def final_errors(self) -> np.ndarray:
+        """The final end-effector error (m) per trial."""
+        return np.array([record.final_ee_error_m for record in self.records])
+
+    def save(self, path: str | Path) -> None:
+        """Writes the history to ``path`` (a compressed .npz)."""
+        arrays = {"grid": self.grid,
+                  "records": np.array(json.dumps([r.as_summary() for r in self.records])),
+                  "last_good_table": (self.last_good_table if self.last_good_table is not None
+                                      else np.zeros((0, 0)))}
+        for index, (table, data) in enumerate(zip(self.tables, self.data, strict=True)):
+            arrays[f"trial{index + 1}/table"] = table
+            for name, value in data.arrays().items():
+                arrays[f"trial{index + 1}/{name}"] = value
+        np.savez_compressed(path, **arrays)
+
+    @classmethod
+    def load(cls, path: str | Path) -> TrialHistory:
+        """Reads a history written by ``save``."""
+        with np.load(path) as archive:
+            records = [TrialRecord(**row) for row in json.loads(str(archive["records"]))]
+            history = cls(grid=archive["grid"], records=records)
+            last = archive["last_good_table"]
+            history.last_good_table = last if last.size else None
+            fields = [field.name for field in dataclasses.fields(TrialData)]
+            for index in range(len(records)):
+                prefix = f"trial{index + 1}/"
+                history.tables.append(archive[prefix + "table"])
+                history.data.append(TrialData(**{name: archive[prefix + name]
+                                                 for name in fields}))
+        return history
+
+
+def default_simulator_config(accuracy: float = 1e-4) -> SimulatorConfig:
+    """Error-controlled RK3 at ``accuracy``, no real-time pacing (SPEC.md §11 e)."""
+    return SimulatorConfig(integration_scheme="runge_kutta3", max_step_size=0.1,
+                           accuracy=accuracy, use_error_control=True, target_realtime_rate=0.0)
+
+
+class TrialRunner:
+    """Runs trials on one built diagram and Simulator (built once, reset per trial)."""
+
+    def __init__(self, controlled: ControlledPlant, initial_state, t_final: float,
+                 grid, *, simulator_config: SimulatorConfig | None = None,
+                 bounds: DivergenceBounds | None = None, tracking: bool = False,
+                 scaling_limit: float | None = None):
+        """Args:
+        controlled: the built diagram.
+        initial_state: x(0) = [q; v] of the simulated plant.
+        t_final: t_f (s), > 0.
+        grid: the table grid (s), from 0 to t_f.
+        simulator_config: the integrator (default: ``default_simulator_config()``).
+        bounds: the divergence bounds.
+        tracking: report the RMS and max end-effector error over the trial.
+        scaling_limit: r_max of a saturating r law (its first-saturation time is recorded).
+        """
+        if not (math.isfinite(t_final) and t_final > 0):
+            raise ValueError(f"t_final must be > 0, got {t_final}")
+        size = controlled.controller_model.num_coordinates
+        self._initial_state = np.asarray(initial_state, dtype=float)
+        if self._initial_state.shape != (2 * size,) or not np.all(
+                np.isfinite(self._initial_state)):
+            raise ValueError(f"the initial state must be {2 * size} finite numbers, got "
+                             f"{self._initial_state}")
+        self._grid = np.asarray(grid, dtype=float)
+        if self._grid[0] != 0.0 or abs(self._grid[-1] - t_final) > 1e-12:
+            raise ValueError("the grid must run from 0 to t_final")
+        self.controlled = controlled
+        self.t_final = float(t_final)
+        self.size = size
+        self.simulator_config = simulator_config or default_simulator_config()
+        self.bounds = bounds or DivergenceBounds()
+        self.tracking = tracking
+        self.scaling_limit = scaling_limit
+        self.simulator = Simulator(controlled.diagram)
+        self.simulator.set_monitor(self._monitor)
+        self._failure: str | None = None
+
+    @property
+    def grid(self) -> np.ndarray:
+        """The table grid."""
+        return self._grid
+
+    def _monitor(self, root_context):
+        controlled = self.controlled
+        plant_context = controlled.plant.GetMyContextFromRoot(root_context)
+        state = controlled.plant.GetPositionsAndVelocities(plant_context)
+        torque = controlled.torque_sum.get_output_port().Eval(
+            controlled.torque_sum.GetMyContextFromRoot(root_context))
+        reason = None
+        if not (np.all(np.isfinite(state)) and np.all(np.isfinite(torque))):
+            reason = "non-finite state or torque"
+        elif np.max(np.abs(state[self.size:])) > self.bounds.max_abs_velocity:
+            reason = f"|v| exceeded {self.bounds.max_abs_velocity:g}"
+        elif np.max(np.abs(torque)) > self.bounds.max_abs_torque:
+            reason = f"|u| exceeded {self.bounds.max_abs_torque:g}"
+        elif "scaling" in controlled.loggers:
+            controller = controlled.controller
+            r = controller.GetOutputPort("scaling").Eval(
+                controller.GetMyContextFromRoot(root_context))[0]
+            if not (r <= self.bounds.max_scaling):
+                reason = f"r exceeded {self.bounds.max_scaling:g}"
+        if reason is None:
+            return EventStatus.Succeeded()
+        self._failure = f"diverged at t = {root_context.get_time():.4f} s: {reason}"
+        return EventStatus.Failed(controlled.diagram, self._failure)
+
+    def _reset(self, table: np.ndarray) -> None:
+        controlled = self.controlled
+        ApplySimulatorConfig(self.simulator_config, self.simulator)
+        root = self.simulator.get_mutable_context()
+        root.SetTime(0.0)
+        controlled.apply_plant_settings(root)
+        plant_context = controlled.plant.GetMyMutableContextFromRoot(root)
+        controlled.plant.SetPositionsAndVelocities(plant_context, self._initial_state)
+        controlled.feedforward.SetTable(
+            controlled.feedforward.GetMyMutableContextFromRoot(root), self._grid, table)
+        for logger in controlled.loggers.values():
+            logger.FindMutableLog(root).Clear()
+
+    def _resample(self) -> TrialData:
+        root = self.simulator.get_context()
+        size, grid = self.size, self._grid
+
+        def on_grid(name: str, rows: int) -> np.ndarray:
+            if name not in self.controlled.loggers:
+                return np.full((rows, grid.size), np.nan)
+            log = self.controlled.loggers[name].FindLog(root)
+            times, values = log.sample_times(), log.data()
+            resampled = np.array([np.interp(grid, times, row, right=np.nan) for row in values])
+            return resampled
+
+        state, desired = on_grid("state", 2 * size), on_grid("desired", 2 * size)
+        gains = on_grid("gains", 2 * size * size)
+        gains = gains.T.reshape(grid.size, 2, size, size)
+        return TrialData(times=grid.copy(), position=state[:size], velocity=state[size:],
+                         desired_position=desired[:size], desired_velocity=desired[size:],
+                         torque=on_grid("torque", size), position_gain=gains[:, 0],
+                         velocity_gain=gains[:, 1], scaling=on_grid("scaling", 1)[0],
+                         lyapunov=on_grid("lyapunov", 1)[0])
+
+    def _record(self, number: int, status: str, data: TrialData, wall_time: float,
+                evaluations: int | None) -> TrialRecord:
+        model = self.controlled.plant_model
+        valid = np.all(np.isfinite(data.position), axis=0)
+        last = int(np.flatnonzero(valid)[-1]) if valid.any() else 0
+        ee = np.array([model.end_effector_position(q) for q in data.position[:, valid].T])
+        ee_desired = np.array([model.end_effector_position(q)
+                               for q in data.desired_position[:, valid].T])
+        distance = np.linalg.norm(ee - ee_desired, axis=1) if ee.size else np.array([np.nan])
+        saturation = None
+        if self.scaling_limit is not None:
+            saturated = np.flatnonzero(data.scaling >= self.scaling_limit * (1 - 1e-9))
+            saturation = float(data.times[saturated[0]]) if saturated.size else None
+        finite_scaling = data.scaling[np.isfinite(data.scaling)]
+        return TrialRecord(
+            trial=number, status=status,
+            final_ee_error_m=float(distance[-1]),
+            final_joint_error=float(np.linalg.norm(data.position_error[:, last])),
+            final_velocity_error=float(np.linalg.norm(data.velocity_error[:, last])),
+            rms_ee_error_m=float(np.sqrt(np.mean(distance**2))) if self.tracking else None,
+            max_ee_error_m=float(np.max(distance)) if self.tracking else None,
+            max_abs_torque=np.nanmax(np.abs(data.torque), axis=1).tolist(),
+            max_scaling=float(finite_scaling.max()) if finite_scaling.size else math.nan,
+            scaling_saturation_time_s=saturation, evaluations=evaluations,
+            wall_time_s=wall_time)
+
+    def run_trial(self, table: np.ndarray, number: int = 1) -> tuple[TrialRecord, TrialData]:
+        """Runs one trial with feedforward ``table`` (N x K).
+
+        Returns:
+            The record (status "ok" or the reason it stopped) and the resampled data.
+        """
+        self._reset(table)
+        self._failure = None
+        controller = self.controlled.controller
+        if hasattr(controller, "evaluation_count"):
+            controller.evaluation_count = 0
+        status = "ok"
+        start = time.perf_counter()
+        try:
+            self.simulator.Initialize()
+            self.simulator.AdvanceTo(self.t_final)
+        except (RuntimeError, ArithmeticError, ValueError) as error:
+            status = self._failure or f"failed: {str(error).splitlines()[0]}"
+        wall_time = time.perf_counter() - start
+        data = self._resample()
+        evaluations = getattr(controller, "evaluation_count", None)
+        return self._record(number, status, data, wall_time, evaluations), data
+
+    def run(self, trials: int, rule: LearningRule, initial_table: np.ndarray | None = None,
+            progress: Callable[[TrialRecord, int], None] | None = None) -> TrialHistory:
+        """Runs up to ``trials`` trials, learning between them.
+
+        Args:
+            trials: the number of trials, >= 1.
+            rule: the learning rule.
+            initial_table: H^1 (N x K; zeros if None).
+            progress: called with each trial's record and the total.
+
+        Returns:
+            The TrialHistory (it ends at the first trial that did not complete).
+        """
+        if trials < 1:
+            raise ValueError(f"trials must be >= 1, got {trials}")
+        table = (np.zeros((self.size, self._grid.size)) if initial_table is None
+                 else np.asarray(initial_table, dtype=float))
+        history = TrialHistory(grid=self._grid.copy(), last_good_table=table.copy())
+        for number in range(1, trials + 1):
+            record, data = self.run_trial(table, number)
+            history.records.append(record)
+            history.tables.append(table.copy())
+            history.data.append(data)
+            if progress is not None:
+                progress(record, trials)
+            if record.status != "ok":
+                break
+            table = rule.update(table, data)
+            history.last_good_table = table.copy()
+        return history

@@ -1,0 +1,108 @@
+"""The trial loop on the real regulation scenario: learning, repeatability, accuracy, files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from drake_sdre.experiment import build_experiment, summary, write_results
+from drake_sdre.scenario import load_scenario
+from drake_sdre.trials import DivergenceBounds, TrialHistory, TrialRunner
+
+
+@pytest.fixture(scope="module")
+def regulation_runs():
+    """The regulation scenario, 3 trials, run twice on one built diagram."""
+    experiment = build_experiment(load_scenario("regulation", {"trials": 3}))
+    return experiment, experiment.run(), experiment.run()
+
+
+def test_regulation_final_error_falls(regulation_runs):
+    _, history, _ = regulation_runs
+    assert [record.status for record in history.records] == ["ok"] * 3
+    errors = history.final_errors()
+    assert errors[1] < errors[0] and errors[2] < errors[1]
+
+
+def test_identical_runs_give_identical_numbers(regulation_runs):
+    _, first, second = regulation_runs
+    np.testing.assert_array_equal(first.final_errors(), second.final_errors())
+    for a, b in zip(first.data, second.data, strict=True):
+        np.testing.assert_array_equal(a.position, b.position)
+        np.testing.assert_array_equal(a.scaling, b.scaling)
+    np.testing.assert_array_equal(first.last_good_table, second.last_good_table)
+
+
+def test_logs_are_on_the_grid_and_end_at_rest_near_the_target(regulation_runs):
+    experiment, history, _ = regulation_runs
+    data = history.data[-1]
+    assert data.times[0] == 0.0 and data.times[-1] == 4.0 and data.times.size == 4001
+    assert np.all(np.isfinite(data.position)) and np.all(np.isfinite(data.position_gain))
+    np.testing.assert_allclose(data.position[:, 0], experiment.runner._initial_state[:3])
+    assert np.linalg.norm(data.final_velocity_error) < 0.05
+    r_max = experiment.scenario.r_max_over_r0 * experiment.scenario.resolved_r0()
+    assert np.nanmax(data.scaling) <= r_max * (1 + 1e-6)
+
+
+def test_history_round_trips_through_disk(regulation_runs, tmp_path):
+    _, history, _ = regulation_runs
+    history.save(tmp_path / "history.npz")
+    loaded = TrialHistory.load(tmp_path / "history.npz")
+    np.testing.assert_array_equal(loaded.final_errors(), history.final_errors())
+    np.testing.assert_array_equal(loaded.tables[2], history.tables[2])
+    np.testing.assert_array_equal(loaded.data[1].velocity_gain, history.data[1].velocity_gain)
+    assert loaded.records[0] == history.records[0]
+
+
+def test_summary_follows_the_schema(regulation_runs, tmp_path):
+    experiment, history, _ = regulation_runs
+    folder = write_results(tmp_path / "out", experiment.scenario, history)
+    document = json.loads((folder / "summary.json").read_text())
+    assert document == json.loads(json.dumps(summary(experiment.scenario, history)))
+    assert document["scenario"] == "regulation"
+    assert document["config"]["rho2_bar"] == pytest.approx(27 / 4 * 1.1**2)
+    assert len(document["config"]["F"]) == 6
+    for index, trial in enumerate(document["trials"], start=1):
+        assert trial["trial"] == index and trial["status"] == "ok"
+        assert isinstance(trial["final_ee_error_m"], float) and trial["final_ee_error_m"] > 0
+        assert isinstance(trial["final_joint_error"], float)
+        assert trial["rms_ee_error_m"] is None
+        assert len(trial["max_abs_torque"]) == 3
+        assert trial["wall_time_s"] > 0
+    for name in ("history.npz", "final_error.png", "scaling.png", "lyapunov.png",
+                 "torques.png"):
+        assert (folder / name).stat().st_size > 0
+
+
+def test_tightening_the_integrator_tenfold_changes_results_by_under_one_percent():
+    """SPEC.md §11 e, on two learning trials of the regulation."""
+    records = {}
+    for accuracy in (1e-4, 1e-5):
+        scenario = load_scenario("regulation", {"trials": 2, "accuracy": accuracy})
+        records[accuracy] = build_experiment(scenario).run().records
+    for coarse, fine in zip(records[1e-4], records[1e-5], strict=True):
+        assert coarse.final_ee_error_m == pytest.approx(fine.final_ee_error_m, rel=0.01)
+        assert coarse.max_scaling == pytest.approx(fine.max_scaling, rel=0.01)
+        np.testing.assert_allclose(coarse.max_abs_torque, fine.max_abs_torque, rtol=0.01)
+
+
+def test_a_diverging_trial_is_recorded_and_the_history_kept(regulation_runs):
+    experiment, _, _ = regulation_runs
+    controlled = experiment.controlled
+    runner = TrialRunner(controlled, experiment.runner._initial_state, 4.0,
+                         experiment.runner.grid, bounds=DivergenceBounds(max_abs_torque=5.0))
+    history = runner.run(3, experiment.rule)
+    assert len(history.records) == 1
+    assert history.records[0].status.startswith("diverged at t = ")
+    assert "|u| exceeded 5" in history.records[0].status
+    np.testing.assert_array_equal(history.last_good_table, 0.0)
+
+
+def test_pd_baseline_runs_through_the_same_loop():
+    history = build_experiment(load_scenario("regulation_pd", {"trials": 2})).run()
+    assert [record.status for record in history.records] == ["ok", "ok"]
+    np.testing.assert_array_equal(history.data[0].position_gain[0], np.eye(3))
+    np.testing.assert_array_equal(history.data[0].velocity_gain[-1], 2 * np.eye(3))
+    assert np.all(np.isnan(history.data[0].scaling))
