@@ -1,24 +1,35 @@
-"""The ``drake-sdre`` command line."""
+"""The ``drake-sdre`` command line (SPEC.md §12). Bad input: exit code 2 and one line."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from drake_sdre import __version__
 
-# The scenarios of SPEC.md §10; `run` arrives with the diagram and trial loop.
-PLANNED_SCENARIOS = (
-    "regulation", "regulation_pd", "regulation_sddre_only", "rho2_sweep",
-    "payload_mismatch", "payload_bound", "tracking", "final_time_series", "vp_pendulum",
-)
+
+class _ArgumentParser(argparse.ArgumentParser):
+    """argparse whose usage errors are one line on stderr and exit code 2."""
+
+    def error(self, message: str):
+        sys.stderr.write(f"drake-sdre: {message}\n")
+        raise SystemExit(2)
 
 
 def _build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="drake-sdre", description=__doc__)
+    parser = _ArgumentParser(prog="drake-sdre", description=__doc__)
     parser.add_argument("--version", action="version", version=f"drake-sdre {__version__}")
-    commands = parser.add_subparsers(dest="command", required=True)
+    commands = parser.add_subparsers(dest="command", required=True,
+                                     parser_class=_ArgumentParser)
     commands.add_parser("list", help="list the scenarios")
+    run = commands.add_parser("run", help="run a scenario (or a series of them)")
+    run.add_argument("scenario")
+    run.add_argument("--trials", type=int, help="override the number of trials")
+    run.add_argument("--out", type=Path, help="output folder (default results/SCENARIO)")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a setting (YAML value); repeatable")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
     model = commands.add_parser("model", help="print a model summary (bodies, masses, M(q))")
     model.add_argument("urdf", nargs="?", default="spherical_3dof.urdf",
                        help="a URDF path, or the name of a model in models/")
@@ -38,8 +49,6 @@ def _limit_blas_threads() -> None:
 
 
 def _print_model(urdf: str, literal_inertias: bool) -> None:
-    from pathlib import Path
-
     from drake_sdre.dynamics import ManipulatorModel, literal_spherical_arm_inertias
     from drake_sdre.model_files import MODELS_DIRECTORY
 
@@ -48,26 +57,53 @@ def _print_model(urdf: str, literal_inertias: bool) -> None:
     print(ManipulatorModel.from_urdf(path, inertia_overrides=overrides).summary())
 
 
+def _list() -> None:
+    from drake_sdre.scenario import load_scenario, load_series, scenario_names
+
+    for name in scenario_names():
+        series = load_series(name)
+        if series is None:
+            description = load_scenario(name).description
+        else:
+            description = f"series over {series[0]}: " + "; ".join(v.label for v in series[1])
+        print(f"{name:<24} {description}")
+
+
+def _run(arguments) -> None:
+    from drake_sdre import study
+    from drake_sdre.scenario import ScenarioError, parse_override
+
+    overrides = dict(parse_override(text) for text in arguments.set)
+    if arguments.trials is not None:
+        if arguments.trials < 1:
+            raise ScenarioError(f"--trials must be >= 1, got {arguments.trials}")
+        overrides["trials"] = arguments.trials
+    out = arguments.out or Path("results") / arguments.scenario
+    folder = study.run_named(arguments.scenario, overrides, out, quiet=arguments.quiet)
+    print(f"results written to {folder.resolve()}")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Runs the command line; returns the exit code (2 for bad input)."""
     arguments = _build_parser().parse_args(argv)
-    if arguments.command == "list":
-        print("scenarios (SPEC.md §10; `drake-sdre run` arrives with the trial loop):")
-        for name in PLANNED_SCENARIOS:
-            print(f"  {name}")
-        return 0
-    if arguments.command == "bench":
-        if arguments.repeats < 1:
-            print("drake-sdre: --repeats must be >= 1", file=sys.stderr)
-            return 2
-        _limit_blas_threads()
-        from drake_sdre.bench import report
+    _limit_blas_threads()
+    from drake_sdre.dynamics import ModelError
+    from drake_sdre.scenario import ScenarioError
 
-        print(report(arguments.repeats))
-        return 0
     try:
-        _print_model(arguments.urdf, arguments.literal_inertias)
-    except ValueError as error:
+        if arguments.command == "list":
+            _list()
+        elif arguments.command == "run":
+            _run(arguments)
+        elif arguments.command == "bench":
+            if arguments.repeats < 1:
+                raise ScenarioError("--repeats must be >= 1")
+            from drake_sdre.bench import report
+
+            print(report(arguments.repeats))
+        else:
+            _print_model(arguments.urdf, arguments.literal_inertias)
+    except (ScenarioError, ModelError) as error:
         print(f"drake-sdre: {error}".splitlines()[0], file=sys.stderr)
         return 2
     return 0

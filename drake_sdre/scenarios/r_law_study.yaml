@@ -1,0 +1,16 @@
+# The reproduction study of the r law (SPEC.md §5, §11 a, b, f, g): every candidate on the
+# regulation scenario. Regenerate the README table with: drake-sdre run r_law_study
+series: regulation
+description: "the r-law candidates of SPEC.md §11 f and the options of §11 a, b, g"
+variants:
+  - {label: "literal", set: {r_law: literal}}
+  - {label: "saturation 2 r0 (default)", set: {r_law: saturation, r_max_over_r0: 2.0}}
+  - {label: "saturation 3 r0", set: {r_law: saturation, r_max_over_r0: 3.0}}
+  - {label: "saturation 10 r0", set: {r_law: saturation, r_max_over_r0: 10.0}}
+  - {label: "eigenvalue floor 1e-2", set: {r_law: eigenvalue_floor, eigenvalue_floor: 0.01}}
+  - {label: "time-to-go floor 0.2 s", set: {r_law: time_to_go_floor, time_to_go_floor: 0.2}}
+  - {label: "time-to-go floor 1 s", set: {r_law: time_to_go_floor, time_to_go_floor: 1.0}}
+  - {label: "constant r = r0 (rho1 = 0)", set: {r_law: constant}}
+  - {label: "default, Riccati at current r", set: {riccati_weight: current}}
+  - {label: "default, Frobenius norm rate", set: {norm: frobenius}}
+  - {label: "default, W position term only", set: {position_only_correction: true}}

@@ -1,0 +1,5 @@
+# PD + gravity compensation without learning (SPEC.md §10).
+base: regulation_pd
+description: "PD + g regulation without learning (1 trial)"
+trials: 1
+learning: none

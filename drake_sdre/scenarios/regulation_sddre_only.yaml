@@ -1,0 +1,5 @@
+# The SDDRE without learning (SPEC.md §10).
+base: regulation
+description: "SDDRE regulation without learning (1 trial)"
+trials: 1
+learning: none
