@@ -12,6 +12,7 @@ difference with unit steps is exact for a quadratic: C[:, j] = (c(v + e_j) - c(v
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Mapping
 from pathlib import Path
@@ -25,6 +26,16 @@ from drake_sdre import _validation
 
 _LOGGER = logging.getLogger(__name__)
 _WARNED_NONPHYSICAL: set[tuple[str, ...]] = set()
+
+
+@dataclasses.dataclass(frozen=True)
+class SdcTerms:
+    """M(q), its inverse and the SDC pair (A, B) of [E7] at one state."""
+
+    mass: np.ndarray
+    mass_inverse: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
 
 
 class ModelError(ValueError):
@@ -242,6 +253,10 @@ class ManipulatorModel:
         Exact: C[:, j] = (c(v + e_j) - c(v - e_j)) / 4 for the quadratic c(v).
         """
         self._set_state(q, v)
+        return self._coriolis_at_context()
+
+    def _coriolis_at_context(self) -> np.ndarray:
+        """C at the q, v already in the model's context (the velocities are left changed)."""
         v = self._plant.GetVelocities(self._context)
         coriolis = np.empty((self._size, self._size))
         for j in range(self._size):
@@ -270,16 +285,23 @@ class ManipulatorModel:
         Returns:
             A (2N x 2N) and B (2N x N).
         """
+        terms = self.sdc_terms(q, v)
+        return terms.A, terms.B
+
+    def sdc_terms(self, q, v) -> SdcTerms:
+        """Returns M(q), M(q)^-1 and the SDC pair of [E7], each computed once."""
         size = self._size
-        mass = self.mass_matrix(q)
-        coriolis = self.coriolis_matrix(q, v)
+        self._set_state(q, v)
+        mass = self._plant.CalcMassMatrix(self._context)
+        coriolis = self._coriolis_at_context()
         mass_inverse = np.linalg.inv(mass)
+        mass_inverse = 0.5 * (mass_inverse + mass_inverse.T)
         A = np.zeros((2 * size, 2 * size))
         A[:size, size:] = np.eye(size)
         A[size:, size:] = -mass_inverse @ (coriolis + np.diag(self._damping))
         B = np.zeros((2 * size, size))
         B[size:, :] = mass_inverse
-        return A, B
+        return SdcTerms(mass, mass_inverse, A, B)
 
     def end_effector_position(self, q) -> np.ndarray:
         """Returns the end effector's position in the world frame (m)."""

@@ -52,11 +52,26 @@ def pd_type_gains(K, M, R_inv) -> tuple[np.ndarray, np.ndarray]:
     Returns:
         (K_SP, K_SD), each N x N and exactly symmetric.
     """
-    K12, K22, M, size = _riccati_blocks(K, M)
+    _, _, M, size = _riccati_blocks(K, M)
     R_inv = _validation.as_matrix("R_inv", R_inv, size)
-    mass_inverse = np.linalg.inv(M)
-    return (_symmetric_gain(K12 @ mass_inverse, R_inv),
-            _symmetric_gain(K22 @ mass_inverse, R_inv))
+    return symmetric_pd_gains(K, np.linalg.inv(M), R_inv)
+
+
+def symmetric_pd_gains(K: np.ndarray, mass_inverse: np.ndarray,
+                       R_inv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """[E15] from M^-1 instead of M, without checks (for callers that checked already).
+
+    Args:
+        K: the 2N x 2N Riccati gain.
+        mass_inverse: M^-1 (N x N).
+        R_inv: R^-1 = R0 / r (N x N).
+
+    Returns:
+        (K_SP, K_SD).
+    """
+    size = mass_inverse.shape[0]
+    return (_symmetric_gain(K[:size, size:] @ mass_inverse, R_inv),
+            _symmetric_gain(K[size:, size:] @ mass_inverse, R_inv))
 
 
 def untransformed_gains(K, M, R_inv) -> tuple[np.ndarray, np.ndarray]:

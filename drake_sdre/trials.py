@@ -236,10 +236,12 @@ class TrialRunner:
         model = self.controlled.plant_model
         valid = np.all(np.isfinite(data.position), axis=0)
         last = int(np.flatnonzero(valid)[-1]) if valid.any() else 0
-        ee = np.array([model.end_effector_position(q) for q in data.position[:, valid].T])
-        ee_desired = np.array([model.end_effector_position(q)
-                               for q in data.desired_position[:, valid].T])
-        distance = np.linalg.norm(ee - ee_desired, axis=1) if ee.size else np.array([np.nan])
+        # The end-effector error over the whole trial for tracking, at its end otherwise.
+        indices = np.flatnonzero(valid) if self.tracking else [last]
+        distance = np.array([
+            np.linalg.norm(model.end_effector_position(data.position[:, k])
+                           - model.end_effector_position(data.desired_position[:, k]))
+            for k in indices]) if valid.any() else np.array([np.nan])
         saturation = None
         if self.scaling_limit is not None:
             saturated = np.flatnonzero(data.scaling >= self.scaling_limit * (1 - 1e-9))

@@ -35,11 +35,11 @@ from drake_sdre.gains import (
     RLawOptions,
     effective_scaling,
     lyapunov_function,
-    pd_type_gains,
     r_law_time_to_go,
     riccati_input_weight,
     scaling_rate,
     scaling_terms,
+    symmetric_pd_gains,
 )
 from drake_sdre.riccati import RiccatiError, solve_frozen_riccati
 
@@ -212,10 +212,11 @@ class SDDREController(LeafSystem):
             raise RiccatiError(f"non-finite state at t = {time:.6g} s: x = {state}, r = {r}")
         q, v = state[:size], state[size:]
         try:
-            A, B = self._model.sdc(q, v)
+            terms = self._model.sdc_terms(q, v)
             weight = riccati_input_weight(parameters.R0, r, parameters.r0,
                                           parameters.riccati_weight)
-            frozen = solve_frozen_riccati(A, B, parameters.Q, weight, validate=False)
+            frozen = solve_frozen_riccati(terms.A, terms.B, parameters.Q, weight,
+                                          validate=False)
             if parameters.gain_mode is GainMode.SDRE:
                 time_to_go = math.inf
             else:
@@ -228,10 +229,11 @@ class SDDREController(LeafSystem):
             raise RiccatiError(
                 f"SDDRE gain failed at t = {time:.6g} s, x = {np.array2string(state, precision=5)}"
                 f": {error}") from None
-        mass = self._model.mass_matrix(q)
-        position_gain, velocity_gain = pd_type_gains(gain, mass, parameters.R0 / r)
-        law_factor = np.linalg.solve(mass, law_gain[:size, size:].T).T
-        return SDDREEvaluation(time_to_go, mass, gain, position_gain, velocity_gain, law_factor)
+        position_gain, velocity_gain = symmetric_pd_gains(gain, terms.mass_inverse,
+                                                          parameters.R0 / r)
+        law_factor = law_gain[:size, size:] @ terms.mass_inverse
+        return SDDREEvaluation(time_to_go, terms.mass, gain, position_gain, velocity_gain,
+                               law_factor)
 
     def _scaling(self, context, parameters: SDDREParameters) -> float:
         r = context.get_continuous_state_vector().GetAtIndex(0)
