@@ -13,9 +13,9 @@ $(VENV)/.installed: $(BIN)/activate pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $@
 
+# The main job: the source's regulation scenario (30 trials), written to results/regulation.
 demo: $(VENV)/.installed
-	$(BIN)/drake-sdre model spherical_3dof.urdf
-	$(BIN)/drake-sdre model spherical_3dof.urdf --literal-inertias
+	$(BIN)/drake-sdre run regulation --out results/regulation
 
 # pytest exits 5 when it collects no tests; like any non-zero exit it fails the target.
 test: $(VENV)/.installed

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
+
+import pytest
 
 from drake_sdre import __version__
 
@@ -17,7 +20,54 @@ def test_version_and_list():
     assert run_cli("--version").stdout.strip() == f"drake-sdre {__version__}"
     listing = run_cli("list")
     assert listing.returncode == 0
-    assert "regulation" in listing.stdout and "vp_pendulum" in listing.stdout
+    names = [line.split()[0] for line in listing.stdout.splitlines()]
+    for name in ("regulation", "regulation_pd", "regulation_pd_only", "regulation_sddre_only",
+                 "rho2_sweep", "final_time_series", "r_law_study"):
+        assert name in names
+
+
+def test_run_writes_the_results_folder(tmp_path):
+    out = tmp_path / "regulation"
+    result = run_cli("run", "regulation", "--trials", "2", "--set", "t_final=1.0",
+                     "--set", "Q=[10,10,10,20,20,20]", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    assert f"results written to {out.resolve()}" in result.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["config"]["t_final"] == 1.0 and len(summary["trials"]) == 2
+    assert "trial 2/2" in result.stderr  # the progress bar
+    for name in ("history.npz", "final_error.png", "scaling.png", "lyapunov.png",
+                 "torques.png"):
+        assert (out / name).is_file()
+
+
+@pytest.mark.parametrize(("arguments", "message"), [
+    (["run", "no_such_scenario"], "unknown scenario 'no_such_scenario'"),
+    (["run", "regulation", "--set", "gain=3"], "unknown setting 'gain'"),
+    (["run", "regulation", "--set", "rho1"], "--set takes KEY=VALUE"),
+    (["run", "regulation", "--set", "Q=abc"], "Q must be a number, a list"),
+    (["run", "regulation", "--set", "Q=[1,2]"], "Q must be 6x6"),
+    (["run", "regulation", "--set", "trials=0"], "trials must be >= 1"),
+    (["run", "regulation", "--trials", "0"], "--trials must be >= 1"),
+    (["run", "regulation", "--trials", "many"], "invalid int value"),
+    (["run", "regulation", "--set", "t_final=-1"], "t_final must be > 0"),
+    (["run", "regulation", "--set", "r0=0.5"], "r0 must be > ||R0||_2"),
+    (["run", "regulation", "--set", "rho1=-1"], "rho1 must be finite and >= 0"),
+    (["run", "regulation", "--set", "F=[1,1,1,-1,1,1]"], "F must be positive semidefinite"),
+    (["run", "regulation", "--set", "R0=[[1,2],[0,1]]"], "R0 must be 3x3"),
+    (["run", "regulation", "--set", "r_law=clamp"], "'clamp' is not a valid RLaw"),
+    (["run", "regulation", "--set", "beta_R=1.5"], "beta_R must lie in (0, 1)"),
+    (["run", "regulation", "--set", "target=[2,0,0.6]"], "out of reach"),
+    (["run", "regulation", "--set", "urdf=absent.urdf"], "URDF not found"),
+    (["run", "regulation", "--set", "rho1=[1]"], "Expected a <class 'float'> value"),
+    (["frobnicate"], "invalid choice"),
+])
+def test_bad_input_exits_2_with_one_line(arguments, message):
+    result = run_cli(*arguments)
+    assert result.returncode == 2, result.stderr
+    assert "Traceback" not in result.stderr
+    lines = [line for line in result.stderr.splitlines() if "non-physical" not in line]
+    assert len(lines) == 1 and lines[0].startswith("drake-sdre: ")
+    assert message in lines[0]
 
 
 def test_model_summary_prints_masses_and_mass_matrix():

@@ -1,0 +1,108 @@
+"""Desired joint trajectories for tracking (SPEC.md §10 "tracking", [E25]).
+
+The Cartesian line p(t) = A + s(t) (B - A) uses the quintic time scaling
+s = 10 u^3 - 15 u^4 + 6 u^5, u = t / T, which starts and ends at rest (s' = s'' = 0 at
+both ends); after T the target is held. Joint positions come from the arm's closed-form
+inverse kinematics on the grid; velocities and accelerations from the model's Jacobian,
+q' = J^-1 p' and q'' = J^-1 (p'' - J' q'), so the three are consistent by construction.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_sdre.dynamics import ManipulatorModel
+from drake_sdre.kinematics import SphericalArmGeometry
+
+
+def quintic_time_scaling(times, duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Returns s(t), s'(t), s''(t) of the rest-to-rest quintic over [0, duration].
+
+    Args:
+        times: the times (s); beyond ``duration`` s = 1, before 0 s = 0.
+        duration: T > 0.
+    """
+    if not duration > 0:
+        raise ValueError(f"duration must be > 0, got {duration}")
+    u = np.clip(np.asarray(times, dtype=float) / duration, 0.0, 1.0)
+    inside = (np.asarray(times) > 0) & (np.asarray(times) < duration)
+    s = 10 * u**3 - 15 * u**4 + 6 * u**5
+    s_dot = np.where(inside, (30 * u**2 - 60 * u**3 + 30 * u**4) / duration, 0.0)
+    s_ddot = np.where(inside, (60 * u - 180 * u**2 + 120 * u**3) / duration**2, 0.0)
+    return s, s_dot, s_ddot
+
+
+@dataclasses.dataclass(frozen=True)
+class JointTrajectory:
+    """q_d, q'_d, q''_d on a time grid (N x K each)."""
+
+    times: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+    def state_trajectory(self) -> PiecewisePolynomial:
+        """[q_d; q'_d] as a cubic Hermite spline whose derivative is [q'_d; q''_d]."""
+        return PiecewisePolynomial.CubicHermite(
+            self.times, np.vstack([self.position, self.velocity]),
+            np.vstack([self.velocity, self.acceleration]))
+
+    def desired_torque(self, model: ManipulatorModel) -> np.ndarray:
+        """S_d = M(q_d) q''_d + C(q_d, q'_d) q'_d + D_f q'_d [E25], N x K (the model's)."""
+        damping = model.damping()
+        columns = [model.mass_matrix(q) @ a + model.bias(q, v) + damping @ v
+                   for q, v, a in zip(self.position.T, self.velocity.T, self.acceleration.T,
+                                      strict=True)]
+        return np.array(columns).T
+
+
+def cartesian_line(model: ManipulatorModel, start, end, duration: float, times,
+                   elbow: str = "elbow_up",
+                   geometry: SphericalArmGeometry | None = None) -> JointTrajectory:
+    """Joint trajectory moving the arm's end effector along a straight line.
+
+    Args:
+        model: the arm's model (for the Jacobian; its end effector is the line's point).
+        start: A (m).
+        end: B (m).
+        duration: T (s); the target is held after it.
+        times: the grid (s).
+        elbow: the IK branch, kept along the whole line.
+        geometry: the arm's link lengths (default: the source's).
+
+    Returns:
+        The JointTrajectory.
+
+    Raises:
+        ValueError: a point of the line out of reach, or a singular Jacobian on it.
+    """
+    geometry = geometry or SphericalArmGeometry()
+    start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+    times = np.asarray(times, dtype=float)
+    s, s_dot, s_ddot = quintic_time_scaling(times, duration)
+    plant, context = model.plant, model.context
+    frame, world = model.end_effector_frame, plant.world_frame()
+    positions, velocities, accelerations = [], [], []
+    for index in range(times.size):
+        point = start + s[index] * (end - start)
+        q = geometry.inverse(point, elbow)
+        plant.SetPositions(context, q)
+        plant.SetVelocities(context, np.zeros(q.size))
+        jacobian = plant.CalcJacobianTranslationalVelocity(
+            context, JacobianWrtVariable.kV, frame, np.zeros(3), world, world)
+        if abs(np.linalg.det(jacobian)) < 1e-9:
+            raise ValueError(f"the line passes a singular pose at t = {times[index]:.4f} s")
+        v = np.linalg.solve(jacobian, s_dot[index] * (end - start))
+        plant.SetVelocities(context, v)
+        bias = plant.CalcBiasTranslationalAcceleration(
+            context, JacobianWrtVariable.kV, frame, np.zeros(3), world, world).ravel()
+        a = np.linalg.solve(jacobian, s_ddot[index] * (end - start) - bias)
+        positions.append(q)
+        velocities.append(v)
+        accelerations.append(a)
+    return JointTrajectory(times.copy(), np.array(positions).T, np.array(velocities).T,
+                           np.array(accelerations).T)
