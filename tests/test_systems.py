@@ -73,7 +73,7 @@ def test_a_fully_wired_diagram_builds_and_runs(literal_arm):
                                         desired_state=np.zeros(6))
     simulator = Simulator(controlled.diagram)
     simulator.AdvanceTo(0.01)  # would raise on an algebraic loop
-    assert set(controlled.loggers) == {"state", "torque", "desired", "gains", "scaling",
+    assert set(controlled.loggers) == {"state", "torque", "feedback", "desired", "gains", "scaling",
                                        "lyapunov"}
 
 
@@ -241,3 +241,32 @@ def test_log_of_a_controller_alone_in_a_users_diagram(literal_arm):
     simulator.AdvanceTo(0.5)
     r = log.FindLog(simulator.get_context()).data()[0]
     assert r[0] == 1.1 and np.all(np.isfinite(r))
+
+
+def test_sampled_controllers_have_no_direct_feedthrough(literal_arm):
+    sampled = SDDREController(literal_arm, parameters(), sample_period=1 / 64)
+    pd = PDController(PDParameters(np.eye(3), np.eye(3)), sample_period=1 / 64)
+    for system in (sampled, pd):
+        assert not system.HasAnyDirectFeedthrough()
+    with pytest.raises(ValueError, match="sample_period must be finite and >= 0"):
+        PDController(PDParameters(np.eye(3), np.eye(3)), sample_period=-1.0)
+
+
+def test_sampled_pd_controller_holds_u_between_samples():
+    pd = PDController(PDParameters(np.eye(1), np.eye(1)), sample_period=0.25)
+    builder = DiagramBuilder()
+    builder.AddSystem(pd)
+    ramp = builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(
+        [0.0, 1.0], np.array([[0.0, 1.0], [0.0, 0.0]]))))
+    builder.Connect(ramp.get_output_port(), pd.get_input_port(0))
+    zero = builder.AddSystem(TrajectorySource(PiecewisePolynomial(np.zeros((2, 1)))))
+    builder.Connect(zero.get_output_port(), pd.get_input_port(1))
+    log = LogVectorOutput(pd.GetOutputPort("control"), builder, publish_period=1 / 64)
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(0.99)
+    samples = log.FindLog(simulator.get_context())
+    for time, value in zip(samples.sample_times(), samples.data()[0], strict=True):
+        # u = -Kp q(t_k) with q = t; a log at exactly t_k is published at the end of the
+        # step before the sample's update, so it still shows u_{k-1}.
+        held_time = max(np.ceil(time / 0.25 - 1e-9) - 1, 0) * 0.25
+        assert value == pytest.approx(-held_time, abs=1e-12), time

@@ -146,25 +146,106 @@ class SDDREController(LeafSystem):
     ``gains`` and ``scaling`` do not depend on ``desired_state``; ``scaling`` depends on
     the state alone. All M, C, D_f come from the controller's model. A Riccati failure
     raises RiccatiError naming the time and the state.
+
+    Sampled-data mode (``sample_period`` h > 0): at t_k = k h the controller reads its
+    inputs, computes u_k, the gains and V, and holds them (zero-order hold) until t_{k+1};
+    r advances in discrete time, r_{k+1} = r_k + h r'_k (floored at r0, which the
+    continuous law never goes below, and clipped by the SATURATION law), with
+    G'_k = (G_k - G_{k-1}) / h, the backward difference (G'_0 = 0). The discrete state is
+    [r, vec G_{k-1}, u, gains, V]; no output depends on an input (no direct feedthrough).
     """
 
-    def __init__(self, model: ManipulatorModel, parameters: SDDREParameters):
+    def __init__(self, model: ManipulatorModel, parameters: SDDREParameters,
+                 sample_period: float = 0.0):
         """Args:
         model: the controller's model.
         parameters: the default tunables (each Context may hold others).
+        sample_period: h (s); 0 for the continuous controller.
         """
         super().__init__()
         size = model.num_coordinates
         self._check_size(parameters, size)
+        if not (math.isfinite(sample_period) and sample_period >= 0):
+            raise ValueError(f"sample_period must be finite and >= 0, got {sample_period}")
         self._model = model
         self._size = size
+        self._sample_period = float(sample_period)
         self._damping_min = float(np.min(np.diag(model.damping())))
         self.evaluation_count = 0
         self._parameters_index = AbstractParameterIndex(
             self.DeclareAbstractParameter(Value(parameters)))
-        self.DeclareContinuousState(1 + size * size)
         self._estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * size)
         self._desired_state = self.DeclareVectorInputPort("desired_state", 2 * size)
+        if self._sample_period > 0:
+            self._declare_sampled()
+        else:
+            self._declare_continuous()
+
+    @property
+    def sample_period(self) -> float:
+        """h (s), 0 for the continuous controller."""
+        return self._sample_period
+
+    def _declare_sampled(self) -> None:
+        size = self._size
+        self._slices = {}
+        start = 0
+        for name, length in (("scaling", 1), ("previous_factor", size * size),
+                             ("control", size), ("gains", 2 * size * size), ("lyapunov", 1)):
+            self._slices[name] = slice(start, start + length)
+            start += length
+        self.DeclareDiscreteState(start)
+        held = {self.xd_ticket()}
+        for name in ("control", "gains", "scaling", "lyapunov"):
+            length = self._slices[name].stop - self._slices[name].start
+            self.DeclareVectorOutputPort(name, length, self._held_output(name),
+                                         prerequisites_of_calc=held)
+        self.DeclareInitializationDiscreteUpdateEvent(self._InitializeSample)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._sample_period, self._sample_period,
+                                                self._Sample)
+
+    def _held_output(self, name: str):
+        part = self._slices[name]
+
+        def calc(context, output: BasicVector) -> None:
+            output.SetFromVector(context.get_discrete_state_vector().value()[part])
+
+        return calc
+
+    def _sample(self, context, discrete_state, r: float, previous_factor) -> None:
+        parameters = self.GetParameters(context)
+        evaluation = self._evaluate(self._estimated_state.Eval(context), context.get_time(),
+                                    r, parameters)
+        e, e_dot = self._errors(context)
+        if previous_factor is None:
+            previous_factor = evaluation.law_factor
+        factor_rate = (evaluation.law_factor - previous_factor) / self._sample_period
+        terms = scaling_terms(evaluation.law_factor, factor_rate, parameters.R0,
+                              parameters.r_law.norm)
+        r_rate = scaling_rate(r, parameters.r0, parameters.rho1, parameters.rho2_bar, terms,
+                              e, e_dot, self._damping_min, parameters.r_law)
+        if not math.isfinite(r_rate):
+            raise RiccatiError(f"the r law is undefined at t = {context.get_time():.6g} s")
+        r_next = effective_scaling(max(r + self._sample_period * r_rate, parameters.r0),
+                                   parameters.r0, parameters.r_law)
+        control = -evaluation.position_gain @ e - evaluation.velocity_gain @ e_dot
+        lyapunov = lyapunov_function(e, e_dot, evaluation.mass_matrix, evaluation.position_gain)
+        discrete_state.get_mutable_vector().SetFromVector(np.concatenate([
+            [r_next], evaluation.law_factor.ravel(), control,
+            evaluation.position_gain.ravel(), evaluation.velocity_gain.ravel(), [lyapunov]]))
+
+    def _InitializeSample(self, context, discrete_state) -> None:
+        self._sample(context, discrete_state, self.GetParameters(context).r0, None)
+
+    def _Sample(self, context, discrete_state) -> None:
+        held = context.get_discrete_state_vector().value()
+        size = self._size
+        self._sample(context, discrete_state, held[0],
+                     held[self._slices["previous_factor"]].reshape(size, size))
+
+    def _declare_continuous(self) -> None:
+        size = self._size
+        self.DeclareContinuousState(1 + size * size)
         self._evaluation = self.DeclareCacheEntry(
             "SDDRE gain evaluation",
             ValueProducer(allocate=lambda: AbstractValue.Make(object()),
@@ -208,6 +289,7 @@ class SDDREController(LeafSystem):
     def _evaluate(self, state: np.ndarray, time: float, r: float,
                   parameters: SDDREParameters) -> SDDREEvaluation:
         size = self._size
+        self.evaluation_count += 1
         if not np.all(np.isfinite(state)) or not math.isfinite(r):
             raise RiccatiError(f"non-finite state at t = {time:.6g} s: x = {state}, r = {r}")
         q, v = state[:size], state[size:]
@@ -240,13 +322,14 @@ class SDDREController(LeafSystem):
         return effective_scaling(r, parameters.r0, parameters.r_law)
 
     def _CalcEvaluation(self, context, value: AbstractValue) -> None:
-        self.evaluation_count += 1
         parameters = self.GetParameters(context)
         value.set_value(self._evaluate(self._estimated_state.Eval(context), context.get_time(),
                                        self._scaling(context, parameters), parameters))
 
     def GetEvaluation(self, context) -> SDDREEvaluation:
-        """Returns the (cached) gain evaluation at ``context``."""
+        """Returns the (cached) gain evaluation at ``context`` (continuous mode)."""
+        if self._sample_period > 0:
+            raise RuntimeError("a sampled controller holds its evaluation in its state")
         return self._evaluation.Eval(context)
 
     def _errors(self, context) -> tuple[np.ndarray, np.ndarray]:
@@ -282,6 +365,8 @@ class SDDREController(LeafSystem):
 
     def DoCalcTimeDerivatives(self, context, derivatives) -> None:
         """r' of [E16] + [E34] under the chosen law; z' = (G - z) / tau_d."""
+        if self._sample_period > 0:
+            return  # the sampled controller has no continuous state
         parameters = self.GetParameters(context)
         evaluation = self._evaluation.Eval(context)
         xc = context.get_continuous_state_vector().CopyToVector()
