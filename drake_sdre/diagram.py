@@ -7,7 +7,7 @@
 
 The simulated plant is its own MultibodyPlant (+ SceneGraph) loaded from the URDF; the
 controller and the gravity compensation use the controller's ManipulatorModel, a separate
-plant (SPEC.md §1). Log sinks record state, torque, gains, r and V at every integrator
+plant (SPEC.md §1). Log sinks record state, torque, u_S, gains, r and V at every integrator
 step; the trial loop resamples them onto the table grid.
 """
 
@@ -56,6 +56,7 @@ class ControlledPlant:
             controller has -> VectorLogSink.
         plant_inertia_overrides: body -> SpatialInertia set in the simulated plant.
         plant_payload_mass: the simulated payload mass (None: the URDF's).
+        plant_damping: the simulated joints' damping D_f per joint (None: the URDF's).
         visualizer: the MeshcatVisualizer, or None.
     """
 
@@ -71,6 +72,7 @@ class ControlledPlant:
     plant_inertia_overrides: Mapping[str, SpatialInertia]
     plant_payload_mass: float | None
     payload_body: str = "payload"
+    plant_damping: np.ndarray | None = None
     visualizer: object = None
 
     def apply_plant_settings(self, root_context) -> None:
@@ -85,6 +87,13 @@ class ControlledPlant:
         if self.plant_payload_mass is not None:
             self.plant.GetBodyByName(self.payload_body).SetMass(
                 plant_context, self.plant_payload_mass)
+        if self.plant_damping is not None:
+            for index in self.plant.GetJointIndices():
+                joint = self.plant.get_joint(index)
+                if joint.num_velocities() > 0:
+                    start = joint.velocity_start()
+                    joint.SetDampingVector(plant_context, self.plant_damping[
+                        start:start + joint.num_velocities()])
 
     def set_desired_state(self, root_context, desired_state) -> None:
         """Sets a constant desired state [q_d; v_d] (regulation diagrams)."""
@@ -100,7 +109,8 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
                            desired_state=None, desired_trajectory: Trajectory | None = None,
                            plant_inertia_overrides: Mapping[str, SpatialInertia] | None = None,
                            plant_payload_mass: float | None = None,
-                           payload_body: str = "payload", meshcat=None) -> ControlledPlant:
+                           plant_damping=None, payload_body: str = "payload",
+                           meshcat=None) -> ControlledPlant:
     """Builds the diagram of SPEC.md §6 around a plant simulated from ``urdf``.
 
     Args:
@@ -112,6 +122,7 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
         desired_trajectory: a trajectory of [q_d; v_d] (tracking).
         plant_inertia_overrides: body -> SpatialInertia for the simulated plant.
         plant_payload_mass: the simulated payload mass (None: the URDF's).
+        plant_damping: the simulated D_f (scalar or per joint; None: the URDF's).
         payload_body: the payload's body name.
         meshcat: a Meshcat instance to visualize in, or None for no visualizer at all.
 
@@ -132,7 +143,7 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
     overrides = dict(plant_inertia_overrides or {})
     plant_model = ManipulatorModel.from_urdf(urdf, plant_payload_mass,
                                              inertia_overrides=overrides,
-                                             payload_body=payload_body)
+                                             payload_body=payload_body, damping=plant_damping)
 
     builder.AddSystem(controller)
     gravity = builder.AddNamedSystem("gravity_compensation", GravityCompensation(controller_model))
@@ -164,6 +175,7 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
 
     loggers = {"state": LogVectorOutput(state, builder),
                "torque": LogVectorOutput(adder.get_output_port(), builder),
+               "feedback": LogVectorOutput(controller.GetOutputPort("control"), builder),
                "desired": LogVectorOutput(desired_source.get_output_port(), builder)}
     for name in LOGGED_CONTROLLER_PORTS:
         if controller.HasOutputPort(name):
@@ -178,4 +190,6 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
     diagram.set_name("sdre_controlled_plant")
     return ControlledPlant(diagram, plant, plant_model, controller_model, controller,
                            feedforward, adder, desired_source, loggers, overrides,
-                           plant_payload_mass, payload_body, visualizer)
+                           plant_payload_mass, payload_body,
+                           None if plant_damping is None else plant_model.damping().diagonal(),
+                           visualizer)

@@ -132,7 +132,7 @@ class ManipulatorModel:
     def __init__(self, plant: MultibodyPlant, *, end_effector: str | None = None,
                  inertia_overrides: Mapping[str, SpatialInertia] | None = None,
                  payload_body: str = "payload", payload_mass: float | None = None,
-                 source: str = "plant"):
+                 damping=None, source: str = "plant"):
         """Wraps a finalized continuous plant.
 
         Args:
@@ -143,6 +143,8 @@ class ManipulatorModel:
                 body frame, set in the Context (validity check skipped; warned once).
             payload_body: the body whose mass ``payload_mass`` sets.
             payload_mass: the payload's mass in kg (None keeps the model's).
+            damping: D_f of this model: a scalar for every joint or one value per joint
+                (N m s/rad); None keeps the URDF's.
             source: how to name the model in error messages.
 
         Raises:
@@ -177,12 +179,18 @@ class ManipulatorModel:
             joint = plant.get_joint(index)
             if joint.num_velocities() > 0:
                 self._damping[joint.velocity_start()] = joint.default_damping()
+        if damping is not None:
+            values = np.broadcast_to(np.asarray(damping, dtype=float), (self._size,)).copy() \
+                if np.ndim(damping) == 0 else _validation.as_vector("damping", damping, self._size)
+            if not (np.all(np.isfinite(values)) and np.all(values >= 0)):
+                raise ModelError(f"damping must be finite and >= 0, got {values}")
+            self._damping = values
 
     @classmethod
     def from_urdf(cls, path: str | Path, payload_mass: float | None = None, *,
                   end_effector: str | None = None,
                   inertia_overrides: Mapping[str, SpatialInertia] | None = None,
-                  payload_body: str = "payload") -> ManipulatorModel:
+                  payload_body: str = "payload", damping=None) -> ManipulatorModel:
         """Loads a URDF (strict parsing) into a new continuous plant and wraps it.
 
         Args:
@@ -191,6 +199,7 @@ class ManipulatorModel:
             end_effector: body whose origin is the end effector (default: last body).
             inertia_overrides: body name -> SpatialInertia set in the Context.
             payload_body: the body whose mass ``payload_mass`` sets.
+            damping: D_f override (scalar or per joint); None keeps the URDF's.
 
         Returns:
             The ManipulatorModel.
@@ -202,7 +211,7 @@ class ManipulatorModel:
         parse_urdf(path, plant)
         plant.Finalize()
         return cls(plant, end_effector=end_effector, inertia_overrides=inertia_overrides,
-                   payload_body=payload_body, payload_mass=payload_mass,
+                   payload_body=payload_body, payload_mass=payload_mass, damping=damping,
                    source=f"URDF {path}")
 
     @property

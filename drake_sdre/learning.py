@@ -99,3 +99,71 @@ class NoLearning:
     def update(self, table: np.ndarray, trial: TrialData) -> np.ndarray:
         """Returns H^{i-1} unchanged."""
         return table
+
+
+class PDTypeRule:
+    """Error-driven PD-type (Arimoto) ILC with an optional zero-phase Q-filter.
+
+        H^i(t) = Q[ H^{i-1}(t) - Gamma_P e^{i-1}(t + k dt) - Gamma_D e'^{i-1}(t + k dt) ]
+
+    with e = q - q_d (SPEC.md §1), so positive gains oppose the error (the SPEC's
+    H^i = H^{i-1} + Gamma_P e + Gamma_D e' is written for the error q_d - q). k is the
+    look-ahead in grid samples (the error's last value is held beyond the grid's end); Q
+    is a Butterworth low-pass applied forwards and backwards (scipy.signal.filtfilt, zero
+    phase), or the identity.
+    """
+
+    name = "pd_type"
+
+    def __init__(self, gain_P, gain_D, *, grid_step: float, lookahead: int = 0,
+                 cutoff_hz: float = 0.0, filter_order: int = 2):
+        """Args:
+        gain_P: Gamma_P (N x N).
+        gain_D: Gamma_D (N x N).
+        grid_step: the table grid's step dt (s).
+        lookahead: k >= 0, in grid samples.
+        cutoff_hz: the Q-filter's cutoff (Hz); 0 for no filter.
+        filter_order: the Butterworth order (the zero-phase filter doubles it).
+        """
+        self.gain_P = np.asarray(gain_P, dtype=float)
+        self.gain_D = np.asarray(gain_D, dtype=float)
+        size = self.gain_P.shape[0] if self.gain_P.ndim == 2 else 0
+        for label, gain in (("Gamma_P", self.gain_P), ("Gamma_D", self.gain_D)):
+            if gain.shape != (size, size) or size == 0 or not np.all(np.isfinite(gain)):
+                raise ValueError(f"{label} must be a finite square matrix, got {gain.shape}")
+        if not (math.isfinite(grid_step) and grid_step > 0):
+            raise ValueError(f"grid_step must be > 0, got {grid_step}")
+        if int(lookahead) != lookahead or lookahead < 0:
+            raise ValueError(f"lookahead must be a whole number >= 0, got {lookahead}")
+        nyquist = 0.5 / grid_step
+        if not (math.isfinite(cutoff_hz) and 0 <= cutoff_hz < nyquist):
+            raise ValueError(f"cutoff_hz must lie in [0, {nyquist:g}) Hz, got {cutoff_hz}")
+        self.lookahead = int(lookahead)
+        self.cutoff_hz = float(cutoff_hz)
+        self._filter = None
+        if cutoff_hz > 0:
+            from scipy.signal import butter
+
+            self._filter = butter(filter_order, cutoff_hz / nyquist)
+
+    def shifted(self, signal: np.ndarray) -> np.ndarray:
+        """Returns signal(t + k dt) on the grid, holding the last value (N x K)."""
+        if self.lookahead == 0:
+            return signal
+        tail = np.repeat(signal[:, -1:], self.lookahead, axis=1)
+        return np.concatenate([signal[:, self.lookahead:], tail], axis=1)
+
+    def q_filter(self, table: np.ndarray) -> np.ndarray:
+        """Applies the zero-phase Q-filter along time (identity without a cutoff)."""
+        if self._filter is None:
+            return table
+        from scipy.signal import filtfilt
+
+        numerator, denominator = self._filter
+        return filtfilt(numerator, denominator, table, axis=1)
+
+    def update(self, table: np.ndarray, trial: TrialData) -> np.ndarray:
+        """Returns H^i."""
+        correction = (self.gain_P @ self.shifted(trial.position_error)
+                      + self.gain_D @ self.shifted(trial.velocity_error))
+        return self.q_filter(table - correction)
