@@ -65,8 +65,8 @@ def _list() -> None:
         if series is None:
             description = load_scenario(name).description
         else:
-            description = f"series over {series[0]}: " + "; ".join(v.label for v in series[1])
-        print(f"{name:<24} {description}")
+            description = f"series of {len(series[1])} runs"
+        print(f"{name:<26} {description}")
 
 
 def _run(arguments) -> None:

@@ -10,13 +10,24 @@ from pathlib import Path
 import numpy as np
 
 from drake_sdre.diagram import ControlledPlant, build_controlled_plant
-from drake_sdre.dynamics import ManipulatorModel, literal_spherical_arm_inertias
+from drake_sdre.dynamics import (
+    ManipulatorModel,
+    literal_spherical_arm_inertias,
+    vp_pendulum_inertia,
+)
 from drake_sdre.gains import RLawOptions
 from drake_sdre.kinematics import SphericalArmGeometry
-from drake_sdre.learning import LearningRule, NoLearning, RegulationRule
+from drake_sdre.learning import (
+    LearningRule,
+    NoLearning,
+    PDTypeRule,
+    RegulationRule,
+    TrackingRule,
+)
 from drake_sdre.model_files import MODELS_DIRECTORY
 from drake_sdre.scenario import Scenario, ScenarioError
 from drake_sdre.systems import PDController, PDParameters, SDDREController, SDDREParameters
+from drake_sdre.trajectory import JointTrajectory, cartesian_line
 from drake_sdre.trials import TrialHistory, TrialRunner, default_simulator_config
 
 
@@ -78,27 +89,79 @@ def sddre_parameters(scenario: Scenario, size: int) -> SDDREParameters:
         raise ScenarioError(str(error)) from None
 
 
-def learning_rule(scenario: Scenario) -> LearningRule:
-    """The scenario's learning rule (checked)."""
+def learning_rule(scenario: Scenario, desired_torque: np.ndarray | None = None,
+                  size: int = 3) -> LearningRule:
+    """The scenario's learning rule (checked).
+
+    Args:
+        scenario: the settings.
+        desired_torque: S_d on the grid (N x K), for the tracking rule.
+        size: N.
+    """
     try:
         if scenario.learning == "regulation":
             return RegulationRule(scenario.beta_R, scenario.alpha_L,
                                   scenario.position_only_correction)
         if scenario.learning == "none":
             return NoLearning()
+        if scenario.learning == "pd_type":
+            return PDTypeRule(_matrix(scenario, "ilc_gain_P", size),
+                              _matrix(scenario, "ilc_gain_D", size),
+                              grid_step=scenario.grid_step,
+                              lookahead=scenario.lookahead_samples,
+                              cutoff_hz=scenario.q_filter_cutoff)
+        if desired_torque is None:
+            raise ScenarioError("learning 'tracking' needs a trajectory "
+                                "(trajectory_duration > 0)")
+        return TrackingRule(scenario.beta_T, desired_torque)
+    except ScenarioError:
+        raise
     except ValueError as error:
         raise ScenarioError(str(error)) from None
-    raise ScenarioError(f"learning {scenario.learning!r} needs a tracking scenario")
+
+
+def _inertia_overrides(scenario: Scenario):
+    if scenario.literal_inertias and scenario.pendulum_com_distance is not None:
+        raise ScenarioError("literal_inertias (the arm) and pendulum_com_distance exclude "
+                            "each other")
+    if scenario.literal_inertias:
+        return literal_spherical_arm_inertias()
+    if scenario.pendulum_com_distance is not None:
+        try:
+            return vp_pendulum_inertia(scenario.pendulum_com_distance)
+        except ValueError as error:
+            raise ScenarioError(str(error)) from None
+    return None
+
+
+def _controller(scenario: Scenario, model: ManipulatorModel):
+    size = model.num_coordinates
+    try:
+        if scenario.controller == "sddre":
+            return SDDREController(model, sddre_parameters(scenario, size),
+                                   sample_period=scenario.sample_period)
+        return PDController(PDParameters(_matrix(scenario, "Kp", size),
+                                         _matrix(scenario, "Kd", size)),
+                            sample_period=scenario.sample_period)
+    except ScenarioError:
+        raise
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None
 
 
 @dataclasses.dataclass
 class Experiment:
-    """A scenario with its built diagram, trial runner and learning rule."""
+    """A scenario with its built diagram, trial runner and learning rule.
+
+    Attributes:
+        trajectory: the desired joint trajectory on the grid (tracking), or None.
+    """
 
     scenario: Scenario
     controlled: ControlledPlant
     runner: TrialRunner
     rule: LearningRule
+    trajectory: JointTrajectory | None = None
 
     def run(self, progress=None) -> TrialHistory:
         """Runs the scenario's trials."""
@@ -108,36 +171,46 @@ class Experiment:
 def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
     """Builds everything a scenario needs; every bad setting raises ScenarioError first.
 
+    The controller's model and the simulated plant are separate plants from the same
+    URDF, each with its own payload mass and damping (SPEC.md §1).
+
     Args:
         scenario: the settings.
         meshcat: a Meshcat instance, or None (no visualizer).
     """
     urdf = _urdf_path(scenario)
-    overrides = literal_spherical_arm_inertias() if scenario.literal_inertias else None
+    overrides = _inertia_overrides(scenario)
     try:
         model = ManipulatorModel.from_urdf(urdf, scenario.controller_payload_mass,
-                                           inertia_overrides=overrides)
+                                           inertia_overrides=overrides,
+                                           damping=scenario.controller_damping)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     size = model.num_coordinates
-    initial, target = _joint_targets(scenario, size)
     grid = _grid(scenario)
-    rule = learning_rule(scenario)
-    if scenario.controller == "sddre":
-        controller = SDDREController(model, sddre_parameters(scenario, size))
-    else:
+    trajectory, desired_torque = None, None
+    if scenario.trajectory_duration > 0:
+        if size != 3 or len(scenario.start) != 3 or len(scenario.target) != 3:
+            raise ScenarioError("a Cartesian trajectory needs the 3-DoF arm, start and target")
         try:
-            controller = PDController(PDParameters(_matrix(scenario, "Kp", size),
-                                                   _matrix(scenario, "Kd", size)))
+            trajectory = cartesian_line(model, scenario.start, scenario.target,
+                                        scenario.trajectory_duration, grid, scenario.elbow)
         except ValueError as error:
-            raise ScenarioError(str(error)) from None
+            raise ScenarioError(f"trajectory: {error}") from None
+        initial = trajectory.position[:, 0]
+        desired_torque = trajectory.desired_torque(model)
+    else:
+        initial, target = _joint_targets(scenario, size)
+    rule = learning_rule(scenario, desired_torque, size)
+    controller = _controller(scenario, model)
     controller.set_name("controller")
+    desired = ({"desired_trajectory": trajectory.state_trajectory()} if trajectory is not None
+               else {"desired_state": np.concatenate([target, np.zeros(size)])})
     try:
         controlled = build_controlled_plant(
-            urdf, model, controller, grid,
-            desired_state=np.concatenate([target, np.zeros(size)]),
-            plant_inertia_overrides=overrides, plant_payload_mass=scenario.plant_payload_mass,
-            meshcat=meshcat)
+            urdf, model, controller, grid, plant_inertia_overrides=overrides,
+            plant_payload_mass=scenario.plant_payload_mass,
+            plant_damping=scenario.plant_damping, meshcat=meshcat, **desired)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     saturating = scenario.controller == "sddre" and scenario.r_law == "saturation"
@@ -145,8 +218,8 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
     runner = TrialRunner(controlled, np.concatenate([initial, np.zeros(size)]),
                          scenario.t_final, grid,
                          simulator_config=default_simulator_config(scenario.accuracy),
-                         scaling_limit=scaling_limit)
-    return Experiment(scenario, controlled, runner, rule)
+                         tracking=trajectory is not None, scaling_limit=scaling_limit)
+    return Experiment(scenario, controlled, runner, rule, trajectory)
 
 
 def summary(scenario: Scenario, history: TrialHistory) -> dict:

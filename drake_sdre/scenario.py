@@ -17,7 +17,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
 SCENARIO_DIRECTORY = Path(str(resources.files("drake_sdre") / "scenarios"))
-MATRIX_KEYS = ("Q", "F", "R0", "Kp", "Kd")
+MATRIX_KEYS = ("Q", "F", "R0", "Kp", "Kd", "ilc_gain_P", "ilc_gain_D")
 
 
 class ScenarioError(ValueError):
@@ -28,9 +28,11 @@ class ScenarioError(ValueError):
 class Scenario:
     """Every setting of a run; SI units. Names follow SPEC.md §12.
 
-    Matrices are nested lists (flat lists and scalars are expanded on loading).
+    Matrices are nested lists (flat lists are expanded to diagonals on loading).
     ``F`` None means F = F_over_Q * Q; ``r0`` None means 1.1 ||R0||_2; ``rho2_bar`` None
-    means (27/4) r0^2 (the source's suggestion).
+    means (27/4) r0^2 (the source's suggestion). ``trajectory_duration`` > 0 makes the
+    desired state the Cartesian line from ``start`` to ``target`` in that time (tracking);
+    0 a constant target (regulation).
     """
 
     name: str = ""
@@ -45,6 +47,8 @@ class Scenario:
     initial_position: list[float] = dataclasses.field(default_factory=list)
     target_position: list[float] = dataclasses.field(default_factory=list)
     elbow: str = "elbow_up"
+    trajectory_duration: float = 0.0
+    pendulum_com_distance: float | None = None
     controller: str = "sddre"
     gain_mode: str = "sddre"
     Q: list[list[float]] = dataclasses.field(default_factory=list)
@@ -68,8 +72,14 @@ class Scenario:
     alpha_L: float = 0.01
     beta_T: float = 0.5
     position_only_correction: bool = False
+    ilc_gain_P: list[list[float]] = dataclasses.field(default_factory=list)
+    ilc_gain_D: list[list[float]] = dataclasses.field(default_factory=list)
+    lookahead_samples: int = 0
+    q_filter_cutoff: float = 0.0
     plant_payload_mass: float | None = None
     controller_payload_mass: float | None = None
+    plant_damping: float | None = None
+    controller_damping: float | None = None
     sample_period: float = 0.0
     accuracy: float = 1e-4
 
@@ -99,9 +109,10 @@ class Scenario:
 
 @dataclasses.dataclass
 class Variant:
-    """One run of a series: a label and the overrides it applies to the base scenario."""
+    """One run of a series: a label, its base scenario and the overrides it applies."""
 
     label: str
+    base: str
     overrides: dict
 
 
@@ -202,26 +213,42 @@ def _check(scenario: Scenario) -> None:
             raise ScenarioError(f"{key} must be > 0, got {value}")
     if scenario.grid_step > scenario.t_final:
         raise ScenarioError("grid_step must not exceed t_final")
-    if scenario.sample_period != 0.0:
-        raise ScenarioError("sample_period: only the continuous controller (0) exists yet")
+    for key in ("sample_period", "trajectory_duration"):
+        value = getattr(scenario, key)
+        if not (math.isfinite(value) and value >= 0):
+            raise ScenarioError(f"{key} must be >= 0, got {value}")
+    if scenario.trajectory_duration > scenario.t_final:
+        raise ScenarioError("trajectory_duration must not exceed t_final")
     choices = {"controller": ("sddre", "pd"), "gain_mode": ("sddre", "sdre"),
-               "learning": ("regulation", "tracking", "none"),
+               "learning": ("regulation", "tracking", "pd_type", "none"),
                "elbow": ("elbow_up", "elbow_down")}
     for key, allowed in choices.items():
         if getattr(scenario, key) not in allowed:
             raise ScenarioError(f"{key} must be one of {allowed}, got {getattr(scenario, key)!r}")
 
 
+def load_series_layout(name: str) -> str:
+    """The table layout a series asks for: "trials" (default) or "first_last"."""
+    layout = _read(name).get("table", "trials")
+    if layout not in ("trials", "first_last"):
+        raise ScenarioError(f"series {name!r}: table must be 'trials' or 'first_last'")
+    return layout
+
+
 def load_series(name: str) -> tuple[str, list[Variant]] | None:
-    """Returns (base scenario, variants) if ``name`` is a series, else None."""
+    """Returns (default base scenario, variants) if ``name`` is a series, else None.
+
+    A variant may name its own ``base`` scenario (a comparison across scenarios).
+    """
     data = _read(name)
     if "series" not in data:
         return None
+    base = data["series"]
     if "variants" in data:
-        variants = [Variant(str(item["label"]), dict(item.get("set", {})))
-                    for item in data["variants"]]
+        variants = [Variant(str(item["label"]), str(item.get("base", base)),
+                            dict(item.get("set", {}))) for item in data["variants"]]
     else:
         parameter = data["parameter"]
-        variants = [Variant(f"{parameter}={value}", {parameter: value})
+        variants = [Variant(f"{parameter}={value}", base, {parameter: value})
                     for value in data["values"]]
-    return data["series"], variants
+    return base, variants

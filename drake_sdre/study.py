@@ -10,35 +10,59 @@ import numpy as np
 
 from drake_sdre.experiment import build_experiment, final_error_at, write_results
 from drake_sdre.progress import TrialProgress
-from drake_sdre.scenario import load_scenario, load_series
+from drake_sdre.scenario import load_scenario, load_series, load_series_layout
 from drake_sdre.trials import TrialHistory
 
 TABLE_TRIALS = (1, 2, 5, 10, 20, 30)
 
 
-def _millimetres(value: float) -> str:
-    return "—" if not math.isfinite(value) else f"{1e3 * value:.3f}"
+def _millimetres(value: float | None) -> str:
+    if value is None or not math.isfinite(value):
+        return "—"
+    return f"{1e3 * value:.3g}" if abs(value) < 1e-6 else f"{1e3 * value:.3f}"
 
 
 def table_row(label: str, history: TrialHistory) -> dict:
-    """One row of a series table: final errors at TABLE_TRIALS, max r, time per trial."""
-    statuses = [record.status for record in history.records if record.status != "ok"]
+    """One row of a series table: final errors at TABLE_TRIALS, first and last trial's
+    final and RMS errors, max r, time per trial."""
+    records = history.records
+    statuses = [record.status for record in records if record.status != "ok"]
+    scaling = [r.max_scaling for r in records if math.isfinite(r.max_scaling)]
     return {"label": label,
             "final_ee_error_m": {str(t): final_error_at(history, t) for t in TABLE_TRIALS},
-            "max_scaling": float(np.nanmax([r.max_scaling for r in history.records])),
-            "wall_time_per_trial_s": float(np.mean([r.wall_time_s for r in history.records])),
-            "trials_run": len(history.records),
+            "first_final_ee_error_m": final_error_at(history, 1),
+            "last_final_ee_error_m": final_error_at(history, len(records)),
+            "first_rms_ee_error_m": records[0].rms_ee_error_m,
+            "last_rms_ee_error_m": records[-1].rms_ee_error_m,
+            "max_scaling": max(scaling) if scaling else math.nan,
+            "wall_time_per_trial_s": float(np.mean([r.wall_time_s for r in records])),
+            "trials_run": len(records),
             "status": statuses[0] if statuses else "ok"}
 
 
-def markdown_table(rows: list[dict]) -> str:
-    """The series table in Markdown (final errors in mm)."""
-    head = ("| variant | " + " | ".join(f"trial {t}" for t in TABLE_TRIALS)
-            + " | max r | s/trial | status |")
-    lines = [head, "|" + "---|" * (len(TABLE_TRIALS) + 4)]
+def markdown_table(rows: list[dict], layout: str = "trials") -> str:
+    """The series table in Markdown (errors in mm).
+
+    Args:
+        rows: ``table_row`` results.
+        layout: "trials" (final error at TABLE_TRIALS) or "first_last" (first and last
+            trial's final and RMS errors).
+    """
+    if layout == "trials":
+        titles = [f"trial {t}" for t in TABLE_TRIALS]
+    else:
+        titles = ["trials", "final, first", "final, last", "RMS, first", "RMS, last"]
+    lines = ["| variant | " + " | ".join(titles) + " | max r | s/trial | status |",
+             "|" + "---|" * (len(titles) + 4)]
     for row in rows:
-        errors = " | ".join(_millimetres(row["final_ee_error_m"][str(t)]) for t in TABLE_TRIALS)
-        lines.append(f"| {row['label']} | {errors} | {row['max_scaling']:.4g} | "
+        if layout == "trials":
+            cells = [_millimetres(row["final_ee_error_m"][str(t)]) for t in TABLE_TRIALS]
+        else:
+            cells = [str(row["trials_run"])] + [_millimetres(row[key]) for key in (
+                "first_final_ee_error_m", "last_final_ee_error_m", "first_rms_ee_error_m",
+                "last_rms_ee_error_m")]
+        max_r = "—" if not math.isfinite(row["max_scaling"]) else f"{row['max_scaling']:.4g}"
+        lines.append(f"| {row['label']} | " + " | ".join(cells) + f" | {max_r} | "
                      f"{row['wall_time_per_trial_s']:.2f} | {row['status']} |")
     return "\n".join(lines)
 
@@ -55,7 +79,8 @@ def run_named(name: str, overrides: dict, out: Path, quiet: bool = False) -> Pat
         progress = None if quiet else TrialProgress(name)
         return write_results(out, scenario, experiment.run(progress))
     base, variants = series
-    scenarios = [(variant.label, load_scenario(base, {**variant.overrides, **overrides}))
+    scenarios = [(variant.label, load_scenario(variant.base,
+                                               {**variant.overrides, **overrides}))
                  for variant in variants]
     rows = []
     for label, scenario in scenarios:
@@ -63,7 +88,7 @@ def run_named(name: str, overrides: dict, out: Path, quiet: bool = False) -> Pat
         history = experiment.run(None if quiet else TrialProgress(f"{name} {label}"))
         write_results(out / label, scenario, history)
         rows.append(table_row(label, history))
-    table = markdown_table(rows)
+    table = markdown_table(rows, load_series_layout(name))
     (out / "table.md").write_text(table + "\n")
     (out / "series.json").write_text(json.dumps({"series": name, "base": base, "rows": rows},
                                                 indent=2, default=_json_number) + "\n")

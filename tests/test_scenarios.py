@@ -1,0 +1,191 @@
+"""The source's other scenarios: tracking, model mismatch, the sampled VP pendulum, PD-type ILC."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
+
+from drake_sdre.experiment import build_experiment
+from drake_sdre.learning import PDTypeRule
+from drake_sdre.scenario import ScenarioError, load_scenario
+from drake_sdre.trajectory import cartesian_line, quintic_time_scaling
+from drake_sdre.trial_data import TrialData
+
+A, B = np.array([0.7, 0.3, 0.7]), np.array([-0.651, 0.57, 0.7])
+
+
+@pytest.fixture(scope="module")
+def line(literal_arm):
+    times = np.linspace(0.0, 3.0, 3001)
+    return cartesian_line(literal_arm, A, B, 3.0, times)
+
+
+def test_line_trajectory_lies_on_the_line(line, literal_arm):
+    s, _, _ = quintic_time_scaling(line.times, 3.0)
+    for k in range(0, line.times.size, 50):
+        expected = A + s[k] * (B - A)
+        np.testing.assert_allclose(literal_arm.end_effector_position(line.position[:, k]),
+                                   expected, atol=1e-6)
+
+
+def test_line_velocity_and_acceleration_match_finite_differences(line):
+    dt = line.times[1] - line.times[0]
+    velocity_fd = (line.position[:, 2:] - line.position[:, :-2]) / (2 * dt)
+    acceleration_fd = (line.velocity[:, 2:] - line.velocity[:, :-2]) / (2 * dt)
+    scale_v, scale_a = np.abs(line.velocity).max(), np.abs(line.acceleration).max()
+    assert np.abs(velocity_fd - line.velocity[:, 1:-1]).max() <= 1e-4 * scale_v
+    assert np.abs(acceleration_fd - line.acceleration[:, 1:-1]).max() <= 1e-3 * scale_a
+
+
+def test_line_starts_and_ends_at_rest(line):
+    for k in (0, -1):
+        np.testing.assert_allclose(line.velocity[:, k], 0.0, atol=1e-12)
+        np.testing.assert_allclose(line.acceleration[:, k], 0.0, atol=1e-12)
+
+
+def test_spline_reproduces_the_grid(line):
+    spline = line.state_trajectory()
+    for k in (0, 777, 1500, 3000):
+        np.testing.assert_allclose(spline.value(line.times[k]).ravel(),
+                                   np.concatenate([line.position[:, k], line.velocity[:, k]]),
+                                   atol=1e-12)
+
+
+def test_desired_torque_is_the_inverse_dynamics_of_the_model(line, literal_arm):
+    torque = line.desired_torque(literal_arm)
+    for k in (400, 1500):
+        q, v, a = line.position[:, k], line.velocity[:, k], line.acceleration[:, k]
+        plant, context = literal_arm.plant, literal_arm.context
+        plant.SetPositions(context, q)
+        plant.SetVelocities(context, v)
+        # Drake's inverse dynamics without applied forces is M a + C v (no gravity, no
+        # joint damping), so S_d = that + D_f v.
+        inverse = plant.CalcInverseDynamics(context, a, MultibodyForces(plant))
+        np.testing.assert_allclose(torque[:, k], inverse + 0.025 * v, rtol=1e-9, atol=1e-9)
+
+
+def test_tracking_error_falls_over_trials():
+    history = build_experiment(load_scenario("tracking", {"trials": 3})).run()
+    assert [r.status for r in history.records] == ["ok"] * 3
+    rms = [r.rms_ee_error_m for r in history.records]
+    assert rms[2] < rms[1] < rms[0]
+    assert all(r.max_ee_error_m >= r.rms_ee_error_m for r in history.records)
+
+
+def test_payload_mismatch_uses_two_models_differing_by_the_payload(rng):
+    experiment = build_experiment(load_scenario("payload_mismatch", {"trials": 1}))
+    controller_model = experiment.controlled.controller_model
+    plant_model = experiment.controlled.plant_model
+    plant, context = plant_model.plant, plant_model.context
+    for _ in range(3):
+        q = rng.uniform(-2, 2, 3)
+        plant.SetPositions(context, q)
+        jacobian = plant.CalcJacobianTranslationalVelocity(
+            context, JacobianWrtVariable.kV, plant_model.end_effector_frame, np.zeros(3),
+            plant.world_frame(), plant.world_frame())
+        np.testing.assert_allclose(plant_model.mass_matrix(q) - controller_model.mass_matrix(q),
+                                   0.1 * jacobian.T @ jacobian, atol=1e-12)
+    # ... and the simulated plant in the diagram carries the plant's payload.
+    root = experiment.runner.simulator.get_mutable_context()
+    experiment.controlled.apply_plant_settings(root)
+    sim_context = experiment.controlled.plant.GetMyContextFromRoot(root)
+    assert experiment.controlled.plant.GetBodyByName("payload").get_mass(sim_context) == 0.1
+
+
+def test_friction_mismatch_sets_both_dampings():
+    experiment = build_experiment(load_scenario("friction_mismatch", {"trials": 1}))
+    np.testing.assert_array_equal(experiment.controlled.controller_model.damping(),
+                                  0.025 * np.eye(3))
+    root = experiment.runner.simulator.get_mutable_context()
+    experiment.controlled.apply_plant_settings(root)
+    plant = experiment.controlled.plant
+    context = plant.GetMyContextFromRoot(root)
+    dampings = [plant.GetJointByName(name).GetDampingVector(context)[0]
+                for name in ("joint1", "joint2", "joint3")]
+    assert dampings == [0.25, 0.25, 0.25]
+
+
+def run_pendulum(sample_period: float, max_step: float = 0.1):
+    scenario = load_scenario("vp_pendulum", {"trials": 1, "sample_period": sample_period})
+    experiment = build_experiment(scenario)
+    experiment.runner.simulator_config.max_step_size = max_step
+    record, data = experiment.runner.run_trial(np.zeros((1, experiment.runner.grid.size)))
+    log = experiment.controlled.loggers["feedback"].FindLog(
+        experiment.runner.simulator.get_context())
+    return record, data, log.sample_times(), log.data()[0]
+
+
+def test_sampled_controller_holds_its_output_between_samples():
+    period = 27 / 1024
+    record, _, times, control = run_pendulum(period, max_step=1 / 1024)
+    assert record.status == "ok"
+    assert record.evaluations == 250  # 249 periodic samples in (0, t_f] + the one at t = 0
+    samples = np.floor(times / period + 1e-9).astype(int)
+    checked = 0
+    for k in np.unique(samples)[:-1]:
+        inside = (samples == k) & (times > k * period + 1e-12)
+        values = control[inside]
+        if values.size > 1:
+            assert np.all(values == values[0]), k
+            checked += 1
+    assert checked > 100
+    assert np.unique(control).size > 100  # it does change at the samples
+
+
+def test_sampled_controller_approaches_the_continuous_one():
+    _, continuous, _, _ = run_pendulum(0.0)
+    deviations = []
+    for period in (1 / 16, 1 / 64, 1 / 256):
+        _, sampled, _, _ = run_pendulum(period)
+        deviations.append(np.abs(sampled.position - continuous.position).max())
+    assert deviations[0] > deviations[1] > deviations[2]
+    assert deviations[2] < 0.2 * deviations[0]
+
+
+def tiny_trial(position_error, velocity_error):
+    zeros = np.zeros_like(position_error)
+    k = position_error.shape[1]
+    return TrialData(np.arange(k) * 0.001, position_error, velocity_error, zeros, zeros,
+                     zeros, np.zeros((k, 1, 1)), np.zeros((k, 1, 1)), np.ones(k), np.ones(k))
+
+
+def test_pd_type_rule_against_a_hand_computation():
+    e = np.array([[1.0, 2.0, 3.0, 4.0]])
+    e_dot = np.array([[0.5, 0.0, -0.5, 1.0]])
+    table = np.array([[10.0, 10.0, 10.0, 10.0]])
+    rule = PDTypeRule([[2.0]], [[4.0]], grid_step=0.001)
+    # H - 2 e - 4 e' = 10 - (2, 4, 6, 8) - (2, 0, -2, 4)
+    np.testing.assert_allclose(rule.update(table, tiny_trial(e, e_dot)),
+                               [[6.0, 6.0, 6.0, -2.0]])
+    ahead = PDTypeRule([[2.0]], [[0.0]], grid_step=0.001, lookahead=2)
+    # e(t + 2 dt) = (3, 4, 4, 4) with the last value held
+    np.testing.assert_allclose(ahead.update(table, tiny_trial(e, e_dot)),
+                               [[4.0, 2.0, 2.0, 2.0]])
+
+
+def test_q_filter_is_zero_phase_low_pass():
+    rule = PDTypeRule([[1.0]], [[0.0]], grid_step=0.001, cutoff_hz=10.0)
+    times = np.arange(4001) * 0.001
+    constant = np.full((1, times.size), 3.0)
+    np.testing.assert_allclose(rule.q_filter(constant), constant, rtol=1e-9)
+    slow = np.sin(2 * np.pi * 1.0 * times)[None, :]
+    fast = np.sin(2 * np.pi * 200.0 * times)[None, :]
+    filtered_slow = rule.q_filter(slow)
+    middle = slice(1000, 3000)
+    assert np.abs(filtered_slow - slow)[:, middle].max() < 0.01  # no phase lag, no loss
+    assert np.abs(rule.q_filter(fast))[:, middle].max() < 1e-3
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    ({"learning": "pd_type"}, "ilc_gain_P must be 3x3"),
+    ({"learning": "pd_type", "ilc_gain_P": [1, 1, 1], "ilc_gain_D": [1, 1, 1],
+      "q_filter_cutoff": 600.0}, "cutoff_hz must lie in"),
+    ({"learning": "tracking"}, "needs a trajectory"),
+    ({"sample_period": -0.1}, "sample_period must be >= 0"),
+    ({"trajectory_duration": 9.0}, "trajectory_duration must not exceed t_final"),
+    ({"plant_damping": -1.0}, "damping must be finite and >= 0"),
+])
+def test_bad_scenario_settings(overrides, message):
+    with pytest.raises(ScenarioError, match=message):
+        build_experiment(load_scenario("regulation", {"trials": 1, **overrides}))
