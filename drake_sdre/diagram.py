@@ -35,7 +35,7 @@ from drake_sdre.dynamics import ManipulatorModel, parse_urdf
 from drake_sdre.systems.feedforward_source import FeedforwardSource
 from drake_sdre.systems.gravity_compensation import GravityCompensation
 
-LOGGED_CONTROLLER_PORTS = ("gains", "scaling", "lyapunov")
+LOGGED_CONTROLLER_PORTS = ("gains", "scaling", "lyapunov", "scaling_rates")
 
 
 @dataclasses.dataclass

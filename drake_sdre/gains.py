@@ -268,6 +268,21 @@ def r_law_time_to_go(time_to_go: float, options: RLawOptions) -> float:
     return time_to_go
 
 
+def scaling_rate_terms(r: float, r0: float, rho1: float, rho2_bar: float,
+                       terms: ScalingTerms, e, e_dot, damping_min: float,
+                       options: RLawOptions) -> tuple[float, float]:
+    """Returns the two terms of r' = (rho1 term of [E16]) + (rho2 of [E34]) under the law.
+
+    Both are 0 under CONSTANT; the EIGENVALUE_FLOOR law floors lambda_min(beta) in the
+    first. (The SATURATION law acts on their sum, in ``scaling_rate``.)
+    """
+    if options.law is RLaw.CONSTANT:
+        return 0.0, 0.0
+    floor = options.eigenvalue_floor if options.law is RLaw.EIGENVALUE_FLOOR else 0.0
+    return (rho1_rate(r, rho1, terms, floor),
+            rho2_rate(r, r0, rho2_bar, terms, e, e_dot, damping_min))
+
+
 def scaling_rate(r: float, r0: float, rho1: float, rho2_bar: float, terms: ScalingTerms,
                  e, e_dot, damping_min: float, options: RLawOptions) -> float:
     """Returns r' of [E16] with the rho2 term of [E34], under the chosen §11 f candidate.
@@ -275,11 +290,8 @@ def scaling_rate(r: float, r0: float, rho1: float, rho2_bar: float, terms: Scali
     For TIME_TO_GO_FLOOR the caller builds ``terms`` from the gains at
     ``r_law_time_to_go(tau, options)``; the rate formula itself is the literal one.
     """
-    if options.law is RLaw.CONSTANT:
-        return 0.0
-    floor = options.eigenvalue_floor if options.law is RLaw.EIGENVALUE_FLOOR else 0.0
-    rate = (rho1_rate(r, rho1, terms, floor)
-            + rho2_rate(r, r0, rho2_bar, terms, e, e_dot, damping_min))
+    rate = sum(scaling_rate_terms(r, r0, rho1, rho2_bar, terms, e, e_dot, damping_min,
+                                  options))
     if options.law is RLaw.SATURATION and r >= options.r_max_over_r0 * r0 and rate > 0.0:
         return 0.0
     return rate

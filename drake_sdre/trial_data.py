@@ -19,6 +19,7 @@ class TrialData:
         position_gain, velocity_gain: K_SP(t), K_SD(t) (K x N x N).
         scaling: r(t) (K,), NaN where the controller has none.
         lyapunov: V(t) (K,), NaN where the controller has none.
+        scaling_rates: the rho1 term of [E16] and rho2 of [E34] (2 x K), NaN likewise.
     """
 
     times: np.ndarray
@@ -31,6 +32,7 @@ class TrialData:
     velocity_gain: np.ndarray
     scaling: np.ndarray
     lyapunov: np.ndarray
+    scaling_rates: np.ndarray
 
     @property
     def position_error(self) -> np.ndarray:

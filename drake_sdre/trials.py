@@ -229,7 +229,8 @@ class TrialRunner:
                          desired_position=desired[:size], desired_velocity=desired[size:],
                          torque=on_grid("torque", size), position_gain=gains[:, 0],
                          velocity_gain=gains[:, 1], scaling=on_grid("scaling", 1)[0],
-                         lyapunov=on_grid("lyapunov", 1)[0])
+                         lyapunov=on_grid("lyapunov", 1)[0],
+                         scaling_rates=on_grid("scaling_rates", 2))
 
     def _record(self, number: int, status: str, data: TrialData, wall_time: float,
                 evaluations: int | None) -> TrialRecord:

@@ -18,7 +18,7 @@ def tiny_trial() -> TrialData:
     velocity_gain = np.array([np.eye(2), [[0.0, 1.0], [1.0, 0.0]], np.diag([2.0, 0.0])])
     zeros = np.zeros((2, 3))
     return TrialData(times, position, velocity, zeros, zeros, zeros, position_gain,
-                     velocity_gain, np.ones(3), np.zeros(3))
+                     velocity_gain, np.ones(3), np.zeros(3), np.zeros((2, 3)))
 
 
 def test_regulation_rule_against_a_hand_computation():

@@ -147,7 +147,8 @@ def tiny_trial(position_error, velocity_error):
     zeros = np.zeros_like(position_error)
     k = position_error.shape[1]
     return TrialData(np.arange(k) * 0.001, position_error, velocity_error, zeros, zeros,
-                     zeros, np.zeros((k, 1, 1)), np.zeros((k, 1, 1)), np.ones(k), np.ones(k))
+                     zeros, np.zeros((k, 1, 1)), np.zeros((k, 1, 1)), np.ones(k), np.ones(k),
+                     np.zeros((2, k)))
 
 
 def test_pd_type_rule_against_a_hand_computation():

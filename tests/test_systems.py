@@ -42,7 +42,7 @@ def port_layout(system):
 def test_port_names_and_sizes(literal_arm):
     assert port_layout(SDDREController(literal_arm, parameters())) == (
         {"estimated_state": 6, "desired_state": 6},
-        {"control": 3, "gains": 18, "scaling": 1, "lyapunov": 1})
+        {"control": 3, "gains": 18, "scaling": 1, "lyapunov": 1, "scaling_rates": 2})
     assert port_layout(PDController(PDParameters(np.eye(3), 2 * np.eye(3)))) == (
         {"estimated_state": 6, "desired_state": 6}, {"control": 3, "gains": 18})
     assert port_layout(GravityCompensation(literal_arm)) == (
@@ -73,8 +73,8 @@ def test_a_fully_wired_diagram_builds_and_runs(literal_arm):
                                         desired_state=np.zeros(6))
     simulator = Simulator(controlled.diagram)
     simulator.AdvanceTo(0.01)  # would raise on an algebraic loop
-    assert set(controlled.loggers) == {"state", "torque", "feedback", "desired", "gains", "scaling",
-                                       "lyapunov"}
+    assert set(controlled.loggers) == {"state", "torque", "feedback", "desired", "gains",
+                                       "scaling", "lyapunov", "scaling_rates"}
 
 
 @pytest.mark.parametrize("time", [0.0, 2.5, 3.99, 4.0, 5.0])
@@ -102,6 +102,22 @@ def test_control_equals_pd_type_gains_of_the_current_error(literal_arm, rng, tim
     M = literal_arm.mass_matrix(x[:3])
     assert controller.GetOutputPort("lyapunov").Eval(context)[0] == pytest.approx(
         0.5 * (e_dot @ M @ e_dot + e @ K_SP @ e), rel=1e-10)
+
+
+def test_scaling_rates_output_sums_to_the_r_derivative(literal_arm, rng):
+    controller = SDDREController(literal_arm, parameters(rho2_bar=50.0))
+    context = controller.CreateDefaultContext()
+    context.SetTime(3.0)
+    state = context.get_mutable_continuous_state_vector()
+    state.SetAtIndex(0, 1.5)
+    for index in range(1, 10):
+        state.SetAtIndex(index, rng.uniform(-1, 1))
+    controller.get_input_port(0).FixValue(context, rng.uniform(-1, 1, 6))
+    controller.get_input_port(1).FixValue(context, rng.uniform(-1, 1, 6))
+    rates = controller.GetOutputPort("scaling_rates").Eval(context)
+    assert rates[0] > 0 and rates[1] < 0  # rho1 term >= 0; rho2 < 0 for r > r0, e' != 0
+    r_dot = controller.EvalTimeDerivatives(context).CopyToVector()[0]
+    assert r_dot == pytest.approx(rates.sum(), rel=1e-12)
 
 
 def test_sdre_mode_uses_the_algebraic_gain(literal_arm, rng):

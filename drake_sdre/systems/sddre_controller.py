@@ -38,6 +38,7 @@ from drake_sdre.gains import (
     r_law_time_to_go,
     riccati_input_weight,
     scaling_rate,
+    scaling_rate_terms,
     scaling_terms,
     symmetric_pd_gains,
 )
@@ -141,7 +142,8 @@ class SDDREController(LeafSystem):
     Ports:
         inputs ``estimated_state`` (x = [q; v], 2N), ``desired_state`` ([q_d; v_d], 2N);
         outputs ``control`` (u_S, N), ``gains`` ([vec K_SP; vec K_SD] row-major, 2N^2),
-        ``scaling`` (r, 1), ``lyapunov`` (V of [E18], 1).
+        ``scaling`` (r, 1), ``lyapunov`` (V of [E18], 1), ``scaling_rates`` (the two
+        terms of r': the rho1 term of [E16] and rho2 of [E34], 1/s).
 
     ``gains`` and ``scaling`` do not depend on ``desired_state``; ``scaling`` depends on
     the state alone. All M, C, D_f come from the controller's model. A Riccati failure
@@ -191,12 +193,13 @@ class SDDREController(LeafSystem):
         self._slices = {}
         start = 0
         for name, length in (("scaling", 1), ("previous_factor", size * size),
-                             ("control", size), ("gains", 2 * size * size), ("lyapunov", 1)):
+                             ("control", size), ("gains", 2 * size * size), ("lyapunov", 1),
+                             ("scaling_rates", 2)):
             self._slices[name] = slice(start, start + length)
             start += length
         self.DeclareDiscreteState(start)
         held = {self.xd_ticket()}
-        for name in ("control", "gains", "scaling", "lyapunov"):
+        for name in ("control", "gains", "scaling", "lyapunov", "scaling_rates"):
             length = self._slices[name].stop - self._slices[name].start
             self.DeclareVectorOutputPort(name, length, self._held_output(name),
                                          prerequisites_of_calc=held)
@@ -220,19 +223,16 @@ class SDDREController(LeafSystem):
         if previous_factor is None:
             previous_factor = evaluation.law_factor
         factor_rate = (evaluation.law_factor - previous_factor) / self._sample_period
-        terms = scaling_terms(evaluation.law_factor, factor_rate, parameters.R0,
-                              parameters.r_law.norm)
-        r_rate = scaling_rate(r, parameters.r0, parameters.rho1, parameters.rho2_bar, terms,
-                              e, e_dot, self._damping_min, parameters.r_law)
-        if not math.isfinite(r_rate):
-            raise RiccatiError(f"the r law is undefined at t = {context.get_time():.6g} s")
+        r_rate, rate_terms = self._scaling_dynamics(context, parameters, evaluation, r,
+                                                    factor_rate)
         r_next = effective_scaling(max(r + self._sample_period * r_rate, parameters.r0),
                                    parameters.r0, parameters.r_law)
         control = -evaluation.position_gain @ e - evaluation.velocity_gain @ e_dot
         lyapunov = lyapunov_function(e, e_dot, evaluation.mass_matrix, evaluation.position_gain)
         discrete_state.get_mutable_vector().SetFromVector(np.concatenate([
             [r_next], evaluation.law_factor.ravel(), control,
-            evaluation.position_gain.ravel(), evaluation.velocity_gain.ravel(), [lyapunov]]))
+            evaluation.position_gain.ravel(), evaluation.velocity_gain.ravel(), [lyapunov],
+            rate_terms]))
 
     def _InitializeSample(self, context, discrete_state) -> None:
         self._sample(context, discrete_state, self.GetParameters(context).r0, None)
@@ -263,6 +263,8 @@ class SDDREController(LeafSystem):
                                      prerequisites_of_calc={self.xc_ticket()})
         self.DeclareVectorOutputPort("lyapunov", 1, self.CalcLyapunov,
                                      prerequisites_of_calc=errors)
+        self.DeclareVectorOutputPort("scaling_rates", 2, self.CalcScalingRates,
+                                     prerequisites_of_calc=errors | {self.xc_ticket()})
         self.DeclareInitializationUnrestrictedUpdateEvent(self._Initialize)
 
     @staticmethod
@@ -367,23 +369,40 @@ class SDDREController(LeafSystem):
         """r' of [E16] + [E34] under the chosen law; z' = (G - z) / tau_d."""
         if self._sample_period > 0:
             return  # the sampled controller has no continuous state
+        r_rate, _, factor_rate = self._continuous_dynamics(context)
+        derivatives.get_mutable_vector().SetFromVector(
+            np.concatenate([[r_rate], factor_rate.ravel()]))
+
+    def _continuous_dynamics(self, context) -> tuple[float, np.ndarray, np.ndarray]:
+        """(r', [rho1 term, rho2 term], G' estimate) at a continuous-mode context."""
         parameters = self.GetParameters(context)
         evaluation = self._evaluation.Eval(context)
-        xc = context.get_continuous_state_vector().CopyToVector()
-        r = self._scaling(context, parameters)
-        filtered = xc[1:].reshape(self._size, self._size)
+        filtered = context.get_continuous_state_vector().CopyToVector()[1:].reshape(
+            self._size, self._size)
         factor_rate = (evaluation.law_factor - filtered) / parameters.derivative_time_constant
+        r_rate, rate_terms = self._scaling_dynamics(
+            context, parameters, evaluation, self._scaling(context, parameters), factor_rate)
+        return r_rate, rate_terms, factor_rate
+
+    def _scaling_dynamics(self, context, parameters: SDDREParameters,
+                          evaluation: SDDREEvaluation, r: float,
+                          factor_rate: np.ndarray) -> tuple[float, np.ndarray]:
+        """r' under the law and its two terms [E16], [E34]; raises where it is undefined."""
         terms = scaling_terms(evaluation.law_factor, factor_rate, parameters.R0,
                               parameters.r_law.norm)
         e, e_dot = self._errors(context)
-        r_rate = scaling_rate(r, parameters.r0, parameters.rho1, parameters.rho2_bar, terms,
-                              e, e_dot, self._damping_min, parameters.r_law)
+        arguments = (r, parameters.r0, parameters.rho1, parameters.rho2_bar, terms, e, e_dot,
+                     self._damping_min, parameters.r_law)
+        r_rate = scaling_rate(*arguments)
         if not math.isfinite(r_rate):
             raise RiccatiError(
                 f"the r law is undefined at t = {context.get_time():.6g} s (lambda_min(beta) = 0"
                 f", r = {r:.6g}); use a bounded r law (SPEC.md §11 f)")
-        derivatives.get_mutable_vector().SetFromVector(
-            np.concatenate([[r_rate], factor_rate.ravel()]))
+        return r_rate, np.array(scaling_rate_terms(*arguments))
+
+    def CalcScalingRates(self, context, output: BasicVector) -> None:
+        """Writes [rho1 term of [E16], rho2 of [E34]] (1/s) at the current state."""
+        output.SetFromVector(self._continuous_dynamics(context)[1])
 
     def _Initialize(self, context, state) -> None:
         parameters = self.GetParameters(context)
