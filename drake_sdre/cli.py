@@ -30,6 +30,8 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a setting (YAML value); repeatable")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--html", action="store_true",
+                     help="also write animation.html (Meshcat, plays offline)")
     model = commands.add_parser("model", help="print a model summary (bodies, masses, M(q))")
     model.add_argument("urdf", nargs="?", default="spherical_3dof.urdf",
                        help="a URDF path, or the name of a model in models/")
@@ -79,7 +81,8 @@ def _run(arguments) -> None:
             raise ScenarioError(f"--trials must be >= 1, got {arguments.trials}")
         overrides["trials"] = arguments.trials
     out = arguments.out or Path("results") / arguments.scenario
-    folder = study.run_named(arguments.scenario, overrides, out, quiet=arguments.quiet)
+    folder = study.run_named(arguments.scenario, overrides, out, quiet=arguments.quiet,
+                             html=arguments.html)
     print(f"results written to {folder.resolve()}")
 
 

@@ -228,8 +228,13 @@ def summary(scenario: Scenario, history: TrialHistory) -> dict:
             "trials": [record.as_summary() for record in history.records]}
 
 
-def write_results(directory: str | Path, scenario: Scenario, history: TrialHistory) -> Path:
-    """Writes summary.json, history.npz and the plots into ``directory``; returns it."""
+def write_results(directory: str | Path, scenario: Scenario, history: TrialHistory,
+                  html: bool = False) -> Path:
+    """Writes summary.json, history.npz, the plots and (``html``) animation.html.
+
+    Returns:
+        ``directory``.
+    """
     from drake_sdre import plots
 
     directory = Path(directory)
@@ -237,7 +242,12 @@ def write_results(directory: str | Path, scenario: Scenario, history: TrialHisto
     text = json.dumps(summary(scenario, history), indent=2, allow_nan=False)
     (directory / "summary.json").write_text(text + "\n")
     history.save(directory / "history.npz")
-    plots.write_trial_plots(directory, history, scenario.name)
+    model = ManipulatorModel.from_urdf(_urdf_path(scenario))
+    plots.write_trial_plots(directory, history, scenario.name, model)
+    if html:
+        from drake_sdre.animation import TrialAnimator
+
+        TrialAnimator(_urdf_path(scenario)).write_html(directory / "animation.html", history)
     return directory
 
 

@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from drake_sdre.dynamics import ManipulatorModel
 from drake_sdre.trials import TrialHistory
 
 
@@ -31,16 +32,55 @@ def final_error_figure(history: TrialHistory, title: str):
     return figure
 
 
-def scaling_figure(history: TrialHistory, title: str):
-    """r(t) of every trial."""
+def end_effector_error(data, model: ManipulatorModel, stride: int = 10):
+    """(times, ||p_ee(q) - p_ee(q_d)|| in m) along a trial, every ``stride`` grid points."""
+    indices = np.arange(0, data.times.size, stride)
+    errors = np.array([
+        np.linalg.norm(model.end_effector_position(data.position[:, k])
+                       - model.end_effector_position(data.desired_position[:, k]))
+        if np.all(np.isfinite(data.position[:, k])) else np.nan for k in indices])
+    return data.times[indices], errors
+
+
+def end_effector_error_figure(history: TrialHistory, model: ManipulatorModel, title: str):
+    """End-effector error over time, every trial (the source's Figs. 3 and 7)."""
     figure, axis = plt.subplots(figsize=(6, 4))
     for color, data in zip(trial_colors(len(history.data)), history.data, strict=True):
-        axis.plot(data.times, data.scaling, color=color)
-    axis.set_yscale("log")
+        times, errors = end_effector_error(data, model)
+        axis.semilogy(times, 1e3 * np.maximum(errors, 1e-9), color=color)
     axis.set_xlabel("time (s)")
-    axis.set_ylabel("scaling factor r (-)")
-    axis.set_title(f"{title}: r(t), trial 1 (dark) to {len(history.data)} (light)")
+    axis.set_ylabel("end-effector error (mm)")
+    axis.set_title(f"{title}: trial 1 (dark) to {len(history.data)} (light)")
     axis.grid(True, which="both", alpha=0.3)
+    figure.tight_layout()
+    return figure
+
+
+def scaling_figure(history: TrialHistory, title: str):
+    """r(t) and rho2(t) of every trial (the source's Figs. 4a and 5a)."""
+    figure, (top, bottom) = plt.subplots(2, 1, figsize=(6, 6), sharex=True)
+    for color, data in zip(trial_colors(len(history.data)), history.data, strict=True):
+        top.plot(data.times, data.scaling, color=color)
+        bottom.plot(data.times, data.scaling_rates[1], color=color)
+    top.set_ylabel("scaling factor r (-)")
+    bottom.set_ylabel("rho2 of [E34] (1/s)")
+    bottom.set_xlabel("time (s)")
+    top.set_title(f"{title}: trial 1 (dark) to {len(history.data)} (light)")
+    for axis in (top, bottom):
+        axis.grid(True, alpha=0.3)
+    figure.tight_layout()
+    return figure
+
+
+def lyapunov_rate_figure(history: TrialHistory, title: str):
+    """V'(t) of every trial (the source's Figs. 4b and 5b)."""
+    figure, axis = plt.subplots(figsize=(6, 4))
+    for color, data in zip(trial_colors(len(history.data)), history.data, strict=True):
+        axis.plot(data.times, data.lyapunov_rate(), color=color)
+    axis.set_xlabel("time (s)")
+    axis.set_ylabel("dV/dt (W)")
+    axis.set_title(f"{title}: trial 1 (dark) to {len(history.data)} (light)")
+    axis.grid(True, alpha=0.3)
     figure.tight_layout()
     return figure
 
@@ -81,13 +121,23 @@ def torque_figure(history: TrialHistory, title: str):
     return figure
 
 
-def write_trial_plots(directory: Path, history: TrialHistory, title: str) -> list[Path]:
-    """Writes final_error.png, scaling.png, lyapunov.png, torques.png; returns their paths."""
-    makers = {"final_error.png": final_error_figure, "torques.png": torque_figure}
+def write_trial_plots(directory: Path, history: TrialHistory, title: str,
+                      model: ManipulatorModel) -> list[Path]:
+    """Writes the PNGs of every figure that the history has data for; returns their paths.
+
+    Args:
+        directory: where to write.
+        history: the trials.
+        title: the figures' title prefix.
+        model: a model of the simulated plant (for the end-effector error over time).
+    """
+    makers = {"final_error.png": final_error_figure, "torques.png": torque_figure,
+              "end_effector_error.png": lambda h, t: end_effector_error_figure(h, model, t)}
     if np.isfinite(history.data[0].scaling).any():
         makers["scaling.png"] = scaling_figure
     if np.isfinite(history.data[0].lyapunov).any():
         makers["lyapunov.png"] = lyapunov_figure
+        makers["lyapunov_rate.png"] = lyapunov_rate_figure
     paths = []
     for name, make in makers.items():
         figure = make(history, title)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -67,17 +68,24 @@ def markdown_table(rows: list[dict], layout: str = "trials") -> str:
     return "\n".join(lines)
 
 
-def run_named(name: str, overrides: dict, out: Path, quiet: bool = False) -> Path:
+def folder_name(label: str) -> str:
+    """A variant's label as a folder name (letters, digits, '.', '=', '-', '_')."""
+    return re.sub(r"[^A-Za-z0-9.=_-]+", "_", label).strip("_")
+
+
+def run_named(name: str, overrides: dict, out: Path, quiet: bool = False,
+              html: bool = False) -> Path:
     """Runs scenario or series ``name`` with ``overrides``; writes into ``out``; returns it.
 
     Every variant of a series is loaded (and so checked) before the first one runs.
+    ``html`` also writes each run's Meshcat animation (animation.html).
     """
     series = load_series(name)
     if series is None:
         scenario = load_scenario(name, overrides)
         experiment = build_experiment(scenario)
         progress = None if quiet else TrialProgress(name)
-        return write_results(out, scenario, experiment.run(progress))
+        return write_results(out, scenario, experiment.run(progress), html)
     base, variants = series
     scenarios = [(variant.label, load_scenario(variant.base,
                                                {**variant.overrides, **overrides}))
@@ -86,7 +94,7 @@ def run_named(name: str, overrides: dict, out: Path, quiet: bool = False) -> Pat
     for label, scenario in scenarios:
         experiment = build_experiment(scenario)
         history = experiment.run(None if quiet else TrialProgress(f"{name} {label}"))
-        write_results(out / label, scenario, history)
+        write_results(out / folder_name(label), scenario, history, html)
         rows.append(table_row(label, history))
     table = markdown_table(rows, load_series_layout(name))
     (out / "table.md").write_text(table + "\n")
