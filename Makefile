@@ -13,9 +13,10 @@ $(VENV)/.installed: $(BIN)/activate pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $@
 
-# The main job: the source's regulation scenario (30 trials), written to results/regulation.
+# The main job: the source's regulation scenario (30 trials), its plots and its Meshcat
+# animation (animation.html), written to results/regulation.
 demo: $(VENV)/.installed
-	$(BIN)/drake-sdre run regulation --out results/regulation
+	$(BIN)/drake-sdre run regulation --out results/regulation --html
 
 # pytest exits 5 when it collects no tests; like any non-zero exit it fails the target.
 test: $(VENV)/.installed

@@ -1,12 +1,12 @@
-"""The trial plots written by ``drake-sdre run`` (matplotlib, no display needed)."""
+"""The trial figures: Figure objects for notebooks and the API, PNGs for ``drake-sdre run``.
+
+Trial colors are the same in every figure (viridis, first trial dark, last light).
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 

@@ -72,7 +72,7 @@ def test_summary_follows_the_schema(regulation_runs, tmp_path):
         assert len(trial["max_abs_torque"]) == 3
         assert trial["wall_time_s"] > 0
     for name in ("history.npz", "final_error.png", "scaling.png", "lyapunov.png",
-                 "torques.png"):
+                 "lyapunov_rate.png", "end_effector_error.png", "torques.png"):
         assert (folder / name).stat().st_size > 0
 
 

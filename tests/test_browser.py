@@ -1,0 +1,79 @@
+"""The page written by ``run --html``, opened in headless Chromium from a file URL.
+
+The test takes a screenshot of it and of an empty Meshcat page seen from the same camera,
+and requires a visible difference where the arm stands. The screenshots are kept in
+test-artifacts/ (git-ignored). Chromium comes from Debian's package (``.ci/run`` installs
+it); without it the test skips, except under CI, where it fails.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
+WIDTH, HEIGHT = 800, 600
+
+
+def chromium() -> str:
+    path = shutil.which("chromium") or shutil.which("chromium-browser")
+    if path is None:
+        if os.environ.get("CI"):
+            pytest.fail("Chromium is not installed (.ci/run installs Debian's chromium)")
+        pytest.skip("Chromium is not installed")
+    return path
+
+
+def screenshot(browser: str, page: Path, image: Path) -> np.ndarray:
+    from matplotlib.image import imread
+
+    with tempfile.TemporaryDirectory() as profile:
+        subprocess.run(
+            [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+             "--no-first-run", "--disable-background-networking", "--disable-component-update",
+             "--disable-sync", f"--user-data-dir={profile}", "--enable-unsafe-swiftshader",
+             "--use-angle=swiftshader", f"--window-size={WIDTH},{HEIGHT}",
+             "--virtual-time-budget=4000", f"--screenshot={image}", page.resolve().as_uri()],
+            check=True, capture_output=True, timeout=180)
+    return imread(image)[..., :3]
+
+
+def test_animation_page_draws_the_robot(tmp_path):
+    browser = chromium()
+    ARTIFACTS.mkdir(exist_ok=True)
+    out = tmp_path / "run"
+    result = subprocess.run(
+        [sys.executable, "-m", "drake_sdre.cli", "run", "regulation", "--trials", "2",
+         "--set", "t_final=1.0", "--out", str(out), "--html", "--quiet"],
+        capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    page = out / "animation.html"
+    assert page.stat().st_size > 100_000
+
+    from drake_sdre.animation import CAMERA_POSITION, CAMERA_TARGET
+    from pydrake.geometry import Meshcat
+
+    empty = Meshcat()
+    empty.SetCameraPose(CAMERA_POSITION, CAMERA_TARGET)
+    empty_page = tmp_path / "empty.html"
+    empty_page.write_text(empty.StaticHtml())
+
+    robot = screenshot(browser, page, ARTIFACTS / "animation.png")
+    background = screenshot(browser, empty_page, ARTIFACTS / "empty_meshcat.png")
+    assert robot.shape == background.shape == (HEIGHT, WIDTH, 3)
+    # The arm stands at the middle of the view (the camera looks at (0, 0, 0.5) m).
+    middle = (slice(HEIGHT // 4, 3 * HEIGHT // 4), slice(WIDTH // 4, 3 * WIDTH // 4))
+    changed = np.abs(robot[middle] - background[middle]).max(axis=-1) > 0.15
+    assert changed.sum() > 800, f"only {changed.sum()} pixels differ where the arm stands"
+    # ... and the robot's colors are there: its blue links, beyond the axis triad's blue.
+    def blue_pixels(image):
+        return int(((image[..., 2] > 0.5) & (image[..., 0] < 0.35))[middle].sum())
+
+    assert blue_pixels(robot) - blue_pixels(background) > 400
