@@ -57,8 +57,9 @@ def test_animation_page_draws_the_robot(tmp_path):
     page = out / "animation.html"
     assert page.stat().st_size > 100_000
 
-    from drake_sdre.animation import CAMERA_POSITION, CAMERA_TARGET
     from pydrake.geometry import Meshcat
+
+    from drake_sdre.animation import CAMERA_POSITION, CAMERA_TARGET
 
     empty = Meshcat()
     empty.SetCameraPose(CAMERA_POSITION, CAMERA_TARGET)
