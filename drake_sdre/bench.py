@@ -1,25 +1,37 @@
-"""``drake-sdre bench``: per-call timings of the numerics and the accuracy of sddre_gain.
+"""``drake-sdre bench``: the performance table, and sddre_gain's accuracy.
 
-Run it with BLAS limited to one thread (the CLI sets the thread variables before numpy
-loads): the matrices are 2N x 2N and threading only adds overhead (DRAKE_NOTES.md).
+Per model (the 1-DoF pendulum, the 3-DoF arm, the 7-DoF arm): the median per-call time of
+the numerics and of one whole controller evaluation (the gains output of an
+SDDREController, recomputed: the time is nudged between calls); the controller
+evaluations, wall time and real-time factor of one 4-s regulation trial (median of
+``trial_repeats``); the process's peak RSS. ``--batch N`` also runs N trials on one built
+diagram and reports the RSS growth (the trial data are not kept, so what grows is the
+simulator and the systems). Run with one BLAS thread (the CLI sets it before numpy loads).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import resource
+import statistics
 import time
 from collections.abc import Callable
 
 import numpy as np
 
-from drake_sdre.dynamics import ManipulatorModel, literal_spherical_arm_inertias
+from drake_sdre.experiment import build_experiment
 from drake_sdre.gains import pd_type_gains, riccati_input_weight
 from drake_sdre.model_files import model_path
 from drake_sdre.riccati import care, integrate_riccati_ode, sddre_gain
+from drake_sdre.scenario import load_scenario
 
-_ARM_STATE = (np.array([0.3, 0.8, -1.2]), np.array([0.5, -1.0, 2.0]))
-_Q = 10.0 * np.diag([1, 1, 1, 2, 2, 2])
-_R0 = np.eye(3)
-_R0_SCALE = 1.1 * np.linalg.norm(_R0, 2)
+# (label, scenario, overrides): each a 4-s regulation (the pendulum's too, continuous).
+BENCH_MODELS = (
+    ("pendulum 1-DoF", "vp_pendulum", {"t_final": 4.0, "grid_step": 1 / 1024,
+                                       "sample_period": 0.0}),
+    ("arm 3-DoF", "regulation", {}),
+    ("arm 7-DoF", "regulation_7dof", {}),
+)
 
 
 def median_microseconds(call: Callable[[], object], repeats: int = 2000) -> float:
@@ -33,66 +45,159 @@ def median_microseconds(call: Callable[[], object], repeats: int = 2000) -> floa
     return float(np.median(samples)) / 1e3
 
 
-def timing_table(repeats: int = 2000) -> list[tuple[str, float]]:
-    """Returns (name, median µs) for the numerics of one gain evaluation on the 3-DoF arm."""
-    arm = ManipulatorModel.from_urdf(model_path("spherical_3dof.urdf"),
-                                     inertia_overrides=literal_spherical_arm_inertias())
-    q, v = _ARM_STATE
-    A, B = arm.sdc(q, v)
-    R = riccati_input_weight(_R0, _R0_SCALE, _R0_SCALE)
-    K = sddre_gain(A, B, _Q, R, 5 * _Q, 1.0)
-    M = arm.mass_matrix(q)
+def resident_megabytes() -> float:
+    """The process's current resident set size (MB), from /proc (Linux)."""
+    with open("/proc/self/status") as status:
+        for line in status:
+            if line.startswith("VmRSS:"):
+                return float(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def peak_megabytes() -> float:
+    """The process's peak resident set size so far (MB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+@dataclasses.dataclass
+class ModelBench:
+    """One row group of the table."""
+
+    label: str
+    coordinates: int
+    calls_us: dict[str, float]
+    evaluations_per_trial: int
+    trial_wall_s: float
+    real_time_factor: float
+    peak_rss_mb: float
+
+
+def bench_model(label: str, scenario_name: str, overrides: dict, repeats: int,
+                trial_repeats: int) -> ModelBench:
+    """Times the numerics and one regulation trial of one model."""
+    experiment = build_experiment(load_scenario(scenario_name, {"trials": 1, **overrides}))
+    controller = experiment.controlled.controller
+    model = experiment.controlled.controller_model
+    parameters = controller.GetParameters(controller.CreateDefaultContext())
+    size = model.num_coordinates
+    rng = np.random.default_rng(1)
+    q, v = rng.uniform(-1, 1, size), rng.uniform(-1, 1, size)
+    A, B = model.sdc(q, v)
+    R = riccati_input_weight(parameters.R0, parameters.r0, parameters.r0)
+    K = sddre_gain(A, B, parameters.Q, R, parameters.F, 1.0)
+    M = model.mass_matrix(q)
+    context = controller.CreateDefaultContext()
+    controller.get_input_port(0).FixValue(context, np.concatenate([q, v]))
+    controller.get_input_port(1).FixValue(context, np.zeros(2 * size))
+    context.get_mutable_continuous_state_vector().SetAtIndex(0, parameters.r0)
+    gains_port = controller.GetOutputPort("gains")
+    clock = [1.0]
+
+    def controller_evaluation():
+        clock[0] += 1e-9  # a new time: the cached evaluation is recomputed
+        context.SetTime(clock[0])
+        gains_port.Eval(context)
+
     calls = {
-        "mass_matrix": lambda: arm.mass_matrix(q),
-        "coriolis_matrix": lambda: arm.coriolis_matrix(q, v),
-        "sdc": lambda: arm.sdc(q, v),
-        "care": lambda: care(A, B, _Q, R),
-        "sddre_gain": lambda: sddre_gain(A, B, _Q, R, 5 * _Q, 1.0),
-        "pd_type_gains": lambda: pd_type_gains(K, M, _R0 / _R0_SCALE),
+        "mass_matrix": lambda: model.mass_matrix(q),
+        "coriolis_matrix": lambda: model.coriolis_matrix(q, v),
+        "care": lambda: care(A, B, parameters.Q, R),
+        "sddre_gain": lambda: sddre_gain(A, B, parameters.Q, R, parameters.F, 1.0),
+        "pd_type_gains": lambda: pd_type_gains(K, M, parameters.R0 / parameters.r0),
+        "controller evaluation": controller_evaluation,
     }
-    return [(name, median_microseconds(call, repeats)) for name, call in calls.items()]
+    calls_us = {name: median_microseconds(call, repeats) for name, call in calls.items()}
+    table = np.zeros((size, experiment.runner.grid.size))
+    records = [experiment.runner.run_trial(table)[0] for _ in range(trial_repeats)]
+    wall = statistics.median(record.wall_time_s for record in records)
+    return ModelBench(label, size, calls_us, records[0].evaluations, wall,
+                      experiment.scenario.t_final / wall, peak_megabytes())
+
+
+def batch_growth(trials: int) -> dict:
+    """Runs ``trials`` regulation trials on one diagram; RSS before, after, growth (MB)."""
+    experiment = build_experiment(load_scenario("regulation", {"trials": 1}))
+    table = np.zeros((3, experiment.runner.grid.size))
+    experiment.runner.run_trial(table)
+    before = resident_megabytes()
+    start = time.perf_counter()
+    for _ in range(trials):
+        experiment.runner.run_trial(table)
+    return {"trials": trials, "rss_before_mb": before, "rss_after_mb": resident_megabytes(),
+            "rss_growth_mb": resident_megabytes() - before,
+            "wall_s": time.perf_counter() - start}
 
 
 def accuracy_table() -> list[tuple[str, float]]:
-    """Returns (final-weight case, max relative error of sddre_gain vs integration).
+    """(final-weight case, max relative error of sddre_gain vs integration), 3-DoF arm.
 
     The maximum runs over the arm's SDC at three states and tau in {0, 1e-3, 0.3, 2, 25}.
     """
+    from drake_sdre.dynamics import ManipulatorModel
+
     arm = ManipulatorModel.from_urdf(model_path("spherical_3dof.urdf"))
-    R = riccati_input_weight(_R0, _R0_SCALE, _R0_SCALE)
-    states = [(np.zeros(3), np.zeros(3)), _ARM_STATE,
+    Q = 10.0 * np.diag([1, 1, 1, 2, 2, 2])
+    R = 1.1 * np.eye(3)
+    states = [(np.zeros(3), np.zeros(3)),
+              (np.array([0.3, 0.8, -1.2]), np.array([0.5, -1.0, 2.0])),
               (np.array([-1.5, 0.1, 2.5]), np.array([-2.0, 0.3, -0.7]))]
     finals = {
         "F > K_ss": lambda K_ss: K_ss + np.eye(6),
         "F = K_ss": lambda K_ss: K_ss,
         "F = 0": lambda K_ss: np.zeros((6, 6)),
         "F < K_ss": lambda K_ss: 0.5 * K_ss,
-        "F = 5 Q": lambda K_ss: 5 * _Q,
+        "F = 5 Q": lambda K_ss: 5 * Q,
     }
     rows = []
     for label, make_final in finals.items():
         worst = 0.0
         for q, v in states:
             A, B = arm.sdc(q, v)
-            F = make_final(care(A, B, _Q, R))
+            F = make_final(care(A, B, Q, R))
             for tau in (0.0, 1e-3, 0.3, 2.0, 25.0):
-                reference = integrate_riccati_ode(A, B, _Q, R, F, tau)
+                reference = integrate_riccati_ode(A, B, Q, R, F, tau)
                 scale = np.linalg.norm(reference)
-                error = np.linalg.norm(sddre_gain(A, B, _Q, R, F, tau) - reference)
+                error = np.linalg.norm(sddre_gain(A, B, Q, R, F, tau) - reference)
                 worst = max(worst, error / (scale if scale > 0 else 1.0))
         rows.append((label, worst))
     return rows
 
 
-def report(repeats: int = 2000) -> str:
-    """Returns the benchmark's printed table."""
-    lines = ["per-call time, 3-DoF arm (median, one thread)", f"{'call':<18}{'µs':>10}"]
-    lines += [f"{name:<18}{micros:>10.1f}" for name, micros in timing_table(repeats)]
-    lines += ["", "sddre_gain vs DOP853 integration of [E5] (rtol 1e-13), arm SDC",
-              f"{'case':<18}{'max rel. error':>16}"]
-    lines += [f"{label:<18}{error:>16.2e}" for label, error in accuracy_table()]
+def run(repeats: int = 2000, trial_repeats: int = 3, batch: int = 0,
+        accuracy: bool = True) -> dict:
+    """Runs the benchmark; returns its data (the --json output)."""
+    data = {"models": [dataclasses.asdict(bench_model(label, name, overrides, repeats,
+                                                      trial_repeats))
+                       for label, name, overrides in BENCH_MODELS]}
+    if batch:
+        data["batch"] = batch_growth(batch)
+    if accuracy:
+        data["sddre_gain_accuracy"] = dict(accuracy_table())
+    return data
+
+
+def format_report(data: dict) -> str:
+    """The printed table."""
+    models = data["models"]
+    width = 24
+    header = f"{'':<{width}}" + "".join(f"{m['label']:>16}" for m in models)
+    lines = ["per-call time (median, µs, one thread) and one 4-s regulation trial", header]
+    for name in models[0]["calls_us"]:
+        lines.append(f"{name:<{width}}" + "".join(f"{m['calls_us'][name]:>16.1f}"
+                                                  for m in models))
+    for key, label, form in (("evaluations_per_trial", "evaluations / trial", "{:>16d}"),
+                             ("trial_wall_s", "wall time / trial (s)", "{:>16.3f}"),
+                             ("real_time_factor", "real-time factor", "{:>16.2f}"),
+                             ("peak_rss_mb", "peak RSS so far (MB)", "{:>16.0f}")):
+        lines.append(f"{label:<{width}}" + "".join(form.format(m[key]) for m in models))
+    if "batch" in data:
+        batch = data["batch"]
+        lines += ["", f"{batch['trials']} regulation trials on one diagram: RSS "
+                  f"{batch['rss_before_mb']:.0f} -> {batch['rss_after_mb']:.0f} MB "
+                  f"(growth {batch['rss_growth_mb']:+.1f} MB), {batch['wall_s']:.1f} s"]
+    if "sddre_gain_accuracy" in data:
+        lines += ["", "sddre_gain vs DOP853 integration of [E5] (rtol 1e-13), 3-DoF arm SDC",
+                  f"{'case':<{width}}{'max rel. error':>16}"]
+        lines += [f"{label:<{width}}{error:>16.2e}"
+                  for label, error in data["sddre_gain_accuracy"].items()]
     return "\n".join(lines)
-
-
-if __name__ == "__main__":
-    print(report())

@@ -39,6 +39,11 @@ def _build_parser() -> argparse.ArgumentParser:
                        help="apply the source's literal inertia table (the 3-DoF arm)")
     bench = commands.add_parser("bench", help="print the performance table")
     bench.add_argument("--repeats", type=int, default=2000, help="calls per timing")
+    bench.add_argument("--trial-repeats", type=int, default=3,
+                       help="regulation trials per model (the median is reported)")
+    bench.add_argument("--batch", type=int, default=0,
+                       help="also run N trials on one diagram and report the RSS growth")
+    bench.add_argument("--json", action="store_true", help="print the data as JSON")
     return parser
 
 
@@ -86,6 +91,18 @@ def _run(arguments) -> None:
     print(f"results written to {folder.resolve()}")
 
 
+def _bench(arguments) -> None:
+    import json
+
+    from drake_sdre import bench
+    from drake_sdre.scenario import ScenarioError
+
+    if arguments.repeats < 1 or arguments.trial_repeats < 1 or arguments.batch < 0:
+        raise ScenarioError("--repeats and --trial-repeats must be >= 1, --batch >= 0")
+    data = bench.run(arguments.repeats, arguments.trial_repeats, arguments.batch)
+    print(json.dumps(data, indent=2) if arguments.json else bench.format_report(data))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Runs the command line; returns the exit code (2 for bad input)."""
     arguments = _build_parser().parse_args(argv)
@@ -99,11 +116,7 @@ def main(argv: list[str] | None = None) -> int:
         elif arguments.command == "run":
             _run(arguments)
         elif arguments.command == "bench":
-            if arguments.repeats < 1:
-                raise ScenarioError("--repeats must be >= 1")
-            from drake_sdre.bench import report
-
-            print(report(arguments.repeats))
+            _bench(arguments)
         else:
             _print_model(arguments.urdf, arguments.literal_inertias)
     except (ScenarioError, ModelError) as error:

@@ -185,6 +185,7 @@ class ManipulatorModel:
             if not (np.all(np.isfinite(values)) and np.all(values >= 0)):
                 raise ModelError(f"damping must be finite and >= 0, got {values}")
             self._damping = values
+        self._damping_matrix = np.diag(self._damping)
 
     @classmethod
     def from_urdf(cls, path: str | Path, payload_mass: float | None = None, *,
@@ -307,7 +308,7 @@ class ManipulatorModel:
         mass_inverse = 0.5 * (mass_inverse + mass_inverse.T)
         A = np.zeros((2 * size, 2 * size))
         A[:size, size:] = np.eye(size)
-        A[size:, size:] = -mass_inverse @ (coriolis + np.diag(self._damping))
+        A[size:, size:] = -mass_inverse @ (coriolis + self._damping_matrix)
         B = np.zeros((2 * size, size))
         B[size:, :] = mass_inverse
         return SdcTerms(mass, mass_inverse, A, B)

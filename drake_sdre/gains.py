@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 
 from drake_sdre import _validation
 
@@ -29,9 +30,26 @@ def position_factor(K, M) -> np.ndarray:
     return np.linalg.solve(M, K12.T).T
 
 
+def spectral_norm(matrix: np.ndarray) -> float:
+    """||matrix||_2, the largest singular value (LAPACK dgesdd, as numpy's norm, without
+    its Python overhead)."""
+    singular_values, info = lapack.dgesdd(matrix, compute_uv=0)[1::2]
+    if info != 0:
+        raise np.linalg.LinAlgError(f"SVD did not converge (dgesdd info {info})")
+    return float(singular_values[0])
+
+
+def _top_singular_pair(matrix: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """(sigma_1, u_1, v_1) of ``matrix`` (LAPACK dgesdd)."""
+    left, singular_values, right_t, info = lapack.dgesdd(matrix)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"SVD did not converge (dgesdd info {info})")
+    return float(singular_values[0]), left[:, 0], right_t[0, :]
+
+
 def _symmetric_gain(factor: np.ndarray, R_inv: np.ndarray) -> np.ndarray:
     """Returns factor R^-1 factor^T / ||factor||_2, and 0 for factor = 0 (its limit)."""
-    norm = float(np.linalg.norm(factor, 2))
+    norm = spectral_norm(factor)
     if norm == 0.0:
         return np.zeros_like(R_inv)
     gain = factor @ R_inv @ factor.T / norm
@@ -173,7 +191,8 @@ class ScalingTerms:
     gamma_dot: float
 
 
-def scaling_terms(G, G_dot, R0, norm: NormOption | str = NormOption.SPECTRAL) -> ScalingTerms:
+def scaling_terms(G, G_dot, R0, norm: NormOption | str = NormOption.SPECTRAL, *,
+                  validate: bool = True) -> ScalingTerms:
     """Returns beta, beta', gamma, gamma' for G = K12 M^-1 and its time derivative G'.
 
     Args:
@@ -181,25 +200,26 @@ def scaling_terms(G, G_dot, R0, norm: NormOption | str = NormOption.SPECTRAL) ->
         G_dot: N x N, dG/dt along the motion (r held fixed, SPEC.md §5).
         R0: N x N nominal inverse input weight.
         norm: which norm gamma is (SPEC.md §11 b).
+        validate: check shapes and finiteness (skip only for arrays already checked).
 
     Returns:
         The ScalingTerms.
     """
-    size = _validation.square_size("G", G)
-    G = _validation.as_matrix("G", G, size)
-    G_dot = _validation.as_matrix("G_dot", G_dot, size)
-    R0 = _validation.as_matrix("R0", R0, size)
+    if validate:
+        size = _validation.square_size("G", G)
+        G = _validation.as_matrix("G", G, size)
+        G_dot = _validation.as_matrix("G_dot", G_dot, size)
+        R0 = _validation.as_matrix("R0", R0, size)
     beta = G @ R0 @ G.T
     alpha = G_dot @ R0 @ G.T
-    left, singular_values, right_t = np.linalg.svd(G)
-    spectral_norm = float(singular_values[0])
+    largest, left, right = _top_singular_pair(G)
     if NormOption(norm) is NormOption.SPECTRAL:
-        gamma = spectral_norm
-        gamma_dot = float(left[:, 0] @ G_dot @ right_t[0, :]) if gamma > 0 else 0.0
+        gamma = largest
+        gamma_dot = float(left @ G_dot @ right) if gamma > 0 else 0.0
     else:
         gamma = float(np.linalg.norm(G, "fro"))
         gamma_dot = float(np.sum(G * G_dot)) / gamma if gamma > 0 else 0.0
-    return ScalingTerms(0.5 * (beta + beta.T), alpha + alpha.T, spectral_norm, gamma, gamma_dot)
+    return ScalingTerms(0.5 * (beta + beta.T), alpha + alpha.T, largest, gamma, gamma_dot)
 
 
 def rho1_rate(r: float, rho1: float, terms: ScalingTerms, eigenvalue_floor: float = 0.0) -> float:
@@ -219,7 +239,7 @@ def rho1_rate(r: float, rho1: float, terms: ScalingTerms, eigenvalue_floor: floa
     if rho1 == 0.0:
         return 0.0
     ratio = terms.gamma_dot / terms.gamma if terms.gamma > 0 else 0.0
-    numerator = float(np.linalg.norm(terms.beta_dot - ratio * terms.beta, 2))
+    numerator = spectral_norm(terms.beta_dot - ratio * terms.beta)
     if numerator == 0.0:
         return 0.0
     eigenvalues = np.linalg.eigvalsh(terms.beta)
@@ -230,7 +250,7 @@ def rho1_rate(r: float, rho1: float, terms: ScalingTerms, eigenvalue_floor: floa
 
 
 def rho2_rate(r: float, r0: float, rho2_bar: float, terms: ScalingTerms, e, e_dot,
-              damping_min: float) -> float:
+              damping_min: float, *, validate: bool = True) -> float:
     """Returns [E34]: -rho2_bar 2 gamma / (1 + e^T beta e) lambda_min(D_f) ||e'||^2 (r - r0) / r.
 
     gamma here is ||G||_2 whatever NormOption is selected.
@@ -243,12 +263,14 @@ def rho2_rate(r: float, r0: float, rho2_bar: float, terms: ScalingTerms, e, e_do
         e: position error q - q_d.
         e_dot: velocity error q' - q'_d.
         damping_min: lambda_min(D_f).
+        validate: check e, e' (skip only for vectors already checked).
     """
     if rho2_bar == 0.0:
         return 0.0
-    size = terms.beta.shape[0]
-    e = _validation.as_vector("e", e, size)
-    e_dot = _validation.as_vector("e_dot", e_dot, size)
+    if validate:
+        size = terms.beta.shape[0]
+        e = _validation.as_vector("e", e, size)
+        e_dot = _validation.as_vector("e_dot", e_dot, size)
     return (-rho2_bar * 2.0 * terms.spectral_norm / (1.0 + float(e @ terms.beta @ e))
             * damping_min * float(e_dot @ e_dot) * (r - r0) / r)
 
@@ -270,7 +292,7 @@ def r_law_time_to_go(time_to_go: float, options: RLawOptions) -> float:
 
 def scaling_rate_terms(r: float, r0: float, rho1: float, rho2_bar: float,
                        terms: ScalingTerms, e, e_dot, damping_min: float,
-                       options: RLawOptions) -> tuple[float, float]:
+                       options: RLawOptions, *, validate: bool = True) -> tuple[float, float]:
     """Returns the two terms of r' = (rho1 term of [E16]) + (rho2 of [E34]) under the law.
 
     Both are 0 under CONSTANT; the EIGENVALUE_FLOOR law floors lambda_min(beta) in the
@@ -280,7 +302,7 @@ def scaling_rate_terms(r: float, r0: float, rho1: float, rho2_bar: float,
         return 0.0, 0.0
     floor = options.eigenvalue_floor if options.law is RLaw.EIGENVALUE_FLOOR else 0.0
     return (rho1_rate(r, rho1, terms, floor),
-            rho2_rate(r, r0, rho2_bar, terms, e, e_dot, damping_min))
+            rho2_rate(r, r0, rho2_bar, terms, e, e_dot, damping_min, validate=validate))
 
 
 def scaling_rate(r: float, r0: float, rho1: float, rho2_bar: float, terms: ScalingTerms,
@@ -290,8 +312,12 @@ def scaling_rate(r: float, r0: float, rho1: float, rho2_bar: float, terms: Scali
     For TIME_TO_GO_FLOOR the caller builds ``terms`` from the gains at
     ``r_law_time_to_go(tau, options)``; the rate formula itself is the literal one.
     """
-    rate = sum(scaling_rate_terms(r, r0, rho1, rho2_bar, terms, e, e_dot, damping_min,
-                                  options))
+    return saturated_rate(r, r0, sum(scaling_rate_terms(
+        r, r0, rho1, rho2_bar, terms, e, e_dot, damping_min, options)), options)
+
+
+def saturated_rate(r: float, r0: float, rate: float, options: RLawOptions) -> float:
+    """r' = 0 under SATURATION once r >= r_max and the rate is positive; ``rate`` otherwise."""
     if options.law is RLaw.SATURATION and r >= options.r_max_over_r0 * r0 and rate > 0.0:
         return 0.0
     return rate

@@ -90,7 +90,8 @@ def check_final_weight(F, size: int) -> np.ndarray:
     return _validation.positive_semidefinite("F", _validation.as_matrix("F", F, size))
 
 
-def solve_frozen_riccati(A, B, Q, R, *, validate: bool = True) -> FrozenRiccati:
+def solve_frozen_riccati(A, B, Q, R, *, validate: bool = True,
+                         R_inverse: np.ndarray | None = None) -> FrozenRiccati:
     """Solves [E4] for a frozen pair and prepares the closed form of [E5].
 
     Args:
@@ -100,6 +101,7 @@ def solve_frozen_riccati(A, B, Q, R, *, validate: bool = True) -> FrozenRiccati:
         R: m x m input weight, symmetric positive definite.
         validate: check shapes, symmetry and definiteness first (skip only for inputs
             already checked, e.g. weights validated once at construction).
+        R_inverse: R^-1 if the caller has it already (it is computed otherwise).
 
     Returns:
         The FrozenRiccati solution.
@@ -118,7 +120,8 @@ def solve_frozen_riccati(A, B, Q, R, *, validate: bool = True) -> FrozenRiccati:
         raise RiccatiError(
             f"no stabilizing solution of the algebraic Riccati equation: {error}") from None
     steady_state = 0.5 * (steady_state + steady_state.T)
-    input_coupling = B @ np.linalg.solve(R, B.T)
+    input_coupling = (B @ np.linalg.solve(R, B.T) if R_inverse is None
+                      else B @ R_inverse @ B.T)
     input_coupling = 0.5 * (input_coupling + input_coupling.T)
     closed_loop = A - input_coupling @ steady_state
     # Drake solves X^T-form equations: A'^T X + X A' + Q' = 0 with A' = A_cl^T, Q' = -S.

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import math
 
 import numpy as np
@@ -37,7 +38,7 @@ from drake_sdre.gains import (
     lyapunov_function,
     r_law_time_to_go,
     riccati_input_weight,
-    scaling_rate,
+    saturated_rate,
     scaling_rate_terms,
     scaling_terms,
     symmetric_pd_gains,
@@ -108,6 +109,17 @@ class SDDREParameters:
     def size(self) -> int:
         """N, the number of generalized coordinates."""
         return self.R0.shape[0]
+
+    @functools.cached_property
+    def _nominal_weights(self) -> tuple[np.ndarray, np.ndarray]:
+        return riccati_input_weight(self.R0, self.r0, self.r0), self.R0 / self.r0
+
+    def riccati_weights(self, r: float) -> tuple[np.ndarray, np.ndarray]:
+        """(R, R^-1) of the Riccati solve at scaling r (SPEC.md §11 a); the nominal pair
+        is computed once."""
+        if self.riccati_weight is RiccatiWeight.NOMINAL:
+            return self._nominal_weights
+        return riccati_input_weight(self.R0, r, self.r0, RiccatiWeight.CURRENT), self.R0 / r
 
     def replace(self, **changes) -> SDDREParameters:
         """Returns a copy with ``changes`` applied (and checked)."""
@@ -255,6 +267,12 @@ class SDDREController(LeafSystem):
                 self.abstract_parameter_ticket(self._parameters_index)})
         errors = {self._evaluation.ticket(), self._estimated_state.ticket(),
                   self._desired_state.ticket()}
+        self._dynamics = self.DeclareCacheEntry(
+            "r and G-dot dynamics",
+            ValueProducer(allocate=lambda: AbstractValue.Make(object()),
+                          calc=self._CalcDynamics),
+            prerequisites_of_calc=errors | {self.xc_ticket(), self.abstract_parameter_ticket(
+                self._parameters_index)})
         self.DeclareVectorOutputPort("control", size, self.CalcControl,
                                      prerequisites_of_calc=errors)
         self.DeclareVectorOutputPort("gains", 2 * size * size, self.CalcGains,
@@ -264,7 +282,7 @@ class SDDREController(LeafSystem):
         self.DeclareVectorOutputPort("lyapunov", 1, self.CalcLyapunov,
                                      prerequisites_of_calc=errors)
         self.DeclareVectorOutputPort("scaling_rates", 2, self.CalcScalingRates,
-                                     prerequisites_of_calc=errors | {self.xc_ticket()})
+                                     prerequisites_of_calc={self._dynamics.ticket()})
         self.DeclareInitializationUnrestrictedUpdateEvent(self._Initialize)
 
     @staticmethod
@@ -297,10 +315,9 @@ class SDDREController(LeafSystem):
         q, v = state[:size], state[size:]
         try:
             terms = self._model.sdc_terms(q, v)
-            weight = riccati_input_weight(parameters.R0, r, parameters.r0,
-                                          parameters.riccati_weight)
+            weight, weight_inverse = parameters.riccati_weights(r)
             frozen = solve_frozen_riccati(terms.A, terms.B, parameters.Q, weight,
-                                          validate=False)
+                                          validate=False, R_inverse=weight_inverse)
             if parameters.gain_mode is GainMode.SDRE:
                 time_to_go = math.inf
             else:
@@ -369,11 +386,11 @@ class SDDREController(LeafSystem):
         """r' of [E16] + [E34] under the chosen law; z' = (G - z) / tau_d."""
         if self._sample_period > 0:
             return  # the sampled controller has no continuous state
-        r_rate, _, factor_rate = self._continuous_dynamics(context)
+        r_rate, _, factor_rate = self._dynamics.Eval(context)
         derivatives.get_mutable_vector().SetFromVector(
             np.concatenate([[r_rate], factor_rate.ravel()]))
 
-    def _continuous_dynamics(self, context) -> tuple[float, np.ndarray, np.ndarray]:
+    def _CalcDynamics(self, context, value: AbstractValue) -> None:
         """(r', [rho1 term, rho2 term], G' estimate) at a continuous-mode context."""
         parameters = self.GetParameters(context)
         evaluation = self._evaluation.Eval(context)
@@ -382,27 +399,28 @@ class SDDREController(LeafSystem):
         factor_rate = (evaluation.law_factor - filtered) / parameters.derivative_time_constant
         r_rate, rate_terms = self._scaling_dynamics(
             context, parameters, evaluation, self._scaling(context, parameters), factor_rate)
-        return r_rate, rate_terms, factor_rate
+        value.set_value((r_rate, rate_terms, factor_rate))
 
     def _scaling_dynamics(self, context, parameters: SDDREParameters,
                           evaluation: SDDREEvaluation, r: float,
                           factor_rate: np.ndarray) -> tuple[float, np.ndarray]:
         """r' under the law and its two terms [E16], [E34]; raises where it is undefined."""
         terms = scaling_terms(evaluation.law_factor, factor_rate, parameters.R0,
-                              parameters.r_law.norm)
+                              parameters.r_law.norm, validate=False)
         e, e_dot = self._errors(context)
-        arguments = (r, parameters.r0, parameters.rho1, parameters.rho2_bar, terms, e, e_dot,
-                     self._damping_min, parameters.r_law)
-        r_rate = scaling_rate(*arguments)
+        rate_terms = scaling_rate_terms(r, parameters.r0, parameters.rho1, parameters.rho2_bar,
+                                        terms, e, e_dot, self._damping_min, parameters.r_law,
+                                        validate=False)
+        r_rate = saturated_rate(r, parameters.r0, sum(rate_terms), parameters.r_law)
         if not math.isfinite(r_rate):
             raise RiccatiError(
                 f"the r law is undefined at t = {context.get_time():.6g} s (lambda_min(beta) = 0"
                 f", r = {r:.6g}); use a bounded r law (SPEC.md §11 f)")
-        return r_rate, np.array(scaling_rate_terms(*arguments))
+        return r_rate, np.array(rate_terms)
 
     def CalcScalingRates(self, context, output: BasicVector) -> None:
         """Writes [rho1 term of [E16], rho2 of [E34]] (1/s) at the current state."""
-        output.SetFromVector(self._continuous_dynamics(context)[1])
+        output.SetFromVector(self._dynamics.Eval(context)[1])
 
     def _Initialize(self, context, state) -> None:
         parameters = self.GetParameters(context)
