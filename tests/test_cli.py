@@ -92,8 +92,13 @@ def test_bad_model_exits_2_with_one_line(tmp_path):
 
 
 def test_bench_prints_its_table():
-    result = run_cli("bench", "--repeats", "5")
+    result = run_cli("bench", "--repeats", "5", "--trial-repeats", "1")
     assert result.returncode == 0, result.stderr
     for row in ("mass_matrix", "coriolis_matrix", "care", "sddre_gain", "pd_type_gains",
-                "F < K_ss"):
+                "controller evaluation", "evaluations / trial", "real-time factor",
+                "peak RSS", "pendulum 1-DoF", "arm 3-DoF", "arm 7-DoF", "F < K_ss"):
         assert row in result.stdout
+    as_json = run_cli("bench", "--repeats", "2", "--trial-repeats", "1", "--json")
+    data = json.loads(as_json.stdout)
+    assert [model["coordinates"] for model in data["models"]] == [1, 3, 7]
+    assert all(model["evaluations_per_trial"] > 0 for model in data["models"])
