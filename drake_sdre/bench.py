@@ -114,10 +114,10 @@ def bench_model(label: str, scenario_name: str, overrides: dict, repeats: int,
                       experiment.scenario.t_final / wall, peak_megabytes())
 
 
-def batch_growth(trials: int) -> dict:
-    """Runs ``trials`` regulation trials on one diagram; RSS before, after, growth (MB)."""
-    experiment = build_experiment(load_scenario("regulation", {"trials": 1}))
-    table = np.zeros((3, experiment.runner.grid.size))
+def batch_growth(trials: int, scenario: str = "regulation") -> dict:
+    """Runs ``trials`` trials of ``scenario`` on one diagram; RSS before, after, growth (MB)."""
+    experiment = build_experiment(load_scenario(scenario, {"trials": 1}))
+    table = np.zeros((experiment.runner.size, experiment.runner.grid.size))
     experiment.runner.run_trial(table)
     before = resident_megabytes()
     start = time.perf_counter()

@@ -32,6 +32,18 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--html", action="store_true",
                      help="also write animation.html (Meshcat, plays offline)")
+    sweep = commands.add_parser("sweep", help="run the cartesian product of settings")
+    sweep.add_argument("scenario")
+    sweep.add_argument("--param", action="append", default=[], metavar="KEY=V1,V2,...",
+                       help="a swept setting and its values (YAML); repeatable")
+    sweep.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                       help="a fixed override for every point; repeatable")
+    where = sweep.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=1,
+                       help="worker processes of a local Dask cluster (1: in this process)")
+    where.add_argument("--scheduler", help="the address of an existing Dask scheduler")
+    sweep.add_argument("--out", type=Path, required=True, help="the results store")
+    sweep.add_argument("--quiet", action="store_true", help="no progress lines")
     model = commands.add_parser("model", help="print a model summary (bodies, masses, M(q))")
     model.add_argument("urdf", nargs="?", default="spherical_3dof.urdf",
                        help="a URDF path, or the name of a model in models/")
@@ -91,6 +103,24 @@ def _run(arguments) -> None:
     print(f"results written to {folder.resolve()}")
 
 
+def _sweep(arguments) -> None:
+    from drake_sdre import sweep
+    from drake_sdre.scenario import parse_override
+
+    params = [sweep.parse_param(text) for text in arguments.param]
+    base = dict(parse_override(text) for text in arguments.set)
+    try:
+        table = sweep.run_sweep(arguments.scenario, params, base, arguments.out,
+                                workers=arguments.workers, scheduler=arguments.scheduler,
+                                quiet=arguments.quiet)
+    except KeyboardInterrupt:
+        print("drake-sdre: interrupted; finished points are kept, rerun to resume",
+              file=sys.stderr)
+        raise SystemExit(130) from None
+    print(table)
+    print(f"results written to {arguments.out.resolve()}")
+
+
 def _bench(arguments) -> None:
     import json
 
@@ -115,6 +145,8 @@ def main(argv: list[str] | None = None) -> int:
             _list()
         elif arguments.command == "run":
             _run(arguments)
+        elif arguments.command == "sweep":
+            _sweep(arguments)
         elif arguments.command == "bench":
             _bench(arguments)
         else:

@@ -28,7 +28,27 @@ from drake_sdre.model_files import MODELS_DIRECTORY
 from drake_sdre.scenario import Scenario, ScenarioError
 from drake_sdre.systems import PDController, PDParameters, SDDREController, SDDREParameters
 from drake_sdre.trajectory import JointTrajectory, cartesian_line
-from drake_sdre.trials import TrialHistory, TrialRunner, default_simulator_config
+from drake_sdre.trials import (
+    DivergenceBounds,
+    TrialHistory,
+    TrialRunner,
+    default_simulator_config,
+)
+
+# Settings held in the controller's Context or in the learning rule: a built experiment
+# switches between scenarios that differ in these alone (``Experiment.retune``).
+TUNABLE_SETTINGS = frozenset({
+    "trials", "Q", "F", "F_over_Q", "R0", "r0", "rho1", "rho2_bar", "r_law",
+    "r_max_over_r0", "eigenvalue_floor", "time_to_go_floor", "norm", "riccati_weight",
+    "derivative_time_constant", "gain_mode", "Kp", "Kd", "learning", "beta_R", "alpha_L",
+    "beta_T", "position_only_correction", "ilc_gain_P", "ilc_gain_D", "lookahead_samples",
+    "q_filter_cutoff", "max_abs_velocity", "max_abs_torque", "max_scaling"})
+
+
+def divergence_bounds(scenario: Scenario) -> DivergenceBounds:
+    """The scenario's divergence bounds."""
+    return DivergenceBounds(scenario.max_abs_velocity, scenario.max_abs_torque,
+                            scenario.max_scaling)
 
 
 def _urdf_path(scenario: Scenario) -> Path:
@@ -149,6 +169,36 @@ def _controller(scenario: Scenario, model: ManipulatorModel):
         raise ScenarioError(str(error)) from None
 
 
+def check_scenario(scenario: Scenario) -> None:
+    """Checks every setting that needs the model, without building a diagram.
+
+    Loads the controller's model (strict parsing), the joint targets and the controller's
+    tunables and learning constants; raises ScenarioError on the first bad one.
+    """
+    try:
+        model = ManipulatorModel.from_urdf(_urdf_path(scenario), scenario.controller_payload_mass,
+                                           inertia_overrides=_inertia_overrides(scenario),
+                                           damping=scenario.controller_damping)
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None
+    size = model.num_coordinates
+    _grid(scenario)
+    if scenario.trajectory_duration == 0:
+        _joint_targets(scenario, size)
+    else:
+        try:
+            cartesian_line(model, scenario.start, scenario.target,
+                           scenario.trajectory_duration, _grid(scenario)[::50], scenario.elbow)
+        except ValueError as error:
+            raise ScenarioError(f"trajectory: {error}") from None
+    if scenario.controller == "sddre":
+        sddre_parameters(scenario, size)
+    else:
+        _controller(scenario, model)
+    if scenario.learning != "tracking":
+        learning_rule(scenario, None, size)
+
+
 @dataclasses.dataclass
 class Experiment:
     """A scenario with its built diagram, trial runner and learning rule.
@@ -166,6 +216,45 @@ class Experiment:
     def run(self, progress=None) -> TrialHistory:
         """Runs the scenario's trials."""
         return self.runner.run(self.scenario.trials, self.rule, progress=progress)
+
+    def can_retune(self, scenario: Scenario) -> bool:
+        """Whether ``scenario`` differs from this one in TUNABLE_SETTINGS only."""
+        mine, theirs = dataclasses.asdict(self.scenario), dataclasses.asdict(scenario)
+        return all(mine[key] == theirs[key] for key in mine
+                   if key not in TUNABLE_SETTINGS and key not in ("name", "description"))
+
+    def retune(self, scenario: Scenario) -> None:
+        """Switches this built diagram to ``scenario`` by writing its tunables into the
+        Context (SPEC.md §6): no diagram is rebuilt (Python systems are never freed in
+        drake 1.51). The results equal those of a freshly built experiment.
+
+        Raises:
+            ScenarioError: a structural setting differs, or a tunable is bad.
+        """
+        if not self.can_retune(scenario):
+            raise ScenarioError("only tunable settings may differ on a built experiment")
+        size = self.controlled.controller_model.num_coordinates
+        desired_torque = (self.trajectory.desired_torque(self.controlled.controller_model)
+                          if self.trajectory is not None and scenario.learning == "tracking"
+                          else None)
+        rule = learning_rule(scenario, desired_torque, size)
+        controller = self.controlled.controller
+        context = controller.GetMyMutableContextFromRoot(
+            self.runner.simulator.get_mutable_context())
+        if isinstance(controller, SDDREController):
+            controller.SetParameters(context, sddre_parameters(scenario, size))
+        else:
+            try:
+                controller.SetParameters(context, PDParameters(_matrix(scenario, "Kp", size),
+                                                               _matrix(scenario, "Kd", size)))
+            except ValueError as error:
+                raise ScenarioError(str(error)) from None
+        saturating = scenario.controller == "sddre" and scenario.r_law == "saturation"
+        self.runner.scaling_limit = (scenario.r_max_over_r0 * scenario.resolved_r0()
+                                     if saturating else None)
+        self.runner.bounds = divergence_bounds(scenario)
+        self.rule = rule
+        self.scenario = scenario
 
 
 def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
@@ -215,10 +304,14 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
         raise ScenarioError(str(error)) from None
     saturating = scenario.controller == "sddre" and scenario.r_law == "saturation"
     scaling_limit = scenario.r_max_over_r0 * scenario.resolved_r0() if saturating else None
-    runner = TrialRunner(controlled, np.concatenate([initial, np.zeros(size)]),
-                         scenario.t_final, grid,
-                         simulator_config=default_simulator_config(scenario.accuracy),
-                         tracking=trajectory is not None, scaling_limit=scaling_limit)
+    try:
+        runner = TrialRunner(controlled, np.concatenate([initial, np.zeros(size)]),
+                             scenario.t_final, grid,
+                             simulator_config=default_simulator_config(scenario.accuracy),
+                             bounds=divergence_bounds(scenario),
+                             tracking=trajectory is not None, scaling_limit=scaling_limit)
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None
     return Experiment(scenario, controlled, runner, rule, trajectory)
 
 

@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
+from drake_sdre.model_files import MODELS_DIRECTORY
+
 SCENARIO_DIRECTORY = Path(str(resources.files("drake_sdre") / "scenarios"))
 MATRIX_KEYS = ("Q", "F", "R0", "Kp", "Kd", "ilc_gain_P", "ilc_gain_D")
 
@@ -82,6 +84,9 @@ class Scenario:
     controller_damping: float | None = None
     sample_period: float = 0.0
     accuracy: float = 1e-4
+    max_abs_velocity: float = 100.0
+    max_abs_torque: float = 1e4
+    max_scaling: float = 1e6
 
     def resolved_r0(self) -> float:
         """r0, or 1.1 ||R0||_2 when unset."""
@@ -182,8 +187,9 @@ def parse_override(text: str) -> tuple[str, object]:
         raise ScenarioError(f"unknown setting {key!r}")
     try:
         return key, yaml_load(data=f"value: {value}")["value"]
-    except RuntimeError as error:
-        raise ScenarioError(f"bad YAML value for {key}: {value!r} ({error})") from None
+    except Exception as error:  # the YAML parser's own error types
+        reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise ScenarioError(f"bad YAML value for {key}: {value!r} ({reason})") from None
 
 
 def load_scenario(name: str, overrides: dict | None = None) -> Scenario:
@@ -207,10 +213,15 @@ def load_scenario(name: str, overrides: dict | None = None) -> Scenario:
 def _check(scenario: Scenario) -> None:
     if scenario.trials < 1:
         raise ScenarioError(f"trials must be >= 1, got {scenario.trials}")
-    for key in ("t_final", "grid_step", "accuracy"):
+    for key in ("t_final", "grid_step", "accuracy", "max_abs_velocity", "max_abs_torque",
+                "max_scaling"):
         value = getattr(scenario, key)
         if not (math.isfinite(value) and value > 0):
             raise ScenarioError(f"{key} must be > 0, got {value}")
+    urdf = Path(scenario.urdf)
+    if not (urdf.is_file() or (MODELS_DIRECTORY / scenario.urdf).is_file()):
+        raise ScenarioError(f"URDF not found: {scenario.urdf} (neither a file nor a model in "
+                            f"{MODELS_DIRECTORY})")
     if scenario.grid_step > scenario.t_final:
         raise ScenarioError("grid_step must not exceed t_final")
     for key in ("sample_period", "trajectory_duration"):

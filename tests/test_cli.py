@@ -60,7 +60,23 @@ def test_run_writes_the_results_folder(tmp_path):
     (["run", "regulation", "--set", "urdf=absent.urdf"], "URDF not found"),
     (["run", "regulation", "--set", "rho1=[1]"], "Expected a <class 'float'> value"),
     (["frobnicate"], "invalid choice"),
+    (["run", "regulation", "--set", "Q=[1,2"], "bad YAML value for Q"),
+    (["run", "regulation", "--set", "R0=[1,-1,1]"], "R0 must be positive definite"),
+    (["run", "regulation", "--set",
+      "Q=[[10,1,0,0,0,0],[0,10,0,0,0,0],[0,0,10,0,0,0],[0,0,0,20,0,0],[0,0,0,0,20,0],"
+      "[0,0,0,0,0,20]]"], "Q must be symmetric"),
+    (["run", "vp_pendulum", "--set", "initial_position=[.nan]"], "must be 2 finite numbers"),
+    (["run", "regulation", "--set", "accuracy=0"], "accuracy must be > 0"),
+    (["sweep", "regulation", "--param", "rho2_bar=", "--out", "x"], "empty value list"),
+    (["sweep", "regulation", "--out", "x"], "needs at least one --param"),
+    (["sweep", "regulation", "--param", "rho1=1", "--workers", "0", "--out", "x"],
+     "--workers must be >= 1"),
+    (["sweep", "regulation", "--param", "rho1=-1,1", "--out", "x"],
+     "rho1 must be finite and >= 0"),
 ])
+
+
+
 def test_bad_input_exits_2_with_one_line(arguments, message):
     result = run_cli(*arguments)
     assert result.returncode == 2, result.stderr
@@ -102,3 +118,26 @@ def test_bench_prints_its_table():
     data = json.loads(as_json.stdout)
     assert [model["coordinates"] for model in data["models"]] == [1, 3, 7]
     assert all(model["evaluations_per_trial"] > 0 for model in data["models"])
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda text: text[:text.index('<joint name="world_to_base"')]
+     + text[text.index("</joint>", text.index('<joint name="world_to_base"')) + 8:],
+     "floating base"),
+    (lambda text: text[:text.index('<transmission name="joint2_transmission">')]
+     + text[text.index("</transmission>", text.index('<transmission name="joint2_'
+                                                     'transmission">')) + 15:],
+     "have no actuator"),
+    (lambda text: text.replace("</robot>", ""), "does not parse"),
+])
+def test_bad_urdfs_exit_2_with_one_line(tmp_path, edit, message):
+    from drake_sdre.model_files import model_path
+
+    urdf = tmp_path / "edited.urdf"
+    urdf.write_text(edit(model_path("spherical_3dof.urdf").read_text()))
+    result = run_cli("run", "regulation", "--trials", "1", "--set", f"urdf={urdf}",
+                     "--out", str(tmp_path / "out"))
+    assert result.returncode == 2, result.stderr
+    lines = [line for line in result.stderr.splitlines() if "non-physical" not in line]
+    assert "Traceback" not in result.stderr and len(lines) == 1
+    assert message in lines[0]

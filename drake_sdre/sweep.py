@@ -1,0 +1,307 @@
+"""``drake-sdre sweep``: the cartesian product of settings, each point a full trial batch.
+
+Points run in this process (``workers=1``), on a Dask LocalCluster of worker processes,
+or on an existing Dask cluster (``scheduler``). Each worker process builds one diagram per
+structure and retunes it for every point that differs in tunables only (Python systems
+are never freed in drake 1.51), with BLAS limited to one thread.
+
+The results store: OUT/sweep.json holds the plan; OUT/<point>/ holds history.npz and
+summary.json, each written atomically (a temporary file, then a rename), summary.json
+last, so a point is finished exactly when its summary.json exists. Re-running the same
+command skips finished points and redoes the others. A point whose task raises, or whose
+worker dies, is retried once; then it is recorded as failed (OUT/<point>/failed.json,
+with the reason) and the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import itertools
+import json
+import os
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from drake_sdre.scenario import ScenarioError, load_scenario, parse_override
+
+_WORKER_EXPERIMENTS: dict[str, object] = {}
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepPoint:
+    """One point: its folder name and the settings it overrides."""
+
+    point_id: str
+    overrides: dict
+
+
+def _split_values(text: str) -> list[str]:
+    """Splits V1,V2,... at the commas outside brackets ([1,2],[3,4] is two values)."""
+    values, depth, current = [], 0, ""
+    for character in text:
+        depth += character in "[{"
+        depth -= character in "]}"
+        if character == "," and depth == 0:
+            values.append(current)
+            current = ""
+        else:
+            current += character
+    values.append(current)
+    return [value.strip() for value in values]
+
+
+def parse_param(text: str) -> tuple[str, list]:
+    """Parses one ``--param KEY=V1,V2,...`` (each value in YAML syntax)."""
+    key, separator, values = text.partition("=")
+    if not separator or not key.strip():
+        raise ScenarioError(f"--param takes KEY=V1,V2,..., got {text!r}")
+    parts = _split_values(values)
+    if not values.strip() or any(not part for part in parts):
+        raise ScenarioError(f"--param {key.strip()}: empty value list or empty value")
+    parsed = [parse_override(f"{key}={part}") for part in parts]
+    return parsed[0][0], [value for _, value in parsed]
+
+
+def plan(params: list[tuple[str, list]]) -> list[SweepPoint]:
+    """The cartesian product of the parameters' values, in order."""
+    from drake_sdre.study import folder_name
+
+    keys = [key for key, _ in params]
+    if len(set(keys)) != len(keys):
+        raise ScenarioError(f"a --param is given twice: {keys}")
+    points = []
+    for values in itertools.product(*(values for _, values in params)):
+        overrides = dict(zip(keys, values, strict=True))
+        label = "__".join(f"{key}={json.dumps(value)}" for key, value in overrides.items())
+        points.append(SweepPoint(folder_name(label), overrides))
+    if len({point.point_id for point in points}) != len(points):
+        raise ScenarioError("two points of the sweep have the same values")
+    return points
+
+
+def run_point(scenario_name: str, overrides: dict) -> tuple[dict, bytes]:
+    """Runs one point (in a worker or here); returns its summary and its history.npz.
+
+    The worker keeps one built experiment per structure and retunes it.
+    """
+    for variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(variable, "1")
+    from drake_sdre.experiment import build_experiment, summary
+
+    scenario = load_scenario(scenario_name, overrides)
+    experiment = next((candidate for candidate in _WORKER_EXPERIMENTS.values()
+                       if candidate.scenario.name == scenario.name
+                       and candidate.can_retune(scenario)), None)
+    if experiment is None:
+        experiment = build_experiment(scenario)
+        _WORKER_EXPERIMENTS[str(len(_WORKER_EXPERIMENTS))] = experiment
+    else:
+        experiment.retune(scenario)
+    history = experiment.run()
+    buffer = io.BytesIO()
+    history.save(buffer)
+    return summary(scenario, history), buffer.getvalue()
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    temporary = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    temporary.write_bytes(data)
+    os.replace(temporary, path)
+
+
+def _finished(folder: Path) -> bool:
+    return (folder / "summary.json").is_file()
+
+
+def _store(folder: Path, document: dict, history: bytes) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "failed.json").unlink(missing_ok=True)
+    _atomic_write(folder / "history.npz", history)
+    _atomic_write(folder / "summary.json", (json.dumps(document, indent=2) + "\n").encode())
+
+
+def _store_failure(folder: Path, reason: str) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    _atomic_write(folder / "failed.json", (json.dumps({"reason": reason}) + "\n").encode())
+
+
+def _write_plan(out: Path, scenario_name: str, points: list[SweepPoint],
+                base_overrides: dict) -> None:
+    document = {"scenario": scenario_name, "overrides": base_overrides,
+                "points": [dataclasses.asdict(point) for point in points]}
+    path = out / "sweep.json"
+    if path.is_file():
+        stored = json.loads(path.read_text())
+        if stored != json.loads(json.dumps(document)):
+            raise ScenarioError(f"{out} holds another sweep (its sweep.json differs); "
+                                "choose another --out")
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    _atomic_write(path, (json.dumps(document, indent=2) + "\n").encode())
+
+
+def _one_line(error: BaseException) -> str:
+    text = str(error).splitlines()[0] if str(error) else ""
+    return f"{type(error).__name__}: {text}"
+
+
+def _run_local(scenario_name: str, points: list[SweepPoint], base: dict, out: Path,
+               report: Callable[[SweepPoint, str], None]) -> None:
+    for point in points:
+        for attempt in (1, 2):
+            try:
+                document, history = run_point(scenario_name, {**base, **point.overrides})
+            except Exception as error:  # a point's failure is recorded
+                if attempt == 2:
+                    _store_failure(out / point.point_id, _one_line(error))
+                    report(point, f"failed: {_one_line(error)}")
+                continue
+            _store(out / point.point_id, document, history)
+            report(point, "ok")
+            break
+
+
+def _run_dask(scenario_name: str, points: list[SweepPoint], base: dict, out: Path,
+              report: Callable[[SweepPoint, str], None], workers: int,
+              scheduler: str | None) -> None:
+    import dask
+    from distributed import Client, LocalCluster, as_completed
+
+    for variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(variable, "1")  # inherited by the worker processes
+    # A worker that dies takes its task with it: Dask reruns it once, then gives up.
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        if scheduler is None:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+            client = Client(cluster)
+        else:
+            cluster, client = None, Client(scheduler)
+        try:
+            attempts = {}
+            futures = {}
+            for point in points:
+                future = client.submit(run_point, scenario_name, {**base, **point.overrides},
+                                       pure=False)
+                futures[future] = point
+                attempts[point.point_id] = 1
+            completed = as_completed(futures)
+            for future in completed:
+                point = futures.pop(future)
+                try:
+                    document, history = future.result()
+                except Exception as error:  # a point's failure is recorded
+                    killed = type(error).__name__ == "KilledWorker"
+                    if attempts[point.point_id] == 1 and not killed:
+                        attempts[point.point_id] = 2
+                        retry = client.submit(run_point, scenario_name,
+                                              {**base, **point.overrides}, pure=False)
+                        futures[retry] = point
+                        completed.add(retry)
+                        continue
+                    _store_failure(out / point.point_id, _one_line(error))
+                    report(point, f"failed: {_one_line(error)}")
+                    continue
+                _store(out / point.point_id, document, history)
+                report(point, "ok")
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+
+def _rows(out: Path, points: list[SweepPoint]) -> list[dict]:
+    rows = []
+    for point in points:
+        folder = out / point.point_id
+        row = {"point": point.point_id, **point.overrides}
+        if _finished(folder):
+            trials = json.loads((folder / "summary.json").read_text())["trials"]
+            row.update(status=trials[-1]["status"], trials=len(trials),
+                       first_final_ee_error_m=trials[0]["final_ee_error_m"],
+                       last_final_ee_error_m=trials[-1]["final_ee_error_m"],
+                       wall_time_per_trial_s=sum(t["wall_time_s"] for t in trials)
+                       / len(trials))
+        else:
+            reason = (json.loads((folder / "failed.json").read_text())["reason"]
+                      if (folder / "failed.json").is_file() else "not run")
+            row.update(status=f"failed: {reason}" if reason != "not run" else reason)
+        rows.append(row)
+    return rows
+
+
+def _table(rows: list[dict], keys: list[str]) -> str:
+    lines = ["| " + " | ".join(keys) + " | trials | final, first (mm) | final, last (mm) | "
+             "s/trial | status |", "|" + "---|" * (len(keys) + 5)]
+    for row in rows:
+        cells = [json.dumps(row[key]) for key in keys]
+        if "trials" in row:
+            cells += [str(row["trials"]), f"{1e3 * row['first_final_ee_error_m']:.3f}",
+                      f"{1e3 * row['last_final_ee_error_m']:.3f}",
+                      f"{row['wall_time_per_trial_s']:.2f}"]
+        else:
+            cells += ["—"] * 4
+        lines.append("| " + " | ".join(cells) + f" | {row['status']} |")
+    return "\n".join(lines)
+
+
+def _plot(out: Path, rows: list[dict], key: str) -> None:
+    import matplotlib.pyplot as plt
+
+    done = [row for row in rows if "trials" in row]
+    if not done or not all(isinstance(row[key], int | float) for row in done):
+        return
+    figure, axis = plt.subplots(figsize=(6, 4))
+    axis.semilogy([row[key] for row in done],
+                  [1e3 * row["first_final_ee_error_m"] for row in done], "o--",
+                  label="trial 1")
+    axis.semilogy([row[key] for row in done],
+                  [1e3 * row["last_final_ee_error_m"] for row in done], "o-",
+                  label=f"trial {done[0]['trials']}")
+    axis.set_xlabel(key)
+    axis.set_ylabel("final end-effector error (mm)")
+    axis.legend()
+    axis.grid(True, which="both", alpha=0.3)
+    figure.tight_layout()
+    figure.savefig(out / "sweep.png", dpi=110)
+    plt.close(figure)
+
+
+def run_sweep(scenario_name: str, params: list[tuple[str, list]], base: dict, out: Path, *,
+              workers: int = 1, scheduler: str | None = None, quiet: bool = False) -> str:
+    """Runs (or resumes) a sweep; returns its table (also written to OUT/table.md).
+
+    Every point's scenario is loaded and checked before anything runs.
+    """
+    if workers < 1:
+        raise ScenarioError(f"--workers must be >= 1, got {workers}")
+    if not params:
+        raise ScenarioError("a sweep needs at least one --param")
+    from drake_sdre.experiment import check_scenario
+
+    points = plan(params)
+    for point in points:
+        check_scenario(load_scenario(scenario_name, {**base, **point.overrides}))
+    _write_plan(out, scenario_name, points, base)
+    pending = [point for point in points if not _finished(out / point.point_id)]
+    done = [len(points) - len(pending)]
+
+    def report(point: SweepPoint, status: str) -> None:
+        done[0] += 1
+        if not quiet:
+            sys.stderr.write(f"sweep {scenario_name} [{done[0]}/{len(points)}] "
+                             f"{point.point_id}: {status}\n")
+
+    if pending:
+        if workers == 1 and scheduler is None:
+            _run_local(scenario_name, pending, base, out, report)
+        else:
+            _run_dask(scenario_name, pending, base, out, report, workers, scheduler)
+    rows = _rows(out, points)
+    table = _table(rows, [key for key, _ in params])
+    (out / "table.md").write_text(table + "\n")
+    if len(params) == 1:
+        _plot(out, rows, params[0][0])
+    return table

@@ -1,0 +1,174 @@
+"""Sweeps: planning, the retuned diagram, the results store, and faults with real processes."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import psutil
+import pytest
+
+from drake_sdre import sweep
+from drake_sdre.bench import batch_growth
+from drake_sdre.experiment import build_experiment
+from drake_sdre.model_files import model_path
+from drake_sdre.scenario import ScenarioError, load_scenario
+from drake_sdre.sweep import SweepPoint, parse_param, plan, run_sweep
+
+
+def test_parse_param_and_plan():
+    assert parse_param("rho2_bar=0,0.5,8.16") == ("rho2_bar", [0, 0.5, 8.16])
+    assert parse_param("Q=[1,2,3,4,5,6],[6,5,4,3,2,1]")[1] == [[1, 2, 3, 4, 5, 6],
+                                                               [6, 5, 4, 3, 2, 1]]
+    points = plan([("rho1", [0, 1.5]), ("t_final", [2, 4])])
+    assert [p.point_id for p in points] == ["rho1=0__t_final=2", "rho1=0__t_final=4",
+                                            "rho1=1.5__t_final=2", "rho1=1.5__t_final=4"]
+    for text, message in (("rho1=", "empty value list"), ("rho1=1,,2", "empty value"),
+                          ("rho1", "KEY=V1,V2"), ("gain=1,2", "unknown setting 'gain'")):
+        with pytest.raises(ScenarioError, match=message):
+            parse_param(text)
+    with pytest.raises(ScenarioError, match="given twice"):
+        plan([("rho1", [0]), ("rho1", [1])])
+
+
+def test_a_retuned_diagram_gives_the_numbers_of_a_fresh_one():
+    experiment = build_experiment(load_scenario("vp_pendulum", {"trials": 2, "rho1": 0.0}))
+    experiment.run()
+    tuned = load_scenario("vp_pendulum", {"trials": 2, "rho1": 1.5, "rho2_bar": 3.0,
+                                          "beta_R": 0.2})
+    assert experiment.can_retune(tuned)
+    experiment.retune(tuned)
+    retuned = experiment.run()
+    fresh = build_experiment(tuned).run()
+    for a, b in zip(retuned.data, fresh.data, strict=True):
+        np.testing.assert_array_equal(a.position, b.position)
+        np.testing.assert_array_equal(a.scaling, b.scaling)
+    assert not experiment.can_retune(load_scenario("vp_pendulum", {"sample_period": 0.0}))
+
+
+def floating_pendulum(folder: Path) -> Path:
+    text = model_path("vp_pendulum.urdf").read_text()
+    start = text.index('<joint name="world_to_base"')
+    path = folder / "floating.urdf"
+    path.write_text(text[:start] + text[text.index("</joint>", start) + 8:])
+    return path
+
+
+def test_sweep_resumes_and_records_divergence(tmp_path):
+    out = tmp_path / "store"
+    params = [("max_abs_torque", [1.0, 1e4])]
+    table = run_sweep("vp_pendulum", params, {"trials": 2}, out, quiet=True)
+    diverged, good = table.splitlines()[2:]
+    assert good.endswith("| ok |")
+    assert "diverged at t = " in diverged and "|u| exceeded 1" in diverged
+    finished = {name: (out / name / "history.npz").read_bytes()
+                for name in finished_points(out)}
+    assert len(finished) == 2  # a diverged trial is a result, recorded with its reason
+    run_sweep("vp_pendulum", params, {"trials": 2}, out, quiet=True)  # resume: skip them
+    for name, data in finished.items():
+        assert (out / name / "history.npz").read_bytes() == data
+    with pytest.raises(ScenarioError, match="holds another sweep"):
+        run_sweep("vp_pendulum", params, {"trials": 3}, out, quiet=True)
+
+
+def test_a_bad_point_is_refused_before_anything_runs(tmp_path):
+    params = [("urdf", ["vp_pendulum.urdf", str(floating_pendulum(tmp_path))])]
+    with pytest.raises(ScenarioError, match="floating base"):
+        run_sweep("vp_pendulum", params, {"trials": 1}, tmp_path / "store", quiet=True)
+    assert not (tmp_path / "store").exists()
+
+
+@pytest.mark.parametrize("where", ["local", "dask"])
+def test_a_point_that_raises_is_retried_then_recorded_as_failed(tmp_path, where):
+    """The store's failure path, driven past the up-front checks (a point that raises
+    while it runs: here the model fails to load in the worker)."""
+    out = tmp_path / "store"
+    points = [SweepPoint("bad", {"urdf": str(floating_pendulum(tmp_path))}),
+              SweepPoint("good", {"trials": 1})]
+    reports = []
+
+    def report(point, status):
+        reports.append((point.point_id, status))
+
+    if where == "local":
+        sweep._run_local("vp_pendulum", points, {"trials": 1}, out, report)
+    else:
+        sweep._run_dask("vp_pendulum", points, {"trials": 1}, out, report, 1, None)
+    statuses = dict(reports)
+    assert statuses["good"] == "ok" and statuses["bad"].startswith("failed: ScenarioError")
+    assert "floating base" in json.loads((out / "bad" / "failed.json").read_text())["reason"]
+    assert finished_points(out) == ["good"]
+
+
+def sweep_command(out: Path, workers: int, values: str = "0,0.5,1,1.5,2,2.5"):
+    return [sys.executable, "-m", "drake_sdre.cli", "sweep", "vp_pendulum",
+            "--param", f"rho1={values}", "--set", "trials=10", "--workers", str(workers),
+            "--out", str(out)]
+
+
+def wait_for_line(process: subprocess.Popen, needle: str, timeout: float = 240) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        line = process.stderr.readline()
+        if needle in line:
+            return
+        if not line and process.poll() is not None:
+            break
+    raise AssertionError(f"no {needle!r} from the sweep")
+
+
+def finished_points(out: Path) -> list[str]:
+    return sorted(folder.name for folder in out.iterdir() if (folder / "summary.json").is_file())
+
+
+def test_killing_a_dask_worker_mid_sweep_loses_no_point(tmp_path):
+    out = tmp_path / "store"
+    process = subprocess.Popen(sweep_command(out, 2), stderr=subprocess.PIPE, text=True,
+                               stdout=subprocess.PIPE)
+    try:
+        wait_for_line(process, "[1/6]")
+        workers = [child for child in psutil.Process(process.pid).children(recursive=True)
+                   if "spawn" in " ".join(child.cmdline()) or "forkserver" in
+                   " ".join(child.cmdline())]
+        workers = [w for w in workers if "resource_tracker" not in " ".join(w.cmdline())]
+        assert workers, "no worker process found"
+        os.kill(workers[0].pid, signal.SIGKILL)
+        assert process.wait(timeout=600) == 0, process.stderr.read()
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert len(finished_points(out)) == 6
+
+
+def test_an_interrupted_sweep_resumes_with_finished_points_untouched(tmp_path):
+    out = tmp_path / "store"
+    process = subprocess.Popen(sweep_command(out, 1), stderr=subprocess.PIPE, text=True,
+                               stdout=subprocess.PIPE)
+    try:
+        wait_for_line(process, "[2/6]")
+        process.send_signal(signal.SIGINT)
+        assert process.wait(timeout=120) == 130
+    finally:
+        if process.poll() is None:
+            process.kill()
+    before = {name: ((out / name / "summary.json").read_bytes(),
+                     (out / name / "history.npz").read_bytes())
+              for name in finished_points(out)}
+    assert 2 <= len(before) < 6
+    result = subprocess.run(sweep_command(out, 1), capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert len(finished_points(out)) == 6
+    for name, (summary, history) in before.items():
+        assert (out / name / "summary.json").read_bytes() == summary
+        assert (out / name / "history.npz").read_bytes() == history
+
+
+def test_a_100_trial_batch_keeps_memory_flat():
+    growth = batch_growth(100, "vp_pendulum")
+    assert growth["rss_growth_mb"] < 50, growth
