@@ -238,6 +238,15 @@ def _check(scenario: Scenario) -> None:
             raise ScenarioError(f"{key} must be one of {allowed}, got {getattr(scenario, key)!r}")
 
 
+def series_parameter(name: str) -> tuple[str, list] | None:
+    """(setting, values) of a one-parameter series (``parameter`` and ``values``), else None."""
+    data = _read(name)
+    if "series" not in data or "parameter" not in data:
+        return None
+    key, _ = parse_override(f"{data['parameter']}=0")
+    return key, list(data["values"])
+
+
 def load_series_layout(name: str) -> str:
     """The table layout a series asks for: "trials" (default) or "first_last"."""
     layout = _read(name).get("table", "trials")

@@ -11,7 +11,12 @@ import numpy as np
 
 from drake_sdre.experiment import build_experiment, final_error_at, write_results
 from drake_sdre.progress import TrialProgress
-from drake_sdre.scenario import load_scenario, load_series, load_series_layout
+from drake_sdre.scenario import (
+    load_scenario,
+    load_series,
+    load_series_layout,
+    series_parameter,
+)
 from drake_sdre.trials import TrialHistory
 
 TABLE_TRIALS = (1, 2, 5, 10, 20, 30)
@@ -77,10 +82,18 @@ def run_named(name: str, overrides: dict, out: Path, quiet: bool = False,
               html: bool = False) -> Path:
     """Runs scenario or series ``name`` with ``overrides``; writes into ``out``; returns it.
 
-    Every variant of a series is loaded (and so checked) before the first one runs.
-    ``html`` also writes each run's Meshcat animation (animation.html).
+    Every variant of a series is loaded (and so checked) before the first one runs. A
+    one-parameter series (``rho2_sweep``, ``final_time_series``) runs as a sweep in this
+    process, into the resumable store of ``drake_sdre.sweep``. ``html`` also writes each
+    run's Meshcat animation (animation.html; not for sweeps).
     """
     series = load_series(name)
+    swept = series_parameter(name)
+    if swept is not None:  # a one-parameter series is a sweep (resumable, in OUT's store)
+        from drake_sdre.sweep import run_sweep
+
+        print(run_sweep(series[0], [swept], overrides, out, quiet=quiet))
+        return out
     if series is None:
         scenario = load_scenario(name, overrides)
         experiment = build_experiment(scenario)

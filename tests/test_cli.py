@@ -141,3 +141,17 @@ def test_bad_urdfs_exit_2_with_one_line(tmp_path, edit, message):
     lines = [line for line in result.stderr.splitlines() if "non-physical" not in line]
     assert "Traceback" not in result.stderr and len(lines) == 1
     assert message in lines[0]
+
+
+def test_a_one_parameter_series_runs_as_a_resumable_sweep(tmp_path):
+    out = tmp_path / "series"
+    result = run_cli("run", "final_time_series", "--set", "trials=1", "--out", str(out),
+                     "--quiet")
+    assert result.returncode == 0, result.stderr
+    plan = json.loads((out / "sweep.json").read_text())
+    assert [point["overrides"]["t_final"] for point in plan["points"]] == [2, 3, 4, 5, 6]
+    for point in plan["points"]:
+        summary = json.loads((out / point["point_id"] / "summary.json").read_text())
+        assert summary["config"]["t_final"] == point["overrides"]["t_final"]
+    assert (out / "sweep.png").stat().st_size > 0
+    assert "| t_final |" in (out / "table.md").read_text()
