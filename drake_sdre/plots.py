@@ -19,15 +19,25 @@ def trial_colors(count: int):
     return plt.cm.viridis(np.linspace(0.0, 1.0, max(count, 2)))[:count]
 
 
+def _decorate(axis, xlabel: str, ylabel: str, title: str | None = None) -> None:
+    """Axis labels (with units), an optional title and a light grid."""
+    axis.set_xlabel(xlabel)
+    axis.set_ylabel(ylabel)
+    if title is not None:
+        axis.set_title(title)
+    axis.grid(True, which="both", alpha=0.3)
+
+
+def _trials_title(title: str, history: TrialHistory) -> str:
+    return f"{title}: trial 1 (dark) to {len(history.data)} (light)"
+
+
 def final_error_figure(history: TrialHistory, title: str):
     """Final end-effector error (mm) against trial, log scale."""
     figure, axis = plt.subplots(figsize=(6, 4))
     trials = [record.trial for record in history.records]
     axis.semilogy(trials, 1e3 * history.final_errors(), "o-")
-    axis.set_xlabel("trial")
-    axis.set_ylabel("final end-effector error (mm)")
-    axis.set_title(title)
-    axis.grid(True, which="both", alpha=0.3)
+    _decorate(axis, "trial", "final end-effector error (mm)", title)
     figure.tight_layout()
     return figure
 
@@ -48,10 +58,7 @@ def end_effector_error_figure(history: TrialHistory, model: ManipulatorModel, ti
     for color, data in zip(trial_colors(len(history.data)), history.data, strict=True):
         times, errors = end_effector_error(data, model)
         axis.semilogy(times, 1e3 * np.maximum(errors, 1e-9), color=color)
-    axis.set_xlabel("time (s)")
-    axis.set_ylabel("end-effector error (mm)")
-    axis.set_title(f"{title}: trial 1 (dark) to {len(history.data)} (light)")
-    axis.grid(True, which="both", alpha=0.3)
+    _decorate(axis, "time (s)", "end-effector error (mm)", _trials_title(title, history))
     figure.tight_layout()
     return figure
 
@@ -62,12 +69,8 @@ def scaling_figure(history: TrialHistory, title: str):
     for color, data in zip(trial_colors(len(history.data)), history.data, strict=True):
         top.plot(data.times, data.scaling, color=color)
         bottom.plot(data.times, data.scaling_rates[1], color=color)
-    top.set_ylabel("scaling factor r (-)")
-    bottom.set_ylabel("rho2 of [E34] (1/s)")
-    bottom.set_xlabel("time (s)")
-    top.set_title(f"{title}: trial 1 (dark) to {len(history.data)} (light)")
-    for axis in (top, bottom):
-        axis.grid(True, alpha=0.3)
+    _decorate(top, "", "scaling factor r (-)", _trials_title(title, history))
+    _decorate(bottom, "time (s)", "rho2 of [E34] (1/s)")
     figure.tight_layout()
     return figure
 
@@ -77,10 +80,7 @@ def lyapunov_rate_figure(history: TrialHistory, title: str):
     figure, axis = plt.subplots(figsize=(6, 4))
     for color, data in zip(trial_colors(len(history.data)), history.data, strict=True):
         axis.plot(data.times, data.lyapunov_rate(), color=color)
-    axis.set_xlabel("time (s)")
-    axis.set_ylabel("dV/dt (W)")
-    axis.set_title(f"{title}: trial 1 (dark) to {len(history.data)} (light)")
-    axis.grid(True, alpha=0.3)
+    _decorate(axis, "time (s)", "dV/dt (W)", _trials_title(title, history))
     figure.tight_layout()
     return figure
 
@@ -95,13 +95,9 @@ def lyapunov_figure(history: TrialHistory, title: str):
         label = f"trial {history.records[index].trial}"
         top.plot(data.times, data.lyapunov, color=colors[index], label=label)
         bottom.plot(data.times, data.lyapunov_rate(), color=colors[index], label=label)
-    top.set_ylabel("V (J)")
-    bottom.set_ylabel("dV/dt (W)")
-    bottom.set_xlabel("time (s)")
+    _decorate(top, "", "V (J)", f"{title}: Lyapunov-like function [E18]")
+    _decorate(bottom, "time (s)", "dV/dt (W)")
     top.legend()
-    top.set_title(f"{title}: Lyapunov-like function [E18]")
-    for axis in (top, bottom):
-        axis.grid(True, alpha=0.3)
     figure.tight_layout()
     return figure
 
@@ -112,11 +108,9 @@ def torque_figure(history: TrialHistory, title: str):
     data = history.data[-1]
     for joint, row in enumerate(data.torque):
         axis.plot(data.times, row, label=f"u{joint + 1}")
-    axis.set_xlabel("time (s)")
-    axis.set_ylabel("torque (N m)")
-    axis.set_title(f"{title}: torques, trial {history.records[-1].trial}")
+    _decorate(axis, "time (s)", "torque (N m)",
+              f"{title}: torques, trial {history.records[-1].trial}")
     axis.legend()
-    axis.grid(True, alpha=0.3)
     figure.tight_layout()
     return figure
 

@@ -291,8 +291,10 @@ def run_sweep(scenario_name: str, params: list[tuple[str, list]], base: dict, ou
     def report(point: SweepPoint, status: str) -> None:
         done[0] += 1
         if not quiet:
-            sys.stderr.write(f"sweep {scenario_name} [{done[0]}/{len(points)}] "
-                             f"{point.point_id}: {status}\n")
+            filled = round(20 * done[0] / len(points))
+            sys.stderr.write(f"sweep {scenario_name} [{'#' * filled}{'.' * (20 - filled)}] "
+                             f"[{done[0]}/{len(points)}] {point.point_id}: {status}\n")
+            sys.stderr.flush()
 
     if pending:
         if workers == 1 and scheduler is None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -127,11 +128,21 @@ def finished_points(out: Path) -> list[str]:
     return sorted(folder.name for folder in out.iterdir() if (folder / "summary.json").is_file())
 
 
-def test_killing_a_dask_worker_mid_sweep_loses_no_point(tmp_path):
-    out = tmp_path / "store"
-    process = subprocess.Popen(sweep_command(out, 2), stderr=subprocess.PIPE, text=True,
+@contextlib.contextmanager
+def running(command):
+    """A sweep in its own process, killed if the test leaves it running."""
+    process = subprocess.Popen(command, stderr=subprocess.PIPE, text=True,
                                stdout=subprocess.PIPE)
     try:
+        yield process
+    finally:
+        if process.poll() is None:
+            process.kill()
+
+
+def test_killing_a_dask_worker_mid_sweep_loses_no_point(tmp_path):
+    out = tmp_path / "store"
+    with running(sweep_command(out, 2)) as process:
         wait_for_line(process, "[1/6]")
         workers = [child for child in psutil.Process(process.pid).children(recursive=True)
                    if "spawn" in " ".join(child.cmdline()) or "forkserver" in
@@ -140,23 +151,15 @@ def test_killing_a_dask_worker_mid_sweep_loses_no_point(tmp_path):
         assert workers, "no worker process found"
         os.kill(workers[0].pid, signal.SIGKILL)
         assert process.wait(timeout=600) == 0, process.stderr.read()
-    finally:
-        if process.poll() is None:
-            process.kill()
     assert len(finished_points(out)) == 6
 
 
 def test_an_interrupted_sweep_resumes_with_finished_points_untouched(tmp_path):
     out = tmp_path / "store"
-    process = subprocess.Popen(sweep_command(out, 1), stderr=subprocess.PIPE, text=True,
-                               stdout=subprocess.PIPE)
-    try:
+    with running(sweep_command(out, 1)) as process:
         wait_for_line(process, "[2/6]")
         process.send_signal(signal.SIGINT)
         assert process.wait(timeout=120) == 130
-    finally:
-        if process.poll() is None:
-            process.kill()
     before = {name: ((out / name / "summary.json").read_bytes(),
                      (out / name / "history.npz").read_bytes())
               for name in finished_points(out)}
@@ -172,3 +175,14 @@ def test_an_interrupted_sweep_resumes_with_finished_points_untouched(tmp_path):
 def test_a_100_trial_batch_keeps_memory_flat():
     growth = batch_growth(100, "vp_pendulum")
     assert growth["rss_growth_mb"] < 50, growth
+
+
+def test_a_sweep_on_an_existing_dask_cluster(tmp_path):
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        table = run_sweep("vp_pendulum", [("rho1", [0.0, 1.5])], {"trials": 2},
+                          tmp_path / "store", scheduler=cluster.scheduler_address, quiet=True)
+    assert table.count("| ok |") == 2
+    assert finished_points(tmp_path / "store") == ["rho1=0.0", "rho1=1.5"]
