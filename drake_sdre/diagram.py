@@ -95,14 +95,6 @@ class ControlledPlant:
                     joint.SetDampingVector(plant_context, self.plant_damping[
                         start:start + joint.num_velocities()])
 
-    def set_desired_state(self, root_context, desired_state) -> None:
-        """Sets a constant desired state [q_d; v_d] (regulation diagrams)."""
-        if not isinstance(self.desired_source, ConstantVectorSource):
-            raise TypeError("this diagram's desired state is a trajectory")
-        source_context = self.desired_source.GetMyMutableContextFromRoot(root_context)
-        self.desired_source.get_mutable_source_value(source_context).set_value(
-            np.asarray(desired_state, dtype=float))
-
 
 def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
                            controller: LeafSystem, feedforward_times, *,

@@ -198,6 +198,16 @@ def test_damping_is_read_from_the_urdf(arm):
     np.testing.assert_array_equal(arm.damping(), 0.025 * np.eye(3))
 
 
+def test_damping_override_and_actuation_matrix():
+    model = ManipulatorModel.from_urdf(ARM_URDF, damping=[0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(model.damping(), np.diag([0.1, 0.2, 0.3]))
+    np.testing.assert_array_equal(ManipulatorModel.from_urdf(ARM_URDF, damping=0.5).damping(),
+                                  0.5 * np.eye(3))
+    np.testing.assert_array_equal(model.actuation_matrix, np.eye(3))
+    with pytest.raises(ModelError, match="damping must be finite and >= 0"):
+        ManipulatorModel.from_urdf(ARM_URDF, damping=[0.1, -0.2, 0.3])
+
+
 def test_sdc_form_reproduces_the_plant_dynamics(arm, rng):
     """[E7]: with u + g(q) applied, A x + B u equals the simulated plant's [q'; q'']."""
     plant, context = simulated_plant(ARM_URDF)
