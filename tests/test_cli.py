@@ -11,9 +11,9 @@ import pytest
 from drake_sdre import __version__
 
 
-def run_cli(*arguments: str) -> subprocess.CompletedProcess:
+def run_cli(*arguments: str, cwd=None) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "drake_sdre.cli", *arguments],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=120, cwd=cwd)
 
 
 def test_version_and_list():
@@ -77,8 +77,9 @@ def test_run_writes_the_results_folder(tmp_path):
 
 
 
-def test_bad_input_exits_2_with_one_line(arguments, message):
-    result = run_cli(*arguments)
+def test_bad_input_exits_2_with_one_line(arguments, message, tmp_path):
+    result = run_cli(*arguments, cwd=tmp_path)  # nothing may land in the repository
+    assert not any(tmp_path.iterdir())
     assert result.returncode == 2, result.stderr
     assert "Traceback" not in result.stderr
     lines = [line for line in result.stderr.splitlines() if "non-physical" not in line]
