@@ -154,19 +154,38 @@ def _inertia_overrides(scenario: Scenario):
     return None
 
 
-def _controller(scenario: Scenario, model: ManipulatorModel):
-    size = model.num_coordinates
+def _pd_parameters(scenario: Scenario, size: int) -> PDParameters:
     try:
-        if scenario.controller == "sddre":
-            return SDDREController(model, sddre_parameters(scenario, size),
-                                   sample_period=scenario.sample_period)
-        return PDController(PDParameters(_matrix(scenario, "Kp", size),
-                                         _matrix(scenario, "Kd", size)),
-                            sample_period=scenario.sample_period)
+        return PDParameters(_matrix(scenario, "Kp", size), _matrix(scenario, "Kd", size))
     except ScenarioError:
         raise
     except ValueError as error:
         raise ScenarioError(str(error)) from None
+
+
+def _controller(scenario: Scenario, model: ManipulatorModel):
+    size = model.num_coordinates
+    if scenario.controller == "sddre":
+        return SDDREController(model, sddre_parameters(scenario, size),
+                               sample_period=scenario.sample_period)
+    return PDController(_pd_parameters(scenario, size), sample_period=scenario.sample_period)
+
+
+def _controller_model(scenario: Scenario) -> ManipulatorModel:
+    """The controller's model: its own plant, payload and damping (SPEC.md §1)."""
+    try:
+        return ManipulatorModel.from_urdf(_urdf_path(scenario), scenario.controller_payload_mass,
+                                          inertia_overrides=_inertia_overrides(scenario),
+                                          damping=scenario.controller_damping)
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None
+
+
+def _scaling_limit(scenario: Scenario) -> float | None:
+    """r_max of a saturating r law (its first saturation is recorded), else None."""
+    if scenario.controller == "sddre" and scenario.r_law == "saturation":
+        return scenario.r_max_over_r0 * scenario.resolved_r0()
+    return None
 
 
 def check_scenario(scenario: Scenario) -> None:
@@ -175,26 +194,21 @@ def check_scenario(scenario: Scenario) -> None:
     Loads the controller's model (strict parsing), the joint targets and the controller's
     tunables and learning constants; raises ScenarioError on the first bad one.
     """
-    try:
-        model = ManipulatorModel.from_urdf(_urdf_path(scenario), scenario.controller_payload_mass,
-                                           inertia_overrides=_inertia_overrides(scenario),
-                                           damping=scenario.controller_damping)
-    except ValueError as error:
-        raise ScenarioError(str(error)) from None
+    model = _controller_model(scenario)
     size = model.num_coordinates
-    _grid(scenario)
+    grid = _grid(scenario)
     if scenario.trajectory_duration == 0:
         _joint_targets(scenario, size)
     else:
         try:
             cartesian_line(model, scenario.start, scenario.target,
-                           scenario.trajectory_duration, _grid(scenario)[::50], scenario.elbow)
+                           scenario.trajectory_duration, grid[::50], scenario.elbow)
         except ValueError as error:
             raise ScenarioError(f"trajectory: {error}") from None
     if scenario.controller == "sddre":
         sddre_parameters(scenario, size)
     else:
-        _controller(scenario, model)
+        _pd_parameters(scenario, size)
     if scenario.learning != "tracking":
         learning_rule(scenario, None, size)
 
@@ -244,14 +258,8 @@ class Experiment:
         if isinstance(controller, SDDREController):
             controller.SetParameters(context, sddre_parameters(scenario, size))
         else:
-            try:
-                controller.SetParameters(context, PDParameters(_matrix(scenario, "Kp", size),
-                                                               _matrix(scenario, "Kd", size)))
-            except ValueError as error:
-                raise ScenarioError(str(error)) from None
-        saturating = scenario.controller == "sddre" and scenario.r_law == "saturation"
-        self.runner.scaling_limit = (scenario.r_max_over_r0 * scenario.resolved_r0()
-                                     if saturating else None)
+            controller.SetParameters(context, _pd_parameters(scenario, size))
+        self.runner.scaling_limit = _scaling_limit(scenario)
         self.runner.bounds = divergence_bounds(scenario)
         self.rule = rule
         self.scenario = scenario
@@ -269,12 +277,7 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
     """
     urdf = _urdf_path(scenario)
     overrides = _inertia_overrides(scenario)
-    try:
-        model = ManipulatorModel.from_urdf(urdf, scenario.controller_payload_mass,
-                                           inertia_overrides=overrides,
-                                           damping=scenario.controller_damping)
-    except ValueError as error:
-        raise ScenarioError(str(error)) from None
+    model = _controller_model(scenario)
     size = model.num_coordinates
     grid = _grid(scenario)
     trajectory, desired_torque = None, None
@@ -302,14 +305,13 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
             plant_damping=scenario.plant_damping, meshcat=meshcat, **desired)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
-    saturating = scenario.controller == "sddre" and scenario.r_law == "saturation"
-    scaling_limit = scenario.r_max_over_r0 * scenario.resolved_r0() if saturating else None
     try:
         runner = TrialRunner(controlled, np.concatenate([initial, np.zeros(size)]),
                              scenario.t_final, grid,
                              simulator_config=default_simulator_config(scenario.accuracy),
                              bounds=divergence_bounds(scenario),
-                             tracking=trajectory is not None, scaling_limit=scaling_limit)
+                             tracking=trajectory is not None,
+                             scaling_limit=_scaling_limit(scenario))
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     return Experiment(scenario, controlled, runner, rule, trajectory)
