@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from drake_sdre import __version__
+from drake_sdre._threads import limit_blas_threads
 
 
 class _ArgumentParser(argparse.ArgumentParser):
@@ -57,14 +58,6 @@ def _build_parser() -> argparse.ArgumentParser:
                        help="also run N trials on one diagram and report the RSS growth")
     bench.add_argument("--json", action="store_true", help="print the data as JSON")
     return parser
-
-
-def _limit_blas_threads() -> None:
-    """One BLAS thread: set before numpy loads (the matrices are tiny, DRAKE_NOTES.md)."""
-    import os
-
-    for variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(variable, "1")
 
 
 def _print_model(urdf: str, literal_inertias: bool) -> None:
@@ -136,7 +129,7 @@ def _bench(arguments) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Runs the command line; returns the exit code (2 for bad input)."""
     arguments = _build_parser().parse_args(argv)
-    _limit_blas_threads()
+    limit_blas_threads()
     from drake_sdre.dynamics import ModelError
     from drake_sdre.scenario import ScenarioError
 

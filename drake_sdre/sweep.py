@@ -3,7 +3,9 @@
 Points run in this process (``workers=1``), on a Dask LocalCluster of worker processes,
 or on an existing Dask cluster (``scheduler``). Each worker process builds one diagram per
 structure and retunes it for every point that differs in tunables only (Python systems
-are never freed in drake 1.51), with BLAS limited to one thread.
+are never freed in drake 1.51). BLAS is limited to one thread here and in the local
+cluster's workers (they inherit it); start an existing cluster's workers with
+OPENBLAS_NUM_THREADS=1 (and OMP_NUM_THREADS=1) yourself.
 
 The results store: OUT/sweep.json holds the plan; OUT/<point>/ holds history.npz and
 summary.json, each written atomically (a temporary file, then a rename), summary.json
@@ -24,9 +26,10 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+from drake_sdre._threads import limit_blas_threads
 from drake_sdre.scenario import ScenarioError, load_scenario, parse_override
 
-_WORKER_EXPERIMENTS: dict[str, object] = {}
+_WORKER_EXPERIMENTS: list = []  # this process's built experiments, one per structure
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,17 +89,15 @@ def run_point(scenario_name: str, overrides: dict) -> tuple[dict, bytes]:
 
     The worker keeps one built experiment per structure and retunes it.
     """
-    for variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(variable, "1")
     from drake_sdre.experiment import build_experiment, summary
 
     scenario = load_scenario(scenario_name, overrides)
-    experiment = next((candidate for candidate in _WORKER_EXPERIMENTS.values()
+    experiment = next((candidate for candidate in _WORKER_EXPERIMENTS
                        if candidate.scenario.name == scenario.name
                        and candidate.can_retune(scenario)), None)
     if experiment is None:
         experiment = build_experiment(scenario)
-        _WORKER_EXPERIMENTS[str(len(_WORKER_EXPERIMENTS))] = experiment
+        _WORKER_EXPERIMENTS.append(experiment)
     else:
         experiment.retune(scenario)
     history = experiment.run()
@@ -169,8 +170,7 @@ def _run_dask(scenario_name: str, points: list[SweepPoint], base: dict, out: Pat
     import dask
     from distributed import Client, LocalCluster, as_completed
 
-    for variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(variable, "1")  # inherited by the worker processes
+    limit_blas_threads()  # inherited by the local cluster's worker processes
     # A worker that dies takes its task with it: Dask reruns it once, then gives up.
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
         if scheduler is None:
