@@ -24,7 +24,6 @@ from drake_sdre.learning import (
     RegulationRule,
     TrackingRule,
 )
-from drake_sdre.model_files import MODELS_DIRECTORY
 from drake_sdre.scenario import Scenario, ScenarioError
 from drake_sdre.systems import PDController, PDParameters, SDDREController, SDDREParameters
 from drake_sdre.trajectory import JointTrajectory, cartesian_line
@@ -49,11 +48,6 @@ def divergence_bounds(scenario: Scenario) -> DivergenceBounds:
     """The scenario's divergence bounds."""
     return DivergenceBounds(scenario.max_abs_velocity, scenario.max_abs_torque,
                             scenario.max_scaling)
-
-
-def _urdf_path(scenario: Scenario) -> Path:
-    path = Path(scenario.urdf)
-    return path if path.is_absolute() or path.exists() else MODELS_DIRECTORY / scenario.urdf
 
 
 def _joint_targets(scenario: Scenario, size: int) -> tuple[np.ndarray, np.ndarray]:
@@ -174,7 +168,7 @@ def _controller(scenario: Scenario, model: ManipulatorModel):
 def _controller_model(scenario: Scenario) -> ManipulatorModel:
     """The controller's model: its own plant, payload and damping (SPEC.md §1)."""
     try:
-        return ManipulatorModel.from_urdf(_urdf_path(scenario), scenario.controller_payload_mass,
+        return ManipulatorModel.from_urdf(scenario.urdf_path(), scenario.controller_payload_mass,
                                           inertia_overrides=_inertia_overrides(scenario),
                                           damping=scenario.controller_damping)
     except ValueError as error:
@@ -275,7 +269,7 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
         scenario: the settings.
         meshcat: a Meshcat instance, or None (no visualizer).
     """
-    urdf = _urdf_path(scenario)
+    urdf = scenario.urdf_path()
     overrides = _inertia_overrides(scenario)
     model = _controller_model(scenario)
     size = model.num_coordinates
@@ -337,12 +331,12 @@ def write_results(directory: str | Path, scenario: Scenario, history: TrialHisto
     text = json.dumps(summary(scenario, history), indent=2, allow_nan=False)
     (directory / "summary.json").write_text(text + "\n")
     history.save(directory / "history.npz")
-    model = ManipulatorModel.from_urdf(_urdf_path(scenario))
+    model = ManipulatorModel.from_urdf(scenario.urdf_path())
     plots.write_trial_plots(directory, history, scenario.name, model)
     if html:
         from drake_sdre.animation import TrialAnimator
 
-        TrialAnimator(_urdf_path(scenario)).write_html(directory / "animation.html", history)
+        TrialAnimator(scenario.urdf_path()).write_html(directory / "animation.html", history)
     return directory
 
 

@@ -88,6 +88,11 @@ class Scenario:
     max_abs_torque: float = 1e4
     max_scaling: float = 1e6
 
+    def urdf_path(self) -> Path:
+        """The URDF: ``urdf`` itself if that file exists, else the shipped model of that name."""
+        path = Path(self.urdf)
+        return path if path.is_file() else MODELS_DIRECTORY / self.urdf
+
     def resolved_r0(self) -> float:
         """r0, or 1.1 ||R0||_2 when unset."""
         if self.r0 is not None:
@@ -218,8 +223,7 @@ def _check(scenario: Scenario) -> None:
         value = getattr(scenario, key)
         if not (math.isfinite(value) and value > 0):
             raise ScenarioError(f"{key} must be > 0, got {value}")
-    urdf = Path(scenario.urdf)
-    if not (urdf.is_file() or (MODELS_DIRECTORY / scenario.urdf).is_file()):
+    if not scenario.urdf_path().is_file():
         raise ScenarioError(f"URDF not found: {scenario.urdf} (neither a file nor a model in "
                             f"{MODELS_DIRECTORY})")
     if scenario.grid_step > scenario.t_final:
