@@ -130,12 +130,12 @@ class RLaw(enum.StrEnum):
 class RiccatiWeight(enum.StrEnum):
     """Which input weight the Riccati solve uses (SPEC.md §11 a)."""
 
+    CURRENT = "current"  # R = (R0 / r)^-1 at the current r (the default)
     NOMINAL = "nominal"  # R_nom = (R0 / r0)^-1; r enters only through R^-1 = R0 / r [E15]
-    CURRENT = "current"  # R = (R0 / r)^-1 at the current r
 
 
 def riccati_input_weight(R0: np.ndarray, r: float, r0: float,
-                         mode: RiccatiWeight | str = RiccatiWeight.NOMINAL) -> np.ndarray:
+                         mode: RiccatiWeight | str = RiccatiWeight.CURRENT) -> np.ndarray:
     """Returns the input weight R for the Riccati solve: (R0 / r0)^-1 or (R0 / r)^-1."""
     scale = r0 if RiccatiWeight(mode) is RiccatiWeight.NOMINAL else r
     if not scale > 0:

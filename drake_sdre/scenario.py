@@ -65,7 +65,7 @@ class Scenario:
     eigenvalue_floor: float = 1e-2
     time_to_go_floor: float = 0.2
     norm: str = "spectral"
-    riccati_weight: str = "nominal"
+    riccati_weight: str = "current"
     derivative_time_constant: float = 5e-3
     Kp: list[list[float]] = dataclasses.field(default_factory=list)
     Kd: list[list[float]] = dataclasses.field(default_factory=list)

@@ -1,34 +1,30 @@
-"""The regulation's numbers against a stored run: performance work must not change them.
+"""The regulation's numbers against stored runs: work that is not meant to change the
+numbers must keep them to 1e-9 relative (tests/reference_runs.py says how they were made).
 
-tests/data/regulation_reference.json was written by the code before the performance work
-(2 trials, default settings); a change beyond 1e-9 relative fails here.
+Two cases: the default (Riccati at the current r) and the nominal weight, which was the
+default before and whose file was written before the performance work.
 """
 
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
-
-from drake_sdre.experiment import build_experiment
-from drake_sdre.scenario import load_scenario
-
-REFERENCE = json.loads((Path(__file__).parent / "data" / "regulation_reference.json").read_text())
+import pytest
+from reference_runs import CASES, RECORD_KEYS, reference_path, run_case, summarize
 
 
-def test_regulation_matches_the_stored_run():
-    history = build_experiment(load_scenario("regulation", {"trials": 2})).run()
-    picks = REFERENCE["grid_indices"]
-    for record, stored in zip(history.records, REFERENCE["trials"], strict=True):
-        for key in ("final_ee_error_m", "final_joint_error", "max_scaling"):
-            np.testing.assert_allclose(getattr(record, key), stored[key], rtol=1e-9, atol=0)
-        np.testing.assert_allclose(record.max_abs_torque, stored["max_abs_torque"], rtol=1e-9)
-    for index, data in enumerate(history.data):
-        np.testing.assert_allclose(data.position[:, picks], REFERENCE["position"][index],
-                                   rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(data.scaling[picks], REFERENCE["scaling"][index], rtol=1e-9)
-        np.testing.assert_allclose(data.position_gain[picks], REFERENCE["position_gain"][index],
-                                   rtol=1e-9, atol=1e-12)
-    np.testing.assert_allclose(history.last_good_table[:, picks], REFERENCE["last_good_table"],
-                               rtol=1e-9, atol=1e-12)
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_regulation_matches_the_stored_run(case):
+    stored = json.loads(reference_path(case).read_text())
+    ours = summarize(run_case(case))
+    assert ours["grid_indices"] == stored["grid_indices"]
+    assert len(ours["trials"]) == len(stored["trials"]) == 2
+    for record, expected in zip(ours["trials"], stored["trials"], strict=True):
+        for key in RECORD_KEYS:
+            np.testing.assert_allclose(record[key], expected[key], rtol=1e-9, atol=0)
+        np.testing.assert_allclose(record["max_abs_torque"], expected["max_abs_torque"],
+                                   rtol=1e-9)
+    for key in ("position", "position_gain", "last_good_table"):
+        np.testing.assert_allclose(ours[key], stored[key], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(ours["scaling"], stored["scaling"], rtol=1e-9)

@@ -10,9 +10,9 @@ from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_sdre.diagram import build_controlled_plant
-from drake_sdre.gains import RLawOptions, pd_type_gains, position_factor, riccati_input_weight
+from drake_sdre.gains import RLawOptions, position_factor
 from drake_sdre.model_files import model_path
-from drake_sdre.riccati import sddre_gain
+from drake_sdre.riccati import integrate_riccati_ode, sddre_gain
 from drake_sdre.systems import (
     FeedforwardSource,
     GravityCompensation,
@@ -77,31 +77,55 @@ def test_a_fully_wired_diagram_builds_and_runs(literal_arm):
                                        "scaling", "lyapunov", "scaling_rates"}
 
 
+def independent_pd_type_control(arm, x, x_d, riccati_R, R_inv, time_to_go):
+    """[E5] by backward integration (DOP853) and [E15] written out with numpy's norms."""
+    A, B = arm.sdc(x[:3], x[3:])
+    K = integrate_riccati_ode(A, B, Q, riccati_R, 5 * Q, time_to_go)
+    M_inv = np.linalg.inv(arm.mass_matrix(x[:3]))
+    G, H = K[:3, 3:] @ M_inv, K[3:, 3:] @ M_inv
+    K_SP = G @ R_inv @ G.T / np.linalg.norm(G, 2) if np.any(G) else np.zeros((3, 3))
+    K_SD = H @ R_inv @ H.T / np.linalg.norm(H, 2)
+    e, e_dot = x[:3] - x_d[:3], x[3:] - x_d[3:]
+    return -K_SP @ e - K_SD @ e_dot, K_SP, K_SD
+
+
+@pytest.mark.parametrize("weight", ["current", "nominal"])
 @pytest.mark.parametrize("time", [0.0, 2.5, 3.99, 4.0, 5.0])
-def test_control_equals_pd_type_gains_of_the_current_error(literal_arm, rng, time):
-    params = parameters()
+def test_control_equals_pd_type_gains_of_the_current_error(literal_arm, rng, time, weight):
+    params = parameters(riccati_weight=weight)
     controller = SDDREController(literal_arm, params)
     context = controller.CreateDefaultContext()
     x, x_d = rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 6)
-    r = 1.7
+    r, r0 = 1.7, params.r0  # r != r0: the two weights of SPEC §11 a differ
     context.SetTime(time)
     context.get_mutable_continuous_state_vector().SetAtIndex(0, r)
     controller.get_input_port(0).FixValue(context, x)
     controller.get_input_port(1).FixValue(context, x_d)
-    # Independent: SDC pair, Riccati with the nominal weight, [E15] at R^-1 = R0 / r.
-    A, B = literal_arm.sdc(x[:3], x[3:])
-    K = sddre_gain(A, B, Q, riccati_input_weight(np.eye(3), r, 1.1), 5 * Q, 4.0 - time)
-    K_SP, K_SD = pd_type_gains(K, literal_arm.mass_matrix(x[:3]), np.eye(3) / r)
-    e, e_dot = x[:3] - x_d[:3], x[3:] - x_d[3:]
-    np.testing.assert_allclose(controller.GetOutputPort("control").Eval(context),
-                               -K_SP @ e - K_SD @ e_dot, rtol=1e-10, atol=1e-12)
+    time_to_go = max(4.0 - time, 0.0)
+    # Independent: R = (R0 / r)^-1 (current) or (R0 / r0)^-1 (nominal) in the Riccati
+    # equation, R^-1 = R0 / r in [E15] under both.
+    riccati_R = {"current": r * np.eye(3), "nominal": r0 * np.eye(3)}
+    u, K_SP, K_SD = independent_pd_type_control(literal_arm, x, x_d, riccati_R[weight],
+                                                np.eye(3) / r, time_to_go)
+    np.testing.assert_allclose(controller.GetOutputPort("control").Eval(context), u,
+                               rtol=1e-8, atol=1e-10)
     np.testing.assert_allclose(controller.GetOutputPort("gains").Eval(context),
-                               np.concatenate([K_SP.ravel(), K_SD.ravel()]), rtol=1e-10,
-                               atol=1e-12)
+                               np.concatenate([K_SP.ravel(), K_SD.ravel()]), rtol=1e-8,
+                               atol=1e-10)
+    if time_to_go > 0:  # the other weight's control is measurably different
+        other = riccati_R["nominal" if weight == "current" else "current"]
+        u_other = independent_pd_type_control(literal_arm, x, x_d, other, np.eye(3) / r,
+                                              time_to_go)[0]
+        assert np.linalg.norm(u_other - u) > 1e-3 * np.linalg.norm(u)
     assert controller.GetOutputPort("scaling").Eval(context)[0] == r
+    e, e_dot = x[:3] - x_d[:3], x[3:] - x_d[3:]
     M = literal_arm.mass_matrix(x[:3])
     assert controller.GetOutputPort("lyapunov").Eval(context)[0] == pytest.approx(
-        0.5 * (e_dot @ M @ e_dot + e @ K_SP @ e), rel=1e-10)
+        0.5 * (e_dot @ M @ e_dot + e @ K_SP @ e), rel=1e-8)
+
+
+def test_the_default_riccati_weight_is_the_current_r():
+    assert parameters().riccati_weight == "current"
 
 
 def test_scaling_rates_output_sums_to_the_r_derivative(literal_arm, rng):

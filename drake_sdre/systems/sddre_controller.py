@@ -8,9 +8,14 @@ filter state of the "dirty derivative" that estimates G' (SPEC.md §11 c):
 G = K12 M^-1 is taken from the Riccati gain at which the r law is evaluated (the gain
 at max(tau, tau_min) under the TIME_TO_GO_FLOOR law, the control's gain otherwise). An
 initialization event sets r = r0 and z = G(x(0)) at every Simulator.Initialize(), so a
-trial loop needs no extra reset. Under RiccatiWeight.CURRENT the control's K depends on
-r, and so does the filtered G: the estimate then includes r's own change (SPEC.md §5 warns
-that this feeds the r equation on itself; it is an option for comparison, not the default).
+trial loop needs no extra reset.
+
+Under RiccatiWeight.CURRENT (the default, SPEC.md §11 a: the Riccati equation is solved
+with R = (R0 / r)^-1 at the current r, the literal reading of the source's SDDRE) K
+depends on r, so G does too and the filtered G' includes r's own change r' dG/dr besides
+the change along the motion. Under RiccatiWeight.NOMINAL (R_nom = (R0 / r0)^-1 in the
+Riccati solve, r entering only through R^-1 = R0 / r in [E15]) G' is the change along the
+motion alone.
 """
 
 from __future__ import annotations
@@ -79,7 +84,7 @@ class SDDREParameters:
     rho2_bar: float = 0.0
     t_final: float = 4.0
     gain_mode: GainMode = GainMode.SDDRE
-    riccati_weight: RiccatiWeight = RiccatiWeight.NOMINAL
+    riccati_weight: RiccatiWeight = RiccatiWeight.CURRENT
     r_law: RLawOptions = dataclasses.field(default_factory=RLawOptions)
     derivative_time_constant: float = 5e-3
 
