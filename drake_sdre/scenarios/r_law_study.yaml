@@ -1,4 +1,4 @@
-# The reproduction study of the r law (docs/method.md: SPEC §5, §11 a, b, f, g): every
+# The reproduction study of the r law (docs/method.md §5, §11 a, b, f, g): every
 # candidate on the regulation scenario, under the default Riccati weight (R at the current
 # r, §11 a) and under the nominal weight R_nom = (R0 / r0)^-1.
 # Regenerate the README table with: drake-sdre run r_law_study
@@ -9,6 +9,7 @@ variants:
   - {label: "saturation 2 r0 (default)", set: {r_law: saturation, r_max_over_r0: 2.0}}
   - {label: "saturation 3 r0", set: {r_law: saturation, r_max_over_r0: 3.0}}
   - {label: "saturation 10 r0", set: {r_law: saturation, r_max_over_r0: 10.0}}
+  - {label: "saturation 30 r0", set: {r_law: saturation, r_max_over_r0: 30.0}}
   - {label: "eigenvalue floor 1e-2", set: {r_law: eigenvalue_floor, eigenvalue_floor: 0.01}}
   - {label: "time-to-go floor 0.2 s", set: {r_law: time_to_go_floor, time_to_go_floor: 0.2}}
   - {label: "time-to-go floor 1 s", set: {r_law: time_to_go_floor, time_to_go_floor: 1.0}}
@@ -19,6 +20,7 @@ variants:
   - {label: "nominal weight: saturation 2 r0", set: {riccati_weight: nominal, r_law: saturation, r_max_over_r0: 2.0}}
   - {label: "nominal weight: saturation 3 r0", set: {riccati_weight: nominal, r_law: saturation, r_max_over_r0: 3.0}}
   - {label: "nominal weight: saturation 10 r0", set: {riccati_weight: nominal, r_law: saturation, r_max_over_r0: 10.0}}
+  - {label: "nominal weight: saturation 30 r0", set: {riccati_weight: nominal, r_law: saturation, r_max_over_r0: 30.0}}
   - {label: "nominal weight: eigenvalue floor 1e-2", set: {riccati_weight: nominal, r_law: eigenvalue_floor, eigenvalue_floor: 0.01}}
   - {label: "nominal weight: time-to-go floor 0.2 s", set: {riccati_weight: nominal, r_law: time_to_go_floor, time_to_go_floor: 0.2}}
   - {label: "nominal weight: time-to-go floor 1 s", set: {riccati_weight: nominal, r_law: time_to_go_floor, time_to_go_floor: 1.0}}
