@@ -1,5 +1,6 @@
 """One BLAS thread: the matrices are 2N x 2N and threading only adds overhead
-(DRAKE_NOTES.md). Call before numpy loads; worker processes started afterwards inherit it."""
+(docs/method.md, "Drake traps"). Call before numpy loads; worker processes started
+afterwards inherit it."""
 
 import os
 

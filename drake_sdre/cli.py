@@ -1,4 +1,4 @@
-"""The ``drake-sdre`` command line (SPEC.md §12). Bad input: exit code 2 and one line."""
+"""The ``drake-sdre`` command line (docs/method.md §12). Bad input: exit code 2 and one line."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The Drake diagram around a simulated MultibodyPlant (SPEC.md section 6).
+"""The Drake diagram around a simulated MultibodyPlant (docs/method.md §6).
 
     desired_state ─┬──────────────► controller ──control──┐
     plant state ───┼─► estimated_state                    ├─► Adder ─► plant actuation
@@ -7,7 +7,7 @@
 
 The simulated plant is its own MultibodyPlant (+ SceneGraph) loaded from the URDF; the
 controller and the gravity compensation use the controller's ManipulatorModel, a separate
-plant (SPEC.md §1). Log sinks record state, torque, u_S, gains, r and V at every integrator
+plant (docs/method.md §1). Log sinks record state, torque, u_S, gains, r and V at every integrator
 step; the trial loop resamples them onto the table grid.
 """
 
@@ -103,7 +103,7 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
                            plant_payload_mass: float | None = None,
                            plant_damping=None, payload_body: str = "payload",
                            meshcat=None) -> ControlledPlant:
-    """Builds the diagram of SPEC.md §6 around a plant simulated from ``urdf``.
+    """Builds the diagram of docs/method.md §6 around a plant simulated from ``urdf``.
 
     Args:
         urdf: the simulated plant's URDF.

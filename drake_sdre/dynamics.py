@@ -124,7 +124,7 @@ class ManipulatorModel:
     """M, C, g, D_f, the SDC pair and forward kinematics of a fully actuated plant.
 
     The model owns its MultibodyPlant (continuous, finalized) and one scratch Context;
-    it is the controller's model of SPEC.md section 1 and is never the simulated plant.
+    it is the controller's model of docs/method.md §1 and is never the simulated plant.
     Generalized coordinates are in the plant's order; the actuation matrix maps them to
     actuators (a permutation, checked).
     """
@@ -352,7 +352,7 @@ def _spatial_inertia(mass: float, center_of_mass, central_moments) -> SpatialIne
                           skip_validity_check=True)
 
 
-# The source's inertia table for the 3-DoF arm (SPEC.md section 10), per link:
+# The source's inertia table for the 3-DoF arm (docs/method.md §10), per link:
 # (mass kg, CoM in the link frame m, central moments Ixx, Iyy, Izz kg m^2 in the link
 # frame). The large value, m L^2 / 12, is about the axis each link turns about (z for
 # link 1, the joint axis y for links 2 and 3); the table breaks the triangle inequality.
@@ -366,7 +366,7 @@ SPHERICAL_ARM_LITERAL_TABLE = {
 def literal_spherical_arm_inertias() -> dict[str, SpatialInertia]:
     """Returns the source's literal inertia table as ``inertia_overrides`` for the arm.
 
-    These inertias are not physically valid (SPEC.md section 10); Drake's parser would
+    These inertias are not physically valid (docs/method.md §10); Drake's parser would
     replace them, so they are set in the Context with the validity check skipped.
     """
     return {name: _spatial_inertia(*row) for name, row in SPHERICAL_ARM_LITERAL_TABLE.items()}
@@ -385,7 +385,7 @@ def vp_pendulum_inertia(com_distance: float) -> dict[str, SpatialInertia]:
 
     Returns:
         {"pendulum": SpatialInertia} with m = 0.870 kg and I_yy = 9.354e-3 kg m^2 about
-        the CoM, so that M = m r_c^2 + I_yy (SPEC.md section 10).
+        the CoM, so that M = m r_c^2 + I_yy (docs/method.md §10).
     """
     if not np.isfinite(com_distance) or com_distance <= 0:
         raise ValueError(f"com_distance (r_c) must be > 0, got {com_distance}")

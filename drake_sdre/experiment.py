@@ -166,7 +166,7 @@ def _controller(scenario: Scenario, model: ManipulatorModel):
 
 
 def _controller_model(scenario: Scenario) -> ManipulatorModel:
-    """The controller's model: its own plant, payload and damping (SPEC.md §1)."""
+    """The controller's model: its own plant, payload and damping (docs/method.md §1)."""
     try:
         return ManipulatorModel.from_urdf(scenario.urdf_path(), scenario.controller_payload_mass,
                                           inertia_overrides=_inertia_overrides(scenario),
@@ -233,7 +233,7 @@ class Experiment:
 
     def retune(self, scenario: Scenario) -> None:
         """Switches this built diagram to ``scenario`` by writing its tunables into the
-        Context (SPEC.md §6): no diagram is rebuilt (Python systems are never freed in
+        Context (docs/method.md §6): no diagram is rebuilt (Python systems are never freed in
         drake 1.51). The results equal those of a freshly built experiment.
 
         Raises:
@@ -263,7 +263,7 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
     """Builds everything a scenario needs; every bad setting raises ScenarioError first.
 
     The controller's model and the simulated plant are separate plants from the same
-    URDF, each with its own payload mass and damping (SPEC.md §1).
+    URDF, each with its own payload mass and damping (docs/method.md §1).
 
     Args:
         scenario: the settings.
@@ -312,7 +312,7 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
 
 
 def summary(scenario: Scenario, history: TrialHistory) -> dict:
-    """The summary.json content of SPEC.md §12."""
+    """The summary.json content of docs/method.md §12."""
     return {"scenario": scenario.name, "config": scenario.as_config(),
             "trials": [record.as_summary() for record in history.records]}
 

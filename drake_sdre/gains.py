@@ -1,6 +1,6 @@
 """PD-type symmetric gains [E15] and the pieces of the scaling-factor law [E16], [E34].
 
-Notation (SPEC.md sections 3-5): K = [[K11, K12], [K12^T, K22]] is the Riccati gain in
+Notation (docs/method.md §§3-5): K = [[K11, K12], [K12^T, K22]] is the Riccati gain in
 N x N blocks, M the mass matrix, R^-1 = R0 / r the inverse input weight,
 G = K12 M^-1 and H = K22 M^-1. Pure numerics: nothing here builds a Drake system.
 """
@@ -111,14 +111,14 @@ def lyapunov_function(e, e_dot, M, K_SP) -> float:
 
 
 class NormOption(enum.StrEnum):
-    """Which norm's derivative enters gamma'/gamma in [E16] (SPEC.md §11 b)."""
+    """Which norm's derivative enters gamma'/gamma in [E16] (docs/method.md §11 b)."""
 
     SPECTRAL = "spectral"  # gamma = ||G||_2, gamma' = u1^T G' v1 (exact, the default)
     FROBENIUS = "frobenius"  # gamma = ||G||_F, gamma' = tr(G^T G') / ||G||_F (the source's)
 
 
 class RLaw(enum.StrEnum):
-    """The candidates of SPEC.md §11 f for keeping r bounded."""
+    """The candidates of docs/method.md §11 f for keeping r bounded."""
 
     LITERAL = "literal"  # [E16] as written
     SATURATION = "saturation"  # [E16], with r' = 0 once r >= r_max and r' > 0 (default)
@@ -128,7 +128,7 @@ class RLaw(enum.StrEnum):
 
 
 class RiccatiWeight(enum.StrEnum):
-    """Which input weight the Riccati solve uses (SPEC.md §11 a)."""
+    """Which input weight the Riccati solve uses (docs/method.md §11 a)."""
 
     CURRENT = "current"  # R = (R0 / r)^-1 at the current r (the default)
     NOMINAL = "nominal"  # R_nom = (R0 / r0)^-1; r enters only through R^-1 = R0 / r [E15]
@@ -145,7 +145,7 @@ def riccati_input_weight(R0: np.ndarray, r: float, r0: float,
 
 @dataclass(frozen=True)
 class RLawOptions:
-    """The settings of the scaling-factor law (SPEC.md §11 b, f).
+    """The settings of the scaling-factor law (docs/method.md §11 b, f).
 
     Attributes:
         law: the §11 f candidate.
@@ -174,7 +174,7 @@ class RLawOptions:
 
 @dataclass(frozen=True)
 class ScalingTerms:
-    """beta, beta', gamma, gamma' of SPEC.md §5 at one instant.
+    """beta, beta', gamma, gamma' of docs/method.md §5 at one instant.
 
     Attributes:
         beta: G R0 G^T (N x N, symmetric PSD).
@@ -197,9 +197,11 @@ def scaling_terms(G, G_dot, R0, norm: NormOption | str = NormOption.SPECTRAL, *,
 
     Args:
         G: N x N.
-        G_dot: N x N, dG/dt along the motion (r held fixed, SPEC.md §5).
+        G_dot: N x N, dG/dt along the motion. Under the default Riccati weight (R at
+            the current r, docs/method.md §11 a) G depends on r and G' includes r's own
+            change; under the nominal weight r is held fixed (docs/method.md §5).
         R0: N x N nominal inverse input weight.
-        norm: which norm gamma is (SPEC.md §11 b).
+        norm: which norm gamma is (docs/method.md §11 b).
         validate: check shapes and finiteness (skip only for arrays already checked).
 
     Returns:

@@ -1,4 +1,4 @@
-"""Closed-form kinematics of the 3-DoF spherical (RRR articulated) arm of SPEC.md §10.
+"""Closed-form kinematics of the 3-DoF spherical (RRR articulated) arm of docs/method.md §10.
 
 Conventions (models/spherical_3dof.urdf): joint 1 turns about the vertical z axis at
 the base; joints 2 and 3 turn about horizontal axes, positive angles raising the links.

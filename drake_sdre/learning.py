@@ -1,4 +1,4 @@
-"""Learning rules applied between trials on the table's time grid (SPEC.md section 7).
+"""Learning rules applied between trials on the table's time grid (docs/method.md §7).
 
 A rule is any object with a ``name`` and ``update(table, trial) -> new_table``, where
 ``table`` is the N x K feedforward H^{i-1} used in trial i-1 and ``trial`` its TrialData
@@ -41,7 +41,7 @@ class RegulationRule:
 
     W^{i-1}(t) = -K_SP^{i-1}(t) e^{i-1}(t_f) - K_SD^{i-1}(t) e'^{i-1}(t_f): the gains
     logged along trial i-1 times its final errors. With ``position_only`` W keeps only the
-    position term (SPEC.md §11 g).
+    position term (docs/method.md §11 g).
     """
 
     name = "regulation"
@@ -106,7 +106,7 @@ class PDTypeRule:
 
         H^i(t) = Q[ H^{i-1}(t) - Gamma_P e^{i-1}(t + k dt) - Gamma_D e'^{i-1}(t + k dt) ]
 
-    with e = q - q_d (SPEC.md §1), so positive gains oppose the error (the SPEC's
+    with e = q - q_d (docs/method.md §1), so positive gains oppose the error (the SPEC's
     H^i = H^{i-1} + Gamma_P e + Gamma_D e' is written for the error q_d - q). k is the
     look-ahead in grid samples (the error's last value is held beyond the grid's end); Q
     is a Butterworth low-pass applied forwards and backwards (scipy.signal.filtfilt, zero

@@ -4,7 +4,7 @@ At each evaluation the state-dependent coefficient matrices A(x), B(x) are froze
 The infinite-horizon gain K_ss is the stabilizing solution of the algebraic Riccati
 equation [E4] (Drake's C++ solver). The finite-horizon gain solves the differential
 Riccati equation [E5] backwards from K(t_f) = F; with frozen matrices it has the closed
-form of SPEC.md section 3, which never inverts F - K_ss:
+form of docs/method.md §3, which never inverts F - K_ss:
 
     A_cl = A - S K_ss,   A_cl D + D A_cl^T = S,   S = B R^-1 B^T,
     Phi = exp(A_cl tau),  W = Phi D Phi^T - D,   P0 = F - K_ss,

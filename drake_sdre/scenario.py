@@ -28,7 +28,7 @@ class ScenarioError(ValueError):
 
 @dataclasses.dataclass
 class Scenario:
-    """Every setting of a run; SI units. Names follow SPEC.md §12.
+    """Every setting of a run; SI units. Names follow docs/method.md §12.
 
     Matrices are nested lists (flat lists are expanded to diagonals on loading).
     ``F`` None means F = F_over_Q * Q; ``r0`` None means 1.1 ||R0||_2; ``rho2_bar`` None

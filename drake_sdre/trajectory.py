@@ -1,4 +1,4 @@
-"""Desired joint trajectories for tracking (SPEC.md §10 "tracking", [E25]).
+"""Desired joint trajectories for tracking (docs/method.md §10 "tracking", [E25]).
 
 The Cartesian line p(t) = A + s(t) (B - A) uses the quintic time scaling
 s = 10 u^3 - 15 u^4 + 6 u^5, u = t / T, which starts and ends at rest (s' = s'' = 0 at

@@ -55,7 +55,7 @@ class TrialData:
         return self.velocity_error[:, -1]
 
     def lyapunov_rate(self) -> np.ndarray:
-        """V'(t) by central differences of the logged V (SPEC.md §5)."""
+        """V'(t) by central differences of the logged V (docs/method.md §5)."""
         return np.gradient(self.lyapunov, self.times)
 
     def arrays(self) -> dict[str, np.ndarray]:

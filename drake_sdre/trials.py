@@ -1,4 +1,4 @@
-"""The trial loop (SPEC.md §8): one built diagram, reset and re-run per trial.
+"""The trial loop (docs/method.md §8): one built diagram, reset and re-run per trial.
 
 Per trial: a fresh integrator configuration (so trials are bitwise repeatable), time 0,
 the plant's settings and initial state, the current feedforward table, cleared logs, then
@@ -45,7 +45,7 @@ class DivergenceBounds:
 
 @dataclasses.dataclass
 class TrialRecord:
-    """The metrics of one trial (SPEC.md §9); ``as_summary`` gives the §12 schema."""
+    """The metrics of one trial (docs/method.md §9); ``as_summary`` gives the §12 schema."""
 
     trial: int
     status: str
@@ -124,7 +124,7 @@ class TrialHistory:
 
 
 def default_simulator_config(accuracy: float = 1e-4) -> SimulatorConfig:
-    """Error-controlled RK3 at ``accuracy``, no real-time pacing (SPEC.md §11 e)."""
+    """Error-controlled RK3 at ``accuracy``, no real-time pacing (docs/method.md §11 e)."""
     return SimulatorConfig(integration_scheme="runge_kutta3", max_step_size=0.1,
                            accuracy=accuracy, use_error_control=True, target_realtime_rate=0.0)
 

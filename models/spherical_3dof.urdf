@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!--
-  3-DoF spherical (RRR articulated) manipulator of SPEC.md section 10.
+  3-DoF spherical (RRR articulated) manipulator of docs/method.md §10.
   Frames, signs and the inertia story: see models/README.md.
   Link inertias are those of solid cylinders of radius 0.025 m (physically valid);
   the source's literal table is applied in the Context by

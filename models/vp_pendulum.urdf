@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!--
-  1-DoF variable-pitch (VP) rotor pendulum of SPEC.md section 10:
+  1-DoF variable-pitch (VP) rotor pendulum of docs/method.md §10:
     (m r_c^2 + I_yy) theta'' + m g r_c sin(theta) + D_f theta' = tau
   m = 0.870 kg, I_yy = 9.354e-3 kg m^2 (about the CoM), D_f = 0.25 N m s/rad.
   r_c (pivot to CoM) is 0.29 m here, the source's only length (see models/README.md);

@@ -21,7 +21,7 @@ DATA = Path(__file__).parent / "data"
 GRID_INDICES = [0, 500, 1500, 2950, 3500, 4000]
 CASES = {
     "current": ({"trials": 2}, "regulation, 2 trials, default settings (the Riccati "
-                "equation at the current r, SPEC §11 a)"),
+                "equation at the current r, docs/method.md §11 a)"),
     "nominal": ({"trials": 2, "riccati_weight": "nominal"}, "regulation, 2 trials, the "
                 "nominal Riccati weight (the default before issue 10), written before the "
                 "performance work"),

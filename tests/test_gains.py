@@ -65,7 +65,7 @@ def test_pd_type_gains_are_symmetric_positive_definite_over_states_and_times(lit
 
 
 def test_position_gain_vanishes_at_final_time_with_block_diagonal_final_weight(literal_arm):
-    """K(t_f) = F with F12 = 0, so G = 0 and K_SP = 0 (SPEC.md §5, the known behaviour)."""
+    """K(t_f) = F with F12 = 0, so G = 0 and K_SP = 0 (docs/method.md §5, the known behaviour)."""
     q, v = np.array([0.2, 0.4, -0.9]), np.array([0.1, 0.2, 0.3])
     K_SP, K_SD = pd_type_gains(arm_gain(literal_arm, q, v, 0.0), literal_arm.mass_matrix(q), R0)
     np.testing.assert_array_equal(K_SP, 0.0)

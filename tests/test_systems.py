@@ -96,7 +96,7 @@ def test_control_equals_pd_type_gains_of_the_current_error(literal_arm, rng, tim
     controller = SDDREController(literal_arm, params)
     context = controller.CreateDefaultContext()
     x, x_d = rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 6)
-    r, r0 = 1.7, params.r0  # r != r0: the two weights of SPEC §11 a differ
+    r, r0 = 1.7, params.r0  # r != r0: the two weights of docs/method.md §11 a differ
     context.SetTime(time)
     context.get_mutable_continuous_state_vector().SetAtIndex(0, r)
     controller.get_input_port(0).FixValue(context, x)

@@ -77,7 +77,7 @@ def test_summary_follows_the_schema(regulation_runs, tmp_path):
 
 
 def test_tightening_the_integrator_tenfold_changes_results_by_under_one_percent():
-    """SPEC.md §11 e, on two learning trials of the regulation."""
+    """docs/method.md §11 e, on two learning trials of the regulation."""
     records = {}
     for accuracy in (1e-4, 1e-5):
         scenario = load_scenario("regulation", {"trials": 2, "accuracy": accuracy})

@@ -1,4 +1,4 @@
-# The comparison table of the README (SPEC.md §10 scenarios and the learning rules).
+# The comparison table of the README (docs/method.md §10 scenarios and the learning rules).
 # Regenerate with: drake-sdre run comparison
 series: regulation
 table: first_last

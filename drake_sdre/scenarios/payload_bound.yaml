@@ -1,4 +1,4 @@
-# An upper-bound model (SPEC.md §10): controller payload 1.5 kg, plant 1.2 kg, stiffer weights.
+# An upper-bound model (docs/method.md §10): controller payload 1.5 kg, plant 1.2 kg, stiffer weights.
 base: regulation
 description: "regulation with the controller's payload 1.5 kg (a bound), the plant's 1.2 kg"
 controller_payload_mass: 1.5

@@ -1,4 +1,4 @@
-# The source's regulation (SPEC.md §10): end effector from A to B, at rest at both ends.
+# The source's regulation (docs/method.md §10): end effector from A to B, at rest at both ends.
 description: "SDDRE + ILC regulation of the 3-DoF arm from A = (0.7, 0, 0.7) m to B = (0, -0.4, 0.3) m"
 urdf: spherical_3dof.urdf
 literal_inertias: true

@@ -1,4 +1,4 @@
-# PD + gravity compensation with the regulation rule, W built from Kp, Kd (SPEC.md §10).
+# PD + gravity compensation with the regulation rule, W built from Kp, Kd (docs/method.md §10).
 base: regulation
 description: "PD + g + ILC regulation, Kp = I, Kd = 2 I"
 controller: pd

@@ -1,4 +1,4 @@
-# The SDDRE without learning (SPEC.md §10).
+# The SDDRE without learning (docs/method.md §10).
 base: regulation
 description: "SDDRE regulation without learning (1 trial)"
 trials: 1

@@ -1,4 +1,4 @@
-# The source's tracking (SPEC.md §10): a straight end-effector line from A to B in 3 s,
+# The source's tracking (docs/method.md §10): a straight end-effector line from A to B in 3 s,
 # quintic time scaling (rest to rest), the tracking rule [E33] with S_d of the model [E25].
 base: regulation
 description: "SDDRE + ILC tracking of the line A = (0.7, 0.3, 0.7) m -> B = (-0.651, 0.57, 0.7) m in 3 s"

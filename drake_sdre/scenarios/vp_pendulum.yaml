@@ -1,4 +1,4 @@
-# The variable-pitch rotor pendulum (SPEC.md §10), the controller sampled as in the source's
+# The variable-pitch rotor pendulum (docs/method.md §10), the controller sampled as in the source's
 # experiment: h = 27/1024 s (0.0264 s, binary exact), 250 samples, t_f = 250 h.
 description: "VP rotor pendulum from theta = -0.6519 rad to 0 at rest, SDDRE sampled at 27/1024 s + ILC"
 urdf: vp_pendulum.urdf

@@ -1,4 +1,4 @@
-"""The Drake LeafSystems of drake-sdre (SPEC.md section 6)."""
+"""The Drake LeafSystems of drake-sdre (docs/method.md §6)."""
 
 from drake_sdre.systems.feedforward_source import FeedforwardSource
 from drake_sdre.systems.gravity_compensation import GravityCompensation

@@ -1,7 +1,7 @@
 """SDDREController: the PD-type SDRE/SDDRE feedback [E15] with the scaling factor r [E16].
 
 The continuous state is [r, vec(z)]: r the scaling factor of [E16] and z (N x N) the
-filter state of the "dirty derivative" that estimates G' (SPEC.md §11 c):
+filter state of the "dirty derivative" that estimates G' (docs/method.md §11 c):
 
     z' = (G - z) / tau_d,   G' ~= (G - z) / tau_d,   z(0) = G(x(0)).
 
@@ -10,7 +10,7 @@ at max(tau, tau_min) under the TIME_TO_GO_FLOOR law, the control's gain otherwis
 initialization event sets r = r0 and z = G(x(0)) at every Simulator.Initialize(), so a
 trial loop needs no extra reset.
 
-Under RiccatiWeight.CURRENT (the default, SPEC.md §11 a: the Riccati equation is solved
+Under RiccatiWeight.CURRENT (the default, docs/method.md §11 a: the Riccati equation is solved
 with R = (R0 / r)^-1 at the current r, the literal reading of the source's SDDRE) K
 depends on r, so G does too and the filtered G' includes r's own change r' dG/dr besides
 the change along the motion. Under RiccatiWeight.NOMINAL (R_nom = (R0 / r0)^-1 in the
@@ -52,7 +52,7 @@ from drake_sdre.riccati import RiccatiError, solve_frozen_riccati
 
 
 class GainMode(enum.StrEnum):
-    """Which Riccati gain the controller uses (SPEC.md §3)."""
+    """Which Riccati gain the controller uses (docs/method.md §3)."""
 
     SDRE = "sdre"  # K = K_ss, the algebraic solution [E4]
     SDDRE = "sddre"  # K(t_f - t) of the differential equation [E5] (the default)
@@ -60,7 +60,7 @@ class GainMode(enum.StrEnum):
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class SDDREParameters:
-    """Every tunable of the SDDRE controller; held in the Context (SPEC.md §6).
+    """Every tunable of the SDDRE controller; held in the Context (docs/method.md §6).
 
     Attributes:
         Q: 2N x 2N state weight, symmetric PSD.
@@ -71,8 +71,8 @@ class SDDREParameters:
         rho2_bar: the gain of [E34], >= 0.
         t_final: t_f (s), > 0.
         gain_mode: SDRE or SDDRE.
-        riccati_weight: the input weight of the Riccati solve (SPEC.md §11 a).
-        r_law: the r law's candidate and norm options (SPEC.md §11 b, f).
+        riccati_weight: the input weight of the Riccati solve (docs/method.md §11 a).
+        r_law: the r law's candidate and norm options (docs/method.md §11 b, f).
         derivative_time_constant: tau_d of the G' estimator (s), > 0.
     """
 
@@ -120,7 +120,7 @@ class SDDREParameters:
         return riccati_input_weight(self.R0, self.r0, self.r0), self.R0 / self.r0
 
     def riccati_weights(self, r: float) -> tuple[np.ndarray, np.ndarray]:
-        """(R, R^-1) of the Riccati solve at scaling r (SPEC.md §11 a); the nominal pair
+        """(R, R^-1) of the Riccati solve at scaling r (docs/method.md §11 a); the nominal pair
         is computed once."""
         if self.riccati_weight is RiccatiWeight.NOMINAL:
             return self._nominal_weights
@@ -420,7 +420,7 @@ class SDDREController(LeafSystem):
         if not math.isfinite(r_rate):
             raise RiccatiError(
                 f"the r law is undefined at t = {context.get_time():.6g} s (lambda_min(beta) = 0"
-                f", r = {r:.6g}); use a bounded r law (SPEC.md §11 f)")
+                f", r = {r:.6g}); use a bounded r law (docs/method.md §11 f)")
         return r_rate, np.array(rate_terms)
 
     def CalcScalingRates(self, context, output: BasicVector) -> None:
