@@ -17,24 +17,32 @@ from drake_sdre.scenario import (
     load_series_layout,
     series_parameter,
 )
+from drake_sdre.tables import millimetres
 from drake_sdre.trials import TrialHistory
 
 TABLE_TRIALS = (1, 2, 5, 10, 20, 30)
 
 
-def _millimetres(value: float | None) -> str:
-    if value is None or not math.isfinite(value):
-        return "—"
-    return f"{1e3 * value:.3g}" if abs(value) < 1e-6 else f"{1e3 * value:.3f}"
+def falls_every_trial(history: TrialHistory) -> bool | None:
+    """Whether every trial finished and each final error is below the one before (None for
+    fewer than two trials): the convergence test of docs/method.md §11 f."""
+    if len(history.records) < 2:
+        return None
+    errors = history.final_errors()
+    return (all(record.status == "ok" for record in history.records)
+            and bool(np.all(np.diff(errors) < 0)))
 
 
 def table_row(label: str, history: TrialHistory) -> dict:
     """One row of a series table: final errors at TABLE_TRIALS, first and last trial's
-    final and RMS errors, max r, time per trial."""
+    final and RMS errors, whether the error falls every trial, when r first reached r_max
+    in trial 1, max r, time per trial."""
     records = history.records
     statuses = [record.status for record in records if record.status != "ok"]
     scaling = [r.max_scaling for r in records if math.isfinite(r.max_scaling)]
     return {"label": label,
+            "falls_every_trial": falls_every_trial(history),
+            "first_saturation_time_s": records[0].scaling_saturation_time_s,
             "final_ee_error_m": {str(t): final_error_at(history, t) for t in TABLE_TRIALS},
             "first_final_ee_error_m": final_error_at(history, 1),
             "last_final_ee_error_m": final_error_at(history, len(records)),
@@ -51,20 +59,24 @@ def markdown_table(rows: list[dict], layout: str = "trials") -> str:
 
     Args:
         rows: ``table_row`` results.
-        layout: "trials" (final error at TABLE_TRIALS) or "first_last" (first and last
-            trial's final and RMS errors).
+        layout: "trials" (final error at TABLE_TRIALS, whether it falls every trial, when
+            r first reached r_max in trial 1) or "first_last" (first and last trial's
+            final and RMS errors).
     """
     if layout == "trials":
-        titles = [f"trial {t}" for t in TABLE_TRIALS]
+        titles = [f"trial {t}" for t in TABLE_TRIALS] + ["falls", "r_max from (s)"]
     else:
         titles = ["trials", "final, first", "final, last", "RMS, first", "RMS, last"]
     lines = ["| variant | " + " | ".join(titles) + " | max r | s/trial | status |",
              "|" + "---|" * (len(titles) + 4)]
     for row in rows:
         if layout == "trials":
-            cells = [_millimetres(row["final_ee_error_m"][str(t)]) for t in TABLE_TRIALS]
+            cells = [millimetres(row["final_ee_error_m"][str(t)]) for t in TABLE_TRIALS]
+            falls = {True: "yes", False: "no", None: "—"}[row["falls_every_trial"]]
+            saturation = row["first_saturation_time_s"]
+            cells += [falls, "—" if saturation is None else f"{saturation:.3f}"]
         else:
-            cells = [str(row["trials_run"])] + [_millimetres(row[key]) for key in (
+            cells = [str(row["trials_run"])] + [millimetres(row[key]) for key in (
                 "first_final_ee_error_m", "last_final_ee_error_m", "first_rms_ee_error_m",
                 "last_rms_ee_error_m")]
         max_r = "—" if not math.isfinite(row["max_scaling"]) else f"{row['max_scaling']:.4g}"

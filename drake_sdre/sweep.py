@@ -28,6 +28,7 @@ from pathlib import Path
 
 from drake_sdre._threads import limit_blas_threads
 from drake_sdre.scenario import ScenarioError, load_scenario, parse_override
+from drake_sdre.tables import millimetres
 
 _WORKER_EXPERIMENTS: list = []  # this process's built experiments, one per structure
 
@@ -238,8 +239,8 @@ def _table(rows: list[dict], keys: list[str]) -> str:
     for row in rows:
         cells = [json.dumps(row[key]) for key in keys]
         if "trials" in row:
-            cells += [str(row["trials"]), f"{1e3 * row['first_final_ee_error_m']:.3f}",
-                      f"{1e3 * row['last_final_ee_error_m']:.3f}",
+            cells += [str(row["trials"]), millimetres(row["first_final_ee_error_m"]),
+                      millimetres(row["last_final_ee_error_m"]),
                       f"{row['wall_time_per_trial_s']:.2f}"]
         else:
             cells += ["—"] * 4
