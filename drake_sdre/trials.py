@@ -71,6 +71,24 @@ class TrialRecord:
 
         return {key: clean(value) for key, value in dataclasses.asdict(self).items()}
 
+    @classmethod
+    def from_summary(cls, summary: dict) -> TrialRecord:
+        """The inverse of ``as_summary``: None becomes NaN again in the float metrics."""
+        def restore(value):
+            return math.nan if value is None else value
+
+        row = dict(summary)
+        for key in _NAN_METRICS:
+            row[key] = restore(row[key])
+        row["max_abs_torque"] = [restore(value) for value in row["max_abs_torque"]]
+        return cls(**row)
+
+
+# The float metrics that are NaN where they do not apply (no r under a PD controller) or
+# could not be measured (a trial that stopped).
+_NAN_METRICS = ("final_ee_error_m", "final_joint_error", "final_velocity_error",
+                "max_scaling")
+
 
 @dataclasses.dataclass
 class TrialHistory:
@@ -110,7 +128,8 @@ class TrialHistory:
     def load(cls, path: str | Path) -> TrialHistory:
         """Reads a history written by ``save``."""
         with np.load(path) as archive:
-            records = [TrialRecord(**row) for row in json.loads(str(archive["records"]))]
+            records = [TrialRecord.from_summary(row)
+                       for row in json.loads(str(archive["records"]))]
             history = cls(grid=archive["grid"], records=records)
             last = archive["last_good_table"]
             history.last_good_table = last if last.size else None

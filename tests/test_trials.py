@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
 
 from drake_sdre.experiment import build_experiment, summary, write_results
 from drake_sdre.scenario import load_scenario
+from drake_sdre.study import table_row
 from drake_sdre.trials import DivergenceBounds, TrialHistory, TrialRunner
 
 
@@ -106,3 +108,13 @@ def test_pd_baseline_runs_through_the_same_loop():
     np.testing.assert_array_equal(history.data[0].position_gain[0], np.eye(3))
     np.testing.assert_array_equal(history.data[0].velocity_gain[-1], 2 * np.eye(3))
     assert np.all(np.isnan(history.data[0].scaling))
+    assert math.isnan(history.records[0].max_scaling)  # no r under PD
+
+
+def test_pd_history_round_trips_with_its_missing_scaling(tmp_path):
+    history = build_experiment(load_scenario("regulation_pd", {"trials": 1})).run()
+    history.save(tmp_path / "history.npz")
+    loaded = TrialHistory.load(tmp_path / "history.npz")
+    assert math.isnan(loaded.records[0].max_scaling)
+    assert loaded.records[0].final_ee_error_m == history.records[0].final_ee_error_m
+    assert math.isnan(table_row("pd", loaded)["max_scaling"])  # the series table reads it
