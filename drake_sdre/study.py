@@ -17,20 +17,10 @@ from drake_sdre.scenario import (
     load_series_layout,
     series_parameter,
 )
-from drake_sdre.tables import millimetres
+from drake_sdre.tables import falls_every_trial, millimetres, yes_no
 from drake_sdre.trials import TrialHistory
 
 TABLE_TRIALS = (1, 2, 5, 10, 20, 30)
-
-
-def falls_every_trial(history: TrialHistory) -> bool | None:
-    """Whether every trial finished and each final error is below the one before (None for
-    fewer than two trials): the convergence test of docs/method.md §11 f."""
-    if len(history.records) < 2:
-        return None
-    errors = history.final_errors()
-    return (all(record.status == "ok" for record in history.records)
-            and bool(np.all(np.diff(errors) < 0)))
 
 
 def table_row(label: str, history: TrialHistory) -> dict:
@@ -41,7 +31,8 @@ def table_row(label: str, history: TrialHistory) -> dict:
     statuses = [record.status for record in records if record.status != "ok"]
     scaling = [r.max_scaling for r in records if math.isfinite(r.max_scaling)]
     return {"label": label,
-            "falls_every_trial": falls_every_trial(history),
+            "falls_every_trial": falls_every_trial(
+                [record.status for record in records], list(history.final_errors())),
             "first_saturation_time_s": records[0].scaling_saturation_time_s,
             "final_ee_error_m": {str(t): final_error_at(history, t) for t in TABLE_TRIALS},
             "first_final_ee_error_m": final_error_at(history, 1),
@@ -72,9 +63,9 @@ def markdown_table(rows: list[dict], layout: str = "trials") -> str:
     for row in rows:
         if layout == "trials":
             cells = [millimetres(row["final_ee_error_m"][str(t)]) for t in TABLE_TRIALS]
-            falls = {True: "yes", False: "no", None: "—"}[row["falls_every_trial"]]
             saturation = row["first_saturation_time_s"]
-            cells += [falls, "—" if saturation is None else f"{saturation:.3f}"]
+            cells += [yes_no(row["falls_every_trial"]),
+                      "—" if saturation is None else f"{saturation:.3f}"]
         else:
             cells = [str(row["trials_run"])] + [millimetres(row[key]) for key in (
                 "first_final_ee_error_m", "last_final_ee_error_m", "first_rms_ee_error_m",

@@ -28,7 +28,7 @@ from pathlib import Path
 
 from drake_sdre._threads import limit_blas_threads
 from drake_sdre.scenario import ScenarioError, load_scenario, parse_override
-from drake_sdre.tables import millimetres
+from drake_sdre.tables import falls_every_trial, millimetres, yes_no
 
 _WORKER_EXPERIMENTS: list = []  # this process's built experiments, one per structure
 
@@ -223,6 +223,8 @@ def _rows(out: Path, points: list[SweepPoint]) -> list[dict]:
             row.update(status=trials[-1]["status"], trials=len(trials),
                        first_final_ee_error_m=trials[0]["final_ee_error_m"],
                        last_final_ee_error_m=trials[-1]["final_ee_error_m"],
+                       falls_every_trial=falls_every_trial(
+                           [t["status"] for t in trials], [t["final_ee_error_m"] for t in trials]),
                        wall_time_per_trial_s=sum(t["wall_time_s"] for t in trials)
                        / len(trials))
         else:
@@ -235,15 +237,16 @@ def _rows(out: Path, points: list[SweepPoint]) -> list[dict]:
 
 def _table(rows: list[dict], keys: list[str]) -> str:
     lines = ["| " + " | ".join(keys) + " | trials | final, first (mm) | final, last (mm) | "
-             "s/trial | status |", "|" + "---|" * (len(keys) + 5)]
+             "falls | s/trial | status |", "|" + "---|" * (len(keys) + 6)]
     for row in rows:
         cells = [json.dumps(row[key]) for key in keys]
         if "trials" in row:
             cells += [str(row["trials"]), millimetres(row["first_final_ee_error_m"]),
                       millimetres(row["last_final_ee_error_m"]),
+                      yes_no(row["falls_every_trial"]),
                       f"{row['wall_time_per_trial_s']:.2f}"]
         else:
-            cells += ["—"] * 4
+            cells += ["—"] * 5
         lines.append("| " + " | ".join(cells) + f" | {row['status']} |")
     return "\n".join(lines)
 

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from drake_sdre.study import falls_every_trial, markdown_table, table_row
-from drake_sdre.tables import millimetres
+from drake_sdre.study import markdown_table, table_row
+from drake_sdre.tables import falls_every_trial, millimetres
 from drake_sdre.trials import TrialHistory, TrialRecord
 
 
@@ -38,7 +38,7 @@ def _history(errors: list[float], statuses: list[str] | None = None) -> TrialHis
     ([3e-3, 2e-3], ["ok", "diverged at t = 1 s"], False),
     ([3e-3], None, None)])
 def test_falls_every_trial(errors, statuses, falls):
-    assert falls_every_trial(_history(errors, statuses)) is falls
+    assert falls_every_trial(statuses or ["ok"] * len(errors), errors) is falls
 
 
 def test_trials_table_shows_convergence_and_first_saturation():
