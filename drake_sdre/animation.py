@@ -22,6 +22,14 @@ from pydrake.systems.framework import DiagramBuilder
 from drake_sdre.dynamics import ManipulatorModel, parse_urdf
 from drake_sdre.trials import TrialHistory
 
+__all__ = [
+    "CAMERA_POSITION",
+    "CAMERA_TARGET",
+    "FRAME_RATE",
+    "TrialAnimator",
+    "shared_meshcat",
+]
+
 FRAME_RATE = 32.0
 CAMERA_POSITION = np.array([1.5, -1.5, 1.3])
 CAMERA_TARGET = np.array([0.0, 0.0, 0.5])

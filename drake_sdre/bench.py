@@ -25,6 +25,19 @@ from drake_sdre.model_files import model_path
 from drake_sdre.riccati import care, integrate_riccati_ode, sddre_gain
 from drake_sdre.scenario import load_scenario
 
+__all__ = [
+    "BENCH_MODELS",
+    "ModelBench",
+    "accuracy_table",
+    "batch_growth",
+    "bench_model",
+    "format_report",
+    "median_microseconds",
+    "peak_megabytes",
+    "resident_megabytes",
+    "run",
+]
+
 # (label, scenario, overrides): each a 4-s regulation (the pendulum's too, continuous).
 BENCH_MODELS = (
     ("pendulum 1-DoF", "vp_pendulum", {"t_final": 4.0, "grid_step": 1 / 1024,

@@ -9,6 +9,10 @@ from pathlib import Path
 from drake_sdre import __version__
 from drake_sdre._threads import limit_blas_threads
 
+__all__ = [
+    "main",
+]
+
 
 class _ArgumentParser(argparse.ArgumentParser):
     """argparse whose usage errors are one line on stderr and exit code 2."""

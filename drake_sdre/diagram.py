@@ -35,6 +35,12 @@ from drake_sdre.dynamics import ManipulatorModel, parse_urdf
 from drake_sdre.systems.feedforward_source import FeedforwardSource
 from drake_sdre.systems.gravity_compensation import GravityCompensation
 
+__all__ = [
+    "LOGGED_CONTROLLER_PORTS",
+    "ControlledPlant",
+    "build_controlled_plant",
+]
+
 LOGGED_CONTROLLER_PORTS = ("gains", "scaling", "lyapunov", "scaling_rates")
 
 
@@ -151,12 +157,12 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
 
     adder = builder.AddNamedSystem("torque_sum", Adder(3, size))
     state = plant.get_state_output_port()
-    builder.Connect(state, controller.GetInputPort("estimated_state"))
-    builder.Connect(desired_source.get_output_port(), controller.GetInputPort("desired_state"))
-    builder.Connect(state, gravity.GetInputPort("state"))
-    builder.Connect(controller.GetOutputPort("control"), adder.get_input_port(0))
-    builder.Connect(gravity.GetOutputPort("generalized_force"), adder.get_input_port(1))
-    builder.Connect(feedforward.GetOutputPort("feedforward"), adder.get_input_port(2))
+    builder.Connect(state, controller.get_input_port_estimated_state())
+    builder.Connect(desired_source.get_output_port(), controller.get_input_port_desired_state())
+    builder.Connect(state, gravity.get_input_port_estimated_state())
+    builder.Connect(controller.get_output_port_control(), adder.get_input_port(0))
+    builder.Connect(gravity.get_output_port_generalized_force(), adder.get_input_port(1))
+    builder.Connect(feedforward.get_output_port_feedforward(), adder.get_input_port(2))
     actuation = plant.MakeActuationMatrix()
     if np.array_equal(actuation, np.eye(size)):
         builder.Connect(adder.get_output_port(), plant.get_actuation_input_port())
@@ -167,7 +173,7 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
 
     loggers = {"state": LogVectorOutput(state, builder),
                "torque": LogVectorOutput(adder.get_output_port(), builder),
-               "feedback": LogVectorOutput(controller.GetOutputPort("control"), builder),
+               "feedback": LogVectorOutput(controller.get_output_port_control(), builder),
                "desired": LogVectorOutput(desired_source.get_output_port(), builder)}
     for name in LOGGED_CONTROLLER_PORTS:
         if controller.HasOutputPort(name):

@@ -23,6 +23,20 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, SpatialInertia, UnitInertia
 
 from drake_sdre import _validation
+from drake_sdre.errors import ModelError
+
+__all__ = [
+    "SPHERICAL_ARM_LITERAL_TABLE",
+    "VP_PENDULUM_DEFAULT_COM_DISTANCE",
+    "VP_PENDULUM_INERTIA_YY",
+    "VP_PENDULUM_MASS",
+    "ManipulatorModel",
+    "ModelError",
+    "SdcTerms",
+    "literal_spherical_arm_inertias",
+    "parse_urdf",
+    "vp_pendulum_inertia",
+]
 
 _LOGGER = logging.getLogger(__name__)
 _WARNED_NONPHYSICAL: set[tuple[str, ...]] = set()
@@ -36,10 +50,6 @@ class SdcTerms:
     mass_inverse: np.ndarray
     A: np.ndarray
     B: np.ndarray
-
-
-class ModelError(ValueError):
-    """A model (URDF or plant) that drake-sdre cannot use: the message says why."""
 
 
 def parse_urdf(path: str | Path, plant: MultibodyPlant) -> None:

@@ -34,6 +34,19 @@ from drake_sdre.trials import (
     default_simulator_config,
 )
 
+__all__ = [
+    "TUNABLE_SETTINGS",
+    "Experiment",
+    "build_experiment",
+    "check_scenario",
+    "divergence_bounds",
+    "final_error_at",
+    "learning_rule",
+    "sddre_parameters",
+    "summary",
+    "write_results",
+]
+
 # Settings held in the controller's Context or in the learning rule: a built experiment
 # switches between scenarios that differ in these alone (``Experiment.retune``).
 TUNABLE_SETTINGS = frozenset({

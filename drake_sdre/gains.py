@@ -16,6 +16,29 @@ from scipy.linalg import lapack
 
 from drake_sdre import _validation
 
+__all__ = [
+    "NormOption",
+    "RLaw",
+    "RLawOptions",
+    "RiccatiWeight",
+    "ScalingTerms",
+    "effective_scaling",
+    "lyapunov_function",
+    "pd_type_gains",
+    "position_factor",
+    "r_law_time_to_go",
+    "rho1_rate",
+    "rho2_rate",
+    "riccati_input_weight",
+    "saturated_rate",
+    "scaling_rate",
+    "scaling_rate_terms",
+    "scaling_terms",
+    "spectral_norm",
+    "symmetric_pd_gains",
+    "untransformed_gains",
+]
+
 
 def _riccati_blocks(K, M) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     size = _validation.square_size("M", M)

@@ -20,6 +20,11 @@ import numpy as np
 
 from drake_sdre import _validation
 
+__all__ = [
+    "ELBOW_BRANCHES",
+    "SphericalArmGeometry",
+]
+
 ELBOW_BRANCHES = ("elbow_up", "elbow_down")
 
 

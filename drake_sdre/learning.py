@@ -20,6 +20,14 @@ import numpy as np
 
 from drake_sdre.trial_data import TrialData
 
+__all__ = [
+    "LearningRule",
+    "NoLearning",
+    "PDTypeRule",
+    "RegulationRule",
+    "TrackingRule",
+]
+
 
 class LearningRule(Protocol):
     """The interface of a learning rule."""

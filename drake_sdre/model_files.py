@@ -4,6 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+__all__ = [
+    "MODELS_DIRECTORY",
+    "model_path",
+]
+
 MODELS_DIRECTORY = Path(__file__).resolve().parent.parent / "models"
 
 

@@ -13,6 +13,18 @@ import numpy as np
 from drake_sdre.dynamics import ManipulatorModel
 from drake_sdre.trials import TrialHistory
 
+__all__ = [
+    "end_effector_error",
+    "end_effector_error_figure",
+    "final_error_figure",
+    "lyapunov_figure",
+    "lyapunov_rate_figure",
+    "scaling_figure",
+    "torque_figure",
+    "trial_colors",
+    "write_trial_plots",
+]
+
 
 def trial_colors(count: int):
     """One color per trial, the same in every figure (viridis, first to last)."""

@@ -7,6 +7,10 @@ from typing import TextIO
 
 from drake_sdre.trials import TrialRecord
 
+__all__ = [
+    "TrialProgress",
+]
+
 
 class TrialProgress:
     """Prints one bar line per trial (redrawn in place on a terminal).

@@ -23,10 +23,17 @@ import scipy.linalg
 from pydrake.math import ContinuousAlgebraicRiccatiEquation, RealContinuousLyapunovEquation
 
 from drake_sdre import _validation
+from drake_sdre.errors import RiccatiError
 
-
-class RiccatiError(ArithmeticError):
-    """The frozen Riccati problem has no stabilizing solution (or produced non-finite values)."""
+__all__ = [
+    "FrozenRiccati",
+    "RiccatiError",
+    "care",
+    "check_final_weight",
+    "integrate_riccati_ode",
+    "sddre_gain",
+    "solve_frozen_riccati",
+]
 
 
 @dataclass(frozen=True)

@@ -16,14 +16,25 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
+from drake_sdre.errors import ScenarioError
 from drake_sdre.model_files import MODELS_DIRECTORY
+
+__all__ = [
+    "MATRIX_KEYS",
+    "SCENARIO_DIRECTORY",
+    "Scenario",
+    "ScenarioError",
+    "Variant",
+    "load_scenario",
+    "load_series",
+    "load_series_layout",
+    "parse_override",
+    "scenario_names",
+    "series_parameter",
+]
 
 SCENARIO_DIRECTORY = Path(str(resources.files("drake_sdre") / "scenarios"))
 MATRIX_KEYS = ("Q", "F", "R0", "Kp", "Kd", "ilc_gain_P", "ilc_gain_D")
-
-
-class ScenarioError(ValueError):
-    """A scenario name, setting or value that cannot be used; the message names it."""
 
 
 @dataclasses.dataclass

@@ -20,6 +20,14 @@ from drake_sdre.scenario import (
 from drake_sdre.tables import falls_every_trial, millimetres, yes_no
 from drake_sdre.trials import TrialHistory
 
+__all__ = [
+    "TABLE_TRIALS",
+    "folder_name",
+    "markdown_table",
+    "run_named",
+    "table_row",
+]
+
 TABLE_TRIALS = (1, 2, 5, 10, 20, 30)
 
 

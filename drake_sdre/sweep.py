@@ -30,6 +30,14 @@ from drake_sdre._threads import limit_blas_threads
 from drake_sdre.scenario import ScenarioError, load_scenario, parse_override
 from drake_sdre.tables import falls_every_trial, millimetres, yes_no
 
+__all__ = [
+    "SweepPoint",
+    "parse_param",
+    "plan",
+    "run_point",
+    "run_sweep",
+]
+
 _WORKER_EXPERIMENTS: list = []  # this process's built experiments, one per structure
 
 

@@ -6,6 +6,12 @@ import itertools
 import math
 from collections.abc import Sequence
 
+__all__ = [
+    "falls_every_trial",
+    "millimetres",
+    "yes_no",
+]
+
 
 def millimetres(value_m: float | None) -> str:
     """A length in metres as millimetres for a table: three decimals from 1 mm up, three

@@ -18,6 +18,12 @@ from pydrake.trajectories import PiecewisePolynomial
 from drake_sdre.dynamics import ManipulatorModel
 from drake_sdre.kinematics import SphericalArmGeometry
 
+__all__ = [
+    "JointTrajectory",
+    "cartesian_line",
+    "quintic_time_scaling",
+]
+
 
 def quintic_time_scaling(times, duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Returns s(t), s'(t), s''(t) of the rest-to-rest quintic over [0, duration].

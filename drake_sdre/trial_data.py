@@ -6,6 +6,10 @@ import dataclasses
 
 import numpy as np
 
+__all__ = [
+    "TrialData",
+]
+
 
 @dataclasses.dataclass
 class TrialData:

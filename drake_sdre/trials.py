@@ -27,6 +27,14 @@ from drake_sdre.diagram import ControlledPlant
 from drake_sdre.learning import LearningRule
 from drake_sdre.trial_data import TrialData
 
+__all__ = [
+    "DivergenceBounds",
+    "TrialHistory",
+    "TrialRecord",
+    "TrialRunner",
+    "default_simulator_config",
+]
+
 
 @dataclasses.dataclass(frozen=True)
 class DivergenceBounds:

@@ -46,8 +46,24 @@ def test_port_names_and_sizes(literal_arm):
     assert port_layout(PDController(PDParameters(np.eye(3), 2 * np.eye(3)))) == (
         {"estimated_state": 6, "desired_state": 6}, {"control": 3, "gains": 18})
     assert port_layout(GravityCompensation(literal_arm)) == (
-        {"state": 6}, {"generalized_force": 3})
+        {"estimated_state": 6}, {"generalized_force": 3})
     assert port_layout(FeedforwardSource(3, [0.0, 1.0])) == ({}, {"feedforward": 3})
+
+
+@pytest.mark.parametrize("sample_period", [0.0, 0.01])
+def test_every_port_has_a_named_accessor(literal_arm, sample_period):
+    systems = [SDDREController(literal_arm, parameters(), sample_period=sample_period),
+               PDController(PDParameters(np.eye(3), 2 * np.eye(3)), sample_period=sample_period),
+               GravityCompensation(literal_arm), FeedforwardSource(3, [0.0, 1.0])]
+    for system in systems:
+        for index in range(system.num_input_ports()):
+            port = system.get_input_port(index)
+            accessor = getattr(system, f"get_input_port_{port.get_name()}")
+            assert accessor().get_index() == index
+        for index in range(system.num_output_ports()):
+            port = system.get_output_port(index)
+            accessor = getattr(system, f"get_output_port_{port.get_name()}")
+            assert accessor().get_index() == index
 
 
 def test_outputs_declare_their_true_prerequisites(literal_arm):

@@ -47,10 +47,14 @@ class FeedforwardSource(LeafSystem):
         values = np.zeros((size, len(times))) if values is None else values
         self._table_index = AbstractParameterIndex(
             self.DeclareAbstractParameter(Value(_first_order_hold(times, values, size))))
-        self.DeclareVectorOutputPort(
+        self._feedforward_port = self.DeclareVectorOutputPort(
             "feedforward", size, self.CalcFeedforward,
             prerequisites_of_calc={self.time_ticket(),
                                    self.abstract_parameter_ticket(self._table_index)})
+
+    def get_output_port_feedforward(self):
+        """The ``feedforward`` output H(t) (N)."""
+        return self._feedforward_port
 
     def SetTable(self, context, times, values) -> None:
         """Replaces the table in ``context`` (checked: grid, shape, finiteness).

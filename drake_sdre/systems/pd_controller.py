@@ -78,6 +78,22 @@ class PDController(LeafSystem):
         self.DeclareVectorOutputPort("gains", 2 * size * size, self.CalcGains,
                                      prerequisites_of_calc={parameter_ticket})
 
+    def get_input_port_estimated_state(self):
+        """The ``estimated_state`` input x = [q; v] (2N)."""
+        return self._estimated_state
+
+    def get_input_port_desired_state(self):
+        """The ``desired_state`` input [q_d; v_d] (2N)."""
+        return self._desired_state
+
+    def get_output_port_control(self):
+        """The ``control`` output u_S (N)."""
+        return self.GetOutputPort("control")
+
+    def get_output_port_gains(self):
+        """The ``gains`` output [vec Kp; vec Kd] (2N^2)."""
+        return self.GetOutputPort("gains")
+
     def GetParameters(self, context) -> PDParameters:
         """Returns the gains held in ``context``."""
         return context.get_abstract_parameter(self._parameters_index).get_value()

@@ -205,6 +205,36 @@ class SDDREController(LeafSystem):
         """h (s), 0 for the continuous controller."""
         return self._sample_period
 
+    # --- ports (Drake's accessor names) -----------------------------------------------
+
+    def get_input_port_estimated_state(self):
+        """The ``estimated_state`` input x = [q; v] (2N)."""
+        return self._estimated_state
+
+    def get_input_port_desired_state(self):
+        """The ``desired_state`` input [q_d; v_d] (2N)."""
+        return self._desired_state
+
+    def get_output_port_control(self):
+        """The ``control`` output u_S (N)."""
+        return self.GetOutputPort("control")
+
+    def get_output_port_gains(self):
+        """The ``gains`` output [vec K_SP; vec K_SD] (2N^2)."""
+        return self.GetOutputPort("gains")
+
+    def get_output_port_scaling(self):
+        """The ``scaling`` output r (1)."""
+        return self.GetOutputPort("scaling")
+
+    def get_output_port_lyapunov(self):
+        """The ``lyapunov`` output V (1)."""
+        return self.GetOutputPort("lyapunov")
+
+    def get_output_port_scaling_rates(self):
+        """The ``scaling_rates`` output [rho1 term, rho2] (1/s, 2)."""
+        return self.GetOutputPort("scaling_rates")
+
     def _declare_sampled(self) -> None:
         size = self._size
         self._slices = {}

@@ -1,0 +1,22 @@
+"""The exceptions drake-sdre raises for bad input, one place for all of them.
+
+Each message is one line that names the problem. ``ModelError`` and ``ScenarioError`` are
+ValueErrors (bad input at a boundary); ``RiccatiError`` is an ArithmeticError (a frozen
+Riccati problem with no stabilizing solution, or non-finite values, during a trial).
+"""
+
+from __future__ import annotations
+
+__all__ = ["ModelError", "RiccatiError", "ScenarioError"]
+
+
+class ModelError(ValueError):
+    """A model (URDF or plant) that drake-sdre cannot use: the message says why."""
+
+
+class RiccatiError(ArithmeticError):
+    """The frozen Riccati problem has no stabilizing solution (or produced non-finite values)."""
+
+
+class ScenarioError(ValueError):
+    """A scenario name, setting or value that cannot be used; the message names it."""
