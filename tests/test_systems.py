@@ -10,7 +10,13 @@ from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_sdre.diagram import build_controlled_plant
-from drake_sdre.gains import RLawOptions, position_factor
+from drake_sdre.gains import (
+    RLawOptions,
+    position_factor,
+    saturated_rate,
+    scaling_rate_terms,
+    scaling_terms,
+)
 from drake_sdre.model_files import model_path
 from drake_sdre.riccati import integrate_riccati_ode, sddre_gain
 from drake_sdre.systems import (
@@ -326,3 +332,61 @@ def test_sampled_pd_controller_holds_u_between_samples():
         # step before the sample's update, so it still shows u_{k-1}.
         held_time = max(np.ceil(time / 0.25 - 1e-9) - 1, 0) * 0.25
         assert value == pytest.approx(-held_time, abs=1e-12), time
+
+
+def law_factor_by_integration(arm, x, r, time_to_go):
+    """G = K12 M^-1 at ``time_to_go`` with R = (R0 / r)^-1, K by DOP853 (independent)."""
+    A, B = arm.sdc(x[:3], x[3:])
+    K = integrate_riccati_ode(A, B, Q, r * np.eye(3), 5 * Q, time_to_go)
+    return K[:3, 3:] @ np.linalg.inv(arm.mass_matrix(x[:3])), K
+
+
+@pytest.mark.parametrize(("time", "law_time_to_go"), [(3.8, 0.5), (1.0, 3.0)])
+def test_time_to_go_floor_acts_on_the_r_law_only(literal_arm, rng, time, law_time_to_go):
+    law = RLawOptions("time_to_go_floor", time_to_go_floor=0.5)
+    controller = SDDREController(literal_arm, parameters(r_law=law))
+    context = controller.CreateDefaultContext()
+    x = rng.uniform(-1, 1, 6)
+    r = 1.3
+    context.SetTime(time)
+    context.get_mutable_continuous_state_vector().SetAtIndex(0, r)
+    controller.get_input_port_estimated_state().FixValue(context, x)
+    controller.get_input_port_desired_state().FixValue(context, np.zeros(6))
+    evaluation = controller.GetEvaluation(context)
+    G_law, _ = law_factor_by_integration(literal_arm, x, r, law_time_to_go)
+    _, K_control = law_factor_by_integration(literal_arm, x, r, 4.0 - time)
+    np.testing.assert_allclose(evaluation.law_factor, G_law, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(evaluation.riccati_gain, K_control, rtol=1e-8, atol=1e-10)
+
+
+def test_sampled_controller_matches_a_hand_rolled_sampled_loop(literal_arm, rng):
+    """r_{k+1} = clip(max(r_k + h r'_k, r0)) with G'_k = (G_k - G_{k-1}) / h, G'_0 = 0,
+    computed here sample by sample from the pure numerics, against the system's state."""
+    period, start, samples = 1 / 128, 3.5, 6
+    params = parameters(rho2_bar=50.0)
+    controller = SDDREController(literal_arm, params, sample_period=period)
+    x, x_d = rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 6)
+    simulator = Simulator(controller)
+    context = simulator.get_mutable_context()
+    context.SetTime(start)
+    controller.get_input_port_estimated_state().FixValue(context, x)
+    controller.get_input_port_desired_state().FixValue(context, x_d)
+    simulator.Initialize()
+    simulator.AdvanceTo(start + (samples - 0.5) * period)  # samples at start + k h, k < 6
+
+    e, e_dot = x[:3] - x_d[:3], x[3:] - x_d[3:]
+    damping_min = float(np.min(np.diag(literal_arm.damping())))
+    r, previous = params.r0, None
+    for k in range(samples):
+        G, _ = law_factor_by_integration(literal_arm, x, r, 4.0 - (start + k * period))
+        G_dot = np.zeros((3, 3)) if previous is None else (G - previous) / period
+        terms = scaling_terms(G, G_dot, params.R0)
+        rate = saturated_rate(r, params.r0, sum(scaling_rate_terms(
+            r, params.r0, params.rho1, params.rho2_bar, terms, e, e_dot, damping_min,
+            params.r_law)), params.r_law)
+        r = min(max(r + period * rate, params.r0), params.r_law.r_max_over_r0 * params.r0)
+        previous = G
+    held = context.get_discrete_state_vector().value()
+    assert held[0] == pytest.approx(r, rel=1e-8)
+    assert r > params.r0  # the test exercises the update, not just the floor
+    np.testing.assert_allclose(held[1:10].reshape(3, 3), previous, rtol=1e-8, atol=1e-10)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from drake_sdre.experiment import build_experiment, summary, write_results
+from drake_sdre.kinematics import SphericalArmGeometry
 from drake_sdre.scenario import load_scenario
 from drake_sdre.study import table_row
 from drake_sdre.trials import DivergenceBounds, TrialHistory, TrialRunner
@@ -118,3 +119,50 @@ def test_pd_history_round_trips_with_its_missing_scaling(tmp_path):
     assert math.isnan(loaded.records[0].max_scaling)
     assert loaded.records[0].final_ee_error_m == history.records[0].final_ee_error_m
     assert math.isnan(table_row("pd", loaded)["max_scaling"])  # the series table reads it
+
+
+@pytest.mark.parametrize(("bounds", "reason", "logger"), [
+    (DivergenceBounds(max_abs_velocity=0.5), "|v| exceeded 0.5", "state"),
+    (DivergenceBounds(max_scaling=1.5), "r exceeded 1.5", "scaling")])
+def test_the_monitor_stops_a_trial_where_the_logs_cross_its_bound(regulation_runs, bounds,
+                                                                  reason, logger):
+    experiment, _, _ = regulation_runs
+    runner = TrialRunner(experiment.controlled, experiment.runner._initial_state, 4.0,
+                         experiment.runner.grid, bounds=bounds)
+    record, _ = runner.run_trial(np.zeros((3, runner.grid.size)))
+    assert reason in record.status
+    stopped = float(record.status.split("t = ")[1].split(" s")[0])
+    # Independent: the raw log of every integrator step; only its last sample is beyond
+    # the bound, and that sample is where the trial stopped.
+    log = experiment.controlled.loggers[logger].FindLog(runner.simulator.get_context())
+    if logger == "state":
+        values, bound = np.abs(log.data()[3:]).max(axis=0), bounds.max_abs_velocity
+    else:
+        values, bound = log.data()[0], bounds.max_scaling
+    assert np.all(values[:-1] <= bound) and values[-1] > bound
+    assert 0.1 < stopped < 4.0
+    assert log.sample_times()[-1] == pytest.approx(stopped, abs=1e-4)
+
+
+def test_first_saturation_time_is_where_r_stops_rising(regulation_runs):
+    experiment, history, _ = regulation_runs
+    r_max = experiment.scenario.r_max_over_r0 * experiment.scenario.resolved_r0()
+    for record, data in zip(history.records, history.data, strict=True):
+        k = int(np.searchsorted(data.times, record.scaling_saturation_time_s))
+        assert data.times[k] == record.scaling_saturation_time_s
+        assert np.all(np.diff(data.scaling[:k]) >= 0) and data.scaling[k - 1] < r_max
+        np.testing.assert_allclose(data.scaling[k:], r_max, rtol=1e-12)
+
+
+def test_tracking_rms_and_max_are_those_of_the_logged_error():
+    experiment = build_experiment(load_scenario("tracking", {"trials": 1}))
+    history = experiment.run()
+    record, data = history.records[0], history.data[0]
+    # Independent: the closed-form forward kinematics of the arm, not the plant's.
+    geometry = SphericalArmGeometry()
+    error = np.array([np.linalg.norm(geometry.forward(data.position[:, k])
+                                     - geometry.forward(data.desired_position[:, k]))
+                      for k in range(data.times.size)])
+    assert record.rms_ee_error_m == pytest.approx(np.sqrt(np.mean(error**2)), rel=1e-9)
+    assert record.max_ee_error_m == pytest.approx(error.max(), rel=1e-9)
+    assert record.final_ee_error_m == pytest.approx(error[-1], rel=1e-9)
