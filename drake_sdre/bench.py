@@ -20,9 +20,10 @@ from collections.abc import Callable
 import numpy as np
 
 from drake_sdre.experiment import build_experiment
-from drake_sdre.gains import pd_type_gains, riccati_input_weight
+from drake_sdre.gains import pd_type_gains
 from drake_sdre.model_files import model_path
 from drake_sdre.riccati import care, integrate_riccati_ode, sddre_gain
+from drake_sdre.scaling_law import riccati_input_weight
 from drake_sdre.scenario import load_scenario
 
 __all__ = [

@@ -15,7 +15,6 @@ from drake_sdre.dynamics import (
     literal_spherical_arm_inertias,
     vp_pendulum_inertia,
 )
-from drake_sdre.gains import RLawOptions
 from drake_sdre.kinematics import SphericalArmGeometry
 from drake_sdre.learning import (
     LearningRule,
@@ -24,6 +23,7 @@ from drake_sdre.learning import (
     RegulationRule,
     TrackingRule,
 )
+from drake_sdre.scaling_law import RLawOptions
 from drake_sdre.scenario import Scenario, ScenarioError
 from drake_sdre.systems import PDController, PDParameters, SDDREController, SDDREParameters
 from drake_sdre.trajectory import JointTrajectory, cartesian_line

@@ -8,22 +8,19 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from drake_sdre.gains import (
+from drake_sdre.gains import lyapunov_function, pd_type_gains, position_factor, untransformed_gains
+from drake_sdre.riccati import sddre_gain
+from drake_sdre.scaling_law import (
     NormOption,
     RLaw,
     RLawOptions,
-    lyapunov_function,
-    pd_type_gains,
-    position_factor,
     r_law_time_to_go,
     rho1_rate,
     rho2_rate,
     riccati_input_weight,
     scaling_rate,
     scaling_terms,
-    untransformed_gains,
 )
-from drake_sdre.riccati import sddre_gain
 
 Q_ARM = 10.0 * np.diag([1, 1, 1, 2, 2, 2])
 R0 = np.eye(3)

@@ -10,15 +10,10 @@ from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_sdre.diagram import build_controlled_plant
-from drake_sdre.gains import (
-    RLawOptions,
-    position_factor,
-    saturated_rate,
-    scaling_rate_terms,
-    scaling_terms,
-)
+from drake_sdre.gains import position_factor
 from drake_sdre.model_files import model_path
 from drake_sdre.riccati import integrate_riccati_ode, sddre_gain
+from drake_sdre.scaling_law import RLawOptions, saturated_rate, scaling_rate_terms, scaling_terms
 from drake_sdre.systems import (
     FeedforwardSource,
     GravityCompensation,

@@ -36,19 +36,18 @@ from pydrake.systems.framework import (
 
 from drake_sdre import _validation
 from drake_sdre.dynamics import ManipulatorModel
-from drake_sdre.gains import (
+from drake_sdre.gains import lyapunov_function, symmetric_pd_gains
+from drake_sdre.riccati import RiccatiError, solve_frozen_riccati
+from drake_sdre.scaling_law import (
     RiccatiWeight,
     RLawOptions,
     effective_scaling,
-    lyapunov_function,
     r_law_time_to_go,
     riccati_input_weight,
     saturated_rate,
     scaling_rate_terms,
     scaling_terms,
-    symmetric_pd_gains,
 )
-from drake_sdre.riccati import RiccatiError, solve_frozen_riccati
 
 
 class GainMode(enum.StrEnum):
