@@ -20,9 +20,6 @@ motion alone.
 
 from __future__ import annotations
 
-import dataclasses
-import enum
-import functools
 import math
 
 import numpy as np
@@ -34,122 +31,13 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
-from drake_sdre import _validation
 from drake_sdre.dynamics import ManipulatorModel
-from drake_sdre.gains import lyapunov_function, symmetric_pd_gains
-from drake_sdre.riccati import RiccatiError, solve_frozen_riccati
-from drake_sdre.scaling_law import (
-    RiccatiWeight,
-    RLawOptions,
-    effective_scaling,
-    r_law_time_to_go,
-    riccati_input_weight,
-    saturated_rate,
-    scaling_rate_terms,
-    scaling_terms,
-)
+from drake_sdre.gains import lyapunov_function
+from drake_sdre.scaling_law import effective_scaling
+from drake_sdre.sddre_evaluation import SDDREEvaluation, evaluate, scaling_dynamics
+from drake_sdre.sddre_parameters import GainMode, SDDREParameters
 
-
-class GainMode(enum.StrEnum):
-    """Which Riccati gain the controller uses (docs/method.md §3)."""
-
-    SDRE = "sdre"  # K = K_ss, the algebraic solution [E4]
-    SDDRE = "sddre"  # K(t_f - t) of the differential equation [E5] (the default)
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class SDDREParameters:
-    """Every tunable of the SDDRE controller; held in the Context (docs/method.md §6).
-
-    Attributes:
-        Q: 2N x 2N state weight, symmetric PSD.
-        F: 2N x 2N final-time weight, symmetric PSD.
-        R0: N x N nominal inverse input weight, symmetric PD (R^-1 = R0 / r).
-        r0: r(0), > ||R0||_2 [E16].
-        rho1: the gain of the first term of [E16], >= 0.
-        rho2_bar: the gain of [E34], >= 0.
-        t_final: t_f (s), > 0.
-        gain_mode: SDRE or SDDRE.
-        riccati_weight: the input weight of the Riccati solve (docs/method.md §11 a).
-        r_law: the r law's candidate and norm options (docs/method.md §11 b, f).
-        derivative_time_constant: tau_d of the G' estimator (s), > 0.
-    """
-
-    Q: np.ndarray
-    F: np.ndarray
-    R0: np.ndarray
-    r0: float
-    rho1: float = 1.5
-    rho2_bar: float = 0.0
-    t_final: float = 4.0
-    gain_mode: GainMode = GainMode.SDDRE
-    riccati_weight: RiccatiWeight = RiccatiWeight.CURRENT
-    r_law: RLawOptions = dataclasses.field(default_factory=RLawOptions)
-    derivative_time_constant: float = 5e-3
-
-    def __post_init__(self):
-        size = _validation.square_size("R0", self.R0)
-        R0 = _validation.positive_definite("R0", _validation.as_matrix("R0", self.R0, size))
-        Q = _validation.positive_semidefinite("Q", _validation.as_matrix("Q", self.Q, 2 * size))
-        F = _validation.positive_semidefinite("F", _validation.as_matrix("F", self.F, 2 * size))
-        for name, value in (("Q", Q), ("F", F), ("R0", R0)):
-            value.setflags(write=False)
-            object.__setattr__(self, name, value)
-        norm_R0 = float(np.linalg.norm(R0, 2))
-        if not (math.isfinite(self.r0) and self.r0 > norm_R0):
-            raise ValueError(f"r0 must be > ||R0||_2 = {norm_R0:.6g}, got {self.r0}")
-        for name in ("rho1", "rho2_bar"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be finite and >= 0, got {value}")
-        for name in ("t_final", "derivative_time_constant"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be finite and > 0, got {value}")
-        object.__setattr__(self, "gain_mode", GainMode(self.gain_mode))
-        object.__setattr__(self, "riccati_weight", RiccatiWeight(self.riccati_weight))
-
-    @property
-    def size(self) -> int:
-        """N, the number of generalized coordinates."""
-        return self.R0.shape[0]
-
-    @functools.cached_property
-    def _nominal_weights(self) -> tuple[np.ndarray, np.ndarray]:
-        return riccati_input_weight(self.R0, self.r0, self.r0), self.R0 / self.r0
-
-    def riccati_weights(self, r: float) -> tuple[np.ndarray, np.ndarray]:
-        """(R, R^-1) of the Riccati solve at scaling r (docs/method.md §11 a); the nominal pair
-        is computed once."""
-        if self.riccati_weight is RiccatiWeight.NOMINAL:
-            return self._nominal_weights
-        return riccati_input_weight(self.R0, r, self.r0, RiccatiWeight.CURRENT), self.R0 / r
-
-    def replace(self, **changes) -> SDDREParameters:
-        """Returns a copy with ``changes`` applied (and checked)."""
-        return dataclasses.replace(self, **changes)
-
-
-
-@dataclasses.dataclass(frozen=True)
-class SDDREEvaluation:
-    """One evaluation of the controller's gains, shared by its ports through a cache entry.
-
-    Attributes:
-        time_to_go: tau = t_f - t clipped at 0 (inf in SDRE mode).
-        mass_matrix: M(q) of the controller's model.
-        riccati_gain: K, 2N x 2N.
-        position_gain: K_SP [E15].
-        velocity_gain: K_SD [E15].
-        law_factor: G = K12 M^-1 at the r law's time-to-go.
-    """
-
-    time_to_go: float
-    mass_matrix: np.ndarray
-    riccati_gain: np.ndarray
-    position_gain: np.ndarray
-    velocity_gain: np.ndarray
-    law_factor: np.ndarray
+__all__ = ["GainMode", "SDDREController", "SDDREEvaluation", "SDDREParameters"]
 
 
 class SDDREController(LeafSystem):
@@ -342,33 +230,8 @@ class SDDREController(LeafSystem):
 
     def _evaluate(self, state: np.ndarray, time: float, r: float,
                   parameters: SDDREParameters) -> SDDREEvaluation:
-        size = self._size
         self.evaluation_count += 1
-        if not np.all(np.isfinite(state)) or not math.isfinite(r):
-            raise RiccatiError(f"non-finite state at t = {time:.6g} s: x = {state}, r = {r}")
-        q, v = state[:size], state[size:]
-        try:
-            terms = self._model.sdc_terms(q, v)
-            weight, weight_inverse = parameters.riccati_weights(r)
-            frozen = solve_frozen_riccati(terms.A, terms.B, parameters.Q, weight,
-                                          validate=False, R_inverse=weight_inverse)
-            if parameters.gain_mode is GainMode.SDRE:
-                time_to_go = math.inf
-            else:
-                time_to_go = max(parameters.t_final - time, 0.0)
-            gain = frozen.gain(parameters.F, time_to_go)
-            law_time_to_go = r_law_time_to_go(time_to_go, parameters.r_law)
-            law_gain = gain if law_time_to_go == time_to_go else frozen.gain(
-                parameters.F, law_time_to_go)
-        except (RiccatiError, ValueError) as error:
-            raise RiccatiError(
-                f"SDDRE gain failed at t = {time:.6g} s, x = {np.array2string(state, precision=5)}"
-                f": {error}") from None
-        position_gain, velocity_gain = symmetric_pd_gains(gain, terms.mass_inverse,
-                                                          parameters.R0 / r)
-        law_factor = law_gain[:size, size:] @ terms.mass_inverse
-        return SDDREEvaluation(time_to_go, terms.mass, gain, position_gain, velocity_gain,
-                               law_factor)
+        return evaluate(self._model, state, time, r, parameters)
 
     def _scaling(self, context, parameters: SDDREParameters) -> float:
         r = context.get_continuous_state_vector().GetAtIndex(0)
@@ -438,19 +301,9 @@ class SDDREController(LeafSystem):
     def _scaling_dynamics(self, context, parameters: SDDREParameters,
                           evaluation: SDDREEvaluation, r: float,
                           factor_rate: np.ndarray) -> tuple[float, np.ndarray]:
-        """r' under the law and its two terms [E16], [E34]; raises where it is undefined."""
-        terms = scaling_terms(evaluation.law_factor, factor_rate, parameters.R0,
-                              parameters.r_law.norm, validate=False)
         e, e_dot = self._errors(context)
-        rate_terms = scaling_rate_terms(r, parameters.r0, parameters.rho1, parameters.rho2_bar,
-                                        terms, e, e_dot, self._damping_min, parameters.r_law,
-                                        validate=False)
-        r_rate = saturated_rate(r, parameters.r0, sum(rate_terms), parameters.r_law)
-        if not math.isfinite(r_rate):
-            raise RiccatiError(
-                f"the r law is undefined at t = {context.get_time():.6g} s (lambda_min(beta) = 0"
-                f", r = {r:.6g}); use a bounded r law (docs/method.md §11 f)")
-        return r_rate, np.array(rate_terms)
+        return scaling_dynamics(parameters, evaluation, r, factor_rate, e, e_dot,
+                                self._damping_min, context.get_time())
 
     def CalcScalingRates(self, context, output: BasicVector) -> None:
         """Writes [rho1 term of [E16], rho2 of [E34]] (1/s) at the current state."""

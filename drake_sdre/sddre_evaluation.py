@@ -1,0 +1,128 @@
+"""One evaluation of the PD-type SDDRE law at a frozen state, without a Context.
+
+``evaluate`` gives the Riccati gain [E4]/[E5], the PD-type gains [E15] and the factor
+G = K12 M^-1 of the r law; ``scaling_dynamics`` gives r' of [E16] with [E34]. Both are pure
+numerics on the controller's model: the continuous and the sampled SDDREController call
+them, and they can be tested and reused without a Simulator.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from drake_sdre.dynamics import ManipulatorModel
+from drake_sdre.errors import RiccatiError
+from drake_sdre.gains import symmetric_pd_gains
+from drake_sdre.riccati import solve_frozen_riccati
+from drake_sdre.scaling_law import (
+    r_law_time_to_go,
+    saturated_rate,
+    scaling_rate_terms,
+    scaling_terms,
+)
+from drake_sdre.sddre_parameters import GainMode, SDDREParameters
+
+__all__ = ["SDDREEvaluation", "evaluate", "scaling_dynamics"]
+
+
+@dataclasses.dataclass(frozen=True)
+class SDDREEvaluation:
+    """One evaluation of the controller's gains, shared by its ports through a cache entry.
+
+    Attributes:
+        time_to_go: tau = t_f - t clipped at 0 (inf in SDRE mode).
+        mass_matrix: M(q) of the controller's model.
+        riccati_gain: K, 2N x 2N.
+        position_gain: K_SP [E15].
+        velocity_gain: K_SD [E15].
+        law_factor: G = K12 M^-1 at the r law's time-to-go.
+    """
+
+    time_to_go: float
+    mass_matrix: np.ndarray
+    riccati_gain: np.ndarray
+    position_gain: np.ndarray
+    velocity_gain: np.ndarray
+    law_factor: np.ndarray
+
+
+def evaluate(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
+             parameters: SDDREParameters) -> SDDREEvaluation:
+    """The gains at state x, time t and scaling r (docs/method.md §§2-5).
+
+    Args:
+        model: the controller's model.
+        state: x = [q; v] (2N, not re-checked).
+        time: t (s).
+        r: the scaling factor that acts.
+        parameters: the tunables.
+
+    Returns:
+        The SDDREEvaluation.
+
+    Raises:
+        RiccatiError: a non-finite state or r, or no stabilizing Riccati solution; the
+            message names the time and the state.
+    """
+    size = model.num_coordinates
+    if not np.all(np.isfinite(state)) or not math.isfinite(r):
+        raise RiccatiError(f"non-finite state at t = {time:.6g} s: x = {state}, r = {r}")
+    q, v = state[:size], state[size:]
+    try:
+        terms = model.sdc_terms(q, v)
+        weight, weight_inverse = parameters.riccati_weights(r)
+        frozen = solve_frozen_riccati(terms.A, terms.B, parameters.Q, weight,
+                                      validate=False, R_inverse=weight_inverse)
+        if parameters.gain_mode is GainMode.SDRE:
+            time_to_go = math.inf
+        else:
+            time_to_go = max(parameters.t_final - time, 0.0)
+        gain = frozen.gain(parameters.F, time_to_go)
+        law_time_to_go = r_law_time_to_go(time_to_go, parameters.r_law)
+        law_gain = gain if law_time_to_go == time_to_go else frozen.gain(
+            parameters.F, law_time_to_go)
+    except (RiccatiError, ValueError) as error:
+        raise RiccatiError(
+            f"SDDRE gain failed at t = {time:.6g} s, x = {np.array2string(state, precision=5)}"
+            f": {error}") from None
+    position_gain, velocity_gain = symmetric_pd_gains(gain, terms.mass_inverse,
+                                                      parameters.R0 / r)
+    law_factor = law_gain[:size, size:] @ terms.mass_inverse
+    return SDDREEvaluation(time_to_go, terms.mass, gain, position_gain, velocity_gain,
+                           law_factor)
+
+
+def scaling_dynamics(parameters: SDDREParameters, evaluation: SDDREEvaluation, r: float,
+                     factor_rate: np.ndarray, e: np.ndarray, e_dot: np.ndarray,
+                     damping_min: float, time: float) -> tuple[float, np.ndarray]:
+    """r' under the law and its two terms [E16], [E34].
+
+    Args:
+        parameters: the tunables.
+        evaluation: the gains at this instant.
+        r: the scaling factor that acts.
+        factor_rate: the estimate of G' (filtered, or a backward difference).
+        e, e_dot: the position and velocity errors.
+        damping_min: lambda_min(D_f) of the controller's model.
+        time: t (s), for the message.
+
+    Returns:
+        (r', [rho1 term, rho2 term]).
+
+    Raises:
+        RiccatiError: the law is undefined (lambda_min(beta) = 0 under the literal law).
+    """
+    terms = scaling_terms(evaluation.law_factor, factor_rate, parameters.R0,
+                          parameters.r_law.norm, validate=False)
+    rate_terms = scaling_rate_terms(r, parameters.r0, parameters.rho1, parameters.rho2_bar,
+                                    terms, e, e_dot, damping_min, parameters.r_law,
+                                    validate=False)
+    r_rate = saturated_rate(r, parameters.r0, sum(rate_terms), parameters.r_law)
+    if not math.isfinite(r_rate):
+        raise RiccatiError(
+            f"the r law is undefined at t = {time:.6g} s (lambda_min(beta) = 0"
+            f", r = {r:.6g}); use a bounded r law (docs/method.md §11 f)")
+    return r_rate, np.array(rate_terms)
