@@ -95,9 +95,11 @@ def _run(arguments) -> None:
             raise ScenarioError(f"--trials must be >= 1, got {arguments.trials}")
         overrides["trials"] = arguments.trials
     out = arguments.out or Path("results") / arguments.scenario
-    folder = study.run_named(arguments.scenario, overrides, out, quiet=arguments.quiet,
-                             html=arguments.html)
-    print(f"results written to {folder.resolve()}")
+    table = study.run_named(arguments.scenario, overrides, out, quiet=arguments.quiet,
+                            html=arguments.html)
+    if table is not None:
+        print(table)
+    print(f"results written to {out.resolve()}")
 
 
 def _sweep(arguments) -> None:

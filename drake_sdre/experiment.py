@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import json
-import math
-from pathlib import Path
 
 import numpy as np
 
@@ -40,11 +37,8 @@ __all__ = [
     "build_experiment",
     "check_scenario",
     "divergence_bounds",
-    "final_error_at",
     "learning_rule",
     "sddre_parameters",
-    "summary",
-    "write_results",
 ]
 
 # Settings held in the controller's Context or in the learning rule: a built experiment
@@ -322,39 +316,3 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     return Experiment(scenario, controlled, runner, rule, trajectory)
-
-
-def summary(scenario: Scenario, history: TrialHistory) -> dict:
-    """The summary.json content of docs/method.md §12."""
-    return {"scenario": scenario.name, "config": scenario.as_config(),
-            "trials": [record.as_summary() for record in history.records]}
-
-
-def write_results(directory: str | Path, scenario: Scenario, history: TrialHistory,
-                  html: bool = False) -> Path:
-    """Writes summary.json, history.npz, the plots and (``html``) animation.html.
-
-    Returns:
-        ``directory``.
-    """
-    from drake_sdre import plots
-
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
-    text = json.dumps(summary(scenario, history), indent=2, allow_nan=False)
-    (directory / "summary.json").write_text(text + "\n")
-    history.save(directory / "history.npz")
-    model = ManipulatorModel.from_urdf(scenario.urdf_path())
-    plots.write_trial_plots(directory, history, scenario.name, model)
-    if html:
-        from drake_sdre.animation import TrialAnimator
-
-        TrialAnimator(scenario.urdf_path()).write_html(directory / "animation.html", history)
-    return directory
-
-
-def final_error_at(history: TrialHistory, trial: int) -> float:
-    """The final end-effector error (m) of ``trial`` (1-based), NaN if it did not run/finish."""
-    if trial > len(history.records) or history.records[trial - 1].status != "ok":
-        return math.nan
-    return history.records[trial - 1].final_ee_error_m

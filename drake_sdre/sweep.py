@@ -21,14 +21,23 @@ import dataclasses
 import io
 import itertools
 import json
-import os
-import sys
+import math
 from collections.abc import Callable
 from pathlib import Path
 
 from drake_sdre._threads import limit_blas_threads
+from drake_sdre.results import (
+    ProgressBar,
+    atomic_write,
+    folder_name,
+    is_finished,
+    markdown_table,
+    store_failure,
+    store_run,
+    summary,
+    table_row,
+)
 from drake_sdre.scenario import ScenarioError, load_scenario, parse_override
-from drake_sdre.tables import falls_every_trial, millimetres, yes_no
 
 __all__ = [
     "SweepPoint",
@@ -78,8 +87,6 @@ def parse_param(text: str) -> tuple[str, list]:
 
 def plan(params: list[tuple[str, list]]) -> list[SweepPoint]:
     """The cartesian product of the parameters' values, in order."""
-    from drake_sdre.study import folder_name
-
     keys = [key for key, _ in params]
     if len(set(keys)) != len(keys):
         raise ScenarioError(f"a --param is given twice: {keys}")
@@ -98,7 +105,7 @@ def run_point(scenario_name: str, overrides: dict) -> tuple[dict, bytes]:
 
     The worker keeps one built experiment per structure and retunes it.
     """
-    from drake_sdre.experiment import build_experiment, summary
+    from drake_sdre.experiment import build_experiment
 
     scenario = load_scenario(scenario_name, overrides)
     experiment = next((candidate for candidate in _WORKER_EXPERIMENTS
@@ -115,28 +122,6 @@ def run_point(scenario_name: str, overrides: dict) -> tuple[dict, bytes]:
     return summary(scenario, history), buffer.getvalue()
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    temporary = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    temporary.write_bytes(data)
-    os.replace(temporary, path)
-
-
-def _finished(folder: Path) -> bool:
-    return (folder / "summary.json").is_file()
-
-
-def _store(folder: Path, document: dict, history: bytes) -> None:
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / "failed.json").unlink(missing_ok=True)
-    _atomic_write(folder / "history.npz", history)
-    _atomic_write(folder / "summary.json", (json.dumps(document, indent=2) + "\n").encode())
-
-
-def _store_failure(folder: Path, reason: str) -> None:
-    folder.mkdir(parents=True, exist_ok=True)
-    _atomic_write(folder / "failed.json", (json.dumps({"reason": reason}) + "\n").encode())
-
-
 def _write_plan(out: Path, scenario_name: str, points: list[SweepPoint],
                 base_overrides: dict) -> None:
     document = {"scenario": scenario_name, "overrides": base_overrides,
@@ -149,7 +134,7 @@ def _write_plan(out: Path, scenario_name: str, points: list[SweepPoint],
                                 "choose another --out")
         return
     out.mkdir(parents=True, exist_ok=True)
-    _atomic_write(path, (json.dumps(document, indent=2) + "\n").encode())
+    atomic_write(path, (json.dumps(document, indent=2) + "\n").encode())
 
 
 def _one_line(error: BaseException) -> str:
@@ -165,10 +150,10 @@ def _run_local(scenario_name: str, points: list[SweepPoint], base: dict, out: Pa
                 document, history = run_point(scenario_name, {**base, **point.overrides})
             except Exception as error:  # a point's failure is recorded
                 if attempt == 2:
-                    _store_failure(out / point.point_id, _one_line(error))
+                    store_failure(out / point.point_id, _one_line(error))
                     report(point, f"failed: {_one_line(error)}")
                 continue
-            _store(out / point.point_id, document, history)
+            store_run(out / point.point_id, document, history)
             report(point, "ok")
             break
 
@@ -210,10 +195,10 @@ def _run_dask(scenario_name: str, points: list[SweepPoint], base: dict, out: Pat
                         futures[retry] = point
                         completed.add(retry)
                         continue
-                    _store_failure(out / point.point_id, _one_line(error))
+                    store_failure(out / point.point_id, _one_line(error))
                     report(point, f"failed: {_one_line(error)}")
                     continue
-                _store(out / point.point_id, document, history)
+                store_run(out / point.point_id, document, history)
                 report(point, "ok")
         finally:
             client.close()
@@ -225,53 +210,35 @@ def _rows(out: Path, points: list[SweepPoint]) -> list[dict]:
     rows = []
     for point in points:
         folder = out / point.point_id
-        row = {"point": point.point_id, **point.overrides}
-        if _finished(folder):
+        if is_finished(folder):
             trials = json.loads((folder / "summary.json").read_text())["trials"]
-            row.update(status=trials[-1]["status"], trials=len(trials),
-                       first_final_ee_error_m=trials[0]["final_ee_error_m"],
-                       last_final_ee_error_m=trials[-1]["final_ee_error_m"],
-                       falls_every_trial=falls_every_trial(
-                           [t["status"] for t in trials], [t["final_ee_error_m"] for t in trials]),
-                       wall_time_per_trial_s=sum(t["wall_time_s"] for t in trials)
-                       / len(trials))
+            row = table_row(point.point_id, trials)
         else:
             reason = (json.loads((folder / "failed.json").read_text())["reason"]
-                      if (folder / "failed.json").is_file() else "not run")
-            row.update(status=f"failed: {reason}" if reason != "not run" else reason)
-        rows.append(row)
+                      if (folder / "failed.json").is_file() else None)
+            row = {"label": point.point_id,
+                   "status": "not run" if reason is None else f"failed: {reason}"}
+        rows.append({**row, **point.overrides})
     return rows
 
 
-def _table(rows: list[dict], keys: list[str]) -> str:
-    lines = ["| " + " | ".join(keys) + " | trials | final, first (mm) | final, last (mm) | "
-             "falls | s/trial | status |", "|" + "---|" * (len(keys) + 6)]
-    for row in rows:
-        cells = [json.dumps(row[key]) for key in keys]
-        if "trials" in row:
-            cells += [str(row["trials"]), millimetres(row["first_final_ee_error_m"]),
-                      millimetres(row["last_final_ee_error_m"]),
-                      yes_no(row["falls_every_trial"]),
-                      f"{row['wall_time_per_trial_s']:.2f}"]
-        else:
-            cells += ["—"] * 5
-        lines.append("| " + " | ".join(cells) + f" | {row['status']} |")
-    return "\n".join(lines)
+def _millimetre_value(value_m: float | None) -> float:
+    return math.nan if value_m is None else 1e3 * value_m
 
 
 def _plot(out: Path, rows: list[dict], key: str) -> None:
     import matplotlib.pyplot as plt
 
-    done = [row for row in rows if "trials" in row]
+    done = [row for row in rows if "trials_run" in row]
     if not done or not all(isinstance(row[key], int | float) for row in done):
         return
     figure, axis = plt.subplots(figsize=(6, 4))
     axis.semilogy([row[key] for row in done],
-                  [1e3 * row["first_final_ee_error_m"] for row in done], "o--",
+                  [_millimetre_value(row["first_final_ee_error_m"]) for row in done], "o--",
                   label="trial 1")
     axis.semilogy([row[key] for row in done],
-                  [1e3 * row["last_final_ee_error_m"] for row in done], "o-",
-                  label=f"trial {done[0]['trials']}")
+                  [_millimetre_value(row["last_final_ee_error_m"]) for row in done], "o-",
+                  label=f"trial {done[0]['trials_run']}")
     axis.set_xlabel(key)
     axis.set_ylabel("final end-effector error (mm)")
     axis.legend()
@@ -297,16 +264,15 @@ def run_sweep(scenario_name: str, params: list[tuple[str, list]], base: dict, ou
     for point in points:
         check_scenario(load_scenario(scenario_name, {**base, **point.overrides}))
     _write_plan(out, scenario_name, points, base)
-    pending = [point for point in points if not _finished(out / point.point_id)]
+    pending = [point for point in points if not is_finished(out / point.point_id)]
     done = [len(points) - len(pending)]
+    progress = None if quiet else ProgressBar(f"sweep {scenario_name}", width=20)
 
     def report(point: SweepPoint, status: str) -> None:
         done[0] += 1
-        if not quiet:
-            filled = round(20 * done[0] / len(points))
-            sys.stderr.write(f"sweep {scenario_name} [{'#' * filled}{'.' * (20 - filled)}] "
-                             f"[{done[0]}/{len(points)}] {point.point_id}: {status}\n")
-            sys.stderr.flush()
+        if progress is not None:
+            progress.step(done[0], len(points), f"[{done[0]}/{len(points)}] {point.point_id}: "
+                          f"{status}", keep=True)
 
     if pending:
         if workers == 1 and scheduler is None:
@@ -314,7 +280,7 @@ def run_sweep(scenario_name: str, params: list[tuple[str, list]], base: dict, ou
         else:
             _run_dask(scenario_name, pending, base, out, report, workers, scheduler)
     rows = _rows(out, points)
-    table = _table(rows, [key for key, _ in params])
+    table = markdown_table(rows, "first_last", keys=[key for key, _ in params])
     (out / "table.md").write_text(table + "\n")
     if len(params) == 1:
         _plot(out, rows, params[0][0])

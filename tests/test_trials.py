@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from drake_sdre.experiment import build_experiment, summary, write_results
+from drake_sdre.experiment import build_experiment
 from drake_sdre.kinematics import SphericalArmGeometry
+from drake_sdre.results import markdown_table, summary, table_row, write_results
 from drake_sdre.scenario import load_scenario
-from drake_sdre.study import table_row
 from drake_sdre.trials import DivergenceBounds, TrialHistory, TrialRunner
 
 
@@ -118,7 +118,9 @@ def test_pd_history_round_trips_with_its_missing_scaling(tmp_path):
     loaded = TrialHistory.load(tmp_path / "history.npz")
     assert math.isnan(loaded.records[0].max_scaling)
     assert loaded.records[0].final_ee_error_m == history.records[0].final_ee_error_m
-    assert math.isnan(table_row("pd", loaded)["max_scaling"])  # the series table reads it
+    row = table_row("pd", loaded)  # the series table reads the loaded history
+    assert row["max_scaling"] is None
+    assert "| — | " in markdown_table([row], "first_last")
 
 
 @pytest.mark.parametrize(("bounds", "reason", "logger"), [

@@ -1,14 +1,23 @@
-"""Table formatting: small errors keep their significant digits."""
+"""The results tables: small errors keep their digits, convergence is judged as §11 f says."""
 
 from __future__ import annotations
 
+import io
 import math
 
 import numpy as np
 import pytest
 
-from drake_sdre.study import markdown_table, table_row
-from drake_sdre.tables import falls_every_trial, millimetres
+from drake_sdre.results import (
+    ProgressBar,
+    falls_every_trial,
+    is_finished,
+    markdown_table,
+    millimetres,
+    store_failure,
+    store_run,
+    table_row,
+)
 from drake_sdre.trials import TrialHistory, TrialRecord
 
 
@@ -48,3 +57,31 @@ def test_trials_table_shows_convergence_and_first_saturation():
     assert cells[0] == "saturation 2 r0"
     assert cells[1:4] == ["3.000", "2.000", "—"]  # trials 1, 2; trial 5 did not run
     assert cells[7:9] == ["yes", "1.866"]
+
+
+def test_a_sweep_table_puts_the_swept_settings_first_and_shows_unfinished_points():
+    row = {**table_row("rho2_bar=0", _history([3e-3, 1e-3])), "rho2_bar": 0}
+    missing = {"label": "rho2_bar=50", "status": "failed: ValueError: bad", "rho2_bar": 50}
+    lines = markdown_table([row, missing], "first_last", keys=["rho2_bar"]).splitlines()
+    assert lines[0].startswith("| rho2_bar | trials | final, first | final, last |")
+    assert lines[2].startswith("| 0 | 2 | 3.000 | 1.000 |")
+    assert lines[3] == "| 50 | " + "— | " * 8 + "failed: ValueError: bad |"
+
+
+def test_store_run_writes_the_summary_last_and_atomically(tmp_path):
+    folder = tmp_path / "point"
+    store_failure(folder, "earlier failure")
+    store_run(folder, {"trials": []}, b"history bytes")
+    assert is_finished(folder) and not (folder / "failed.json").exists()
+    assert (folder / "history.npz").read_bytes() == b"history bytes"
+    assert sorted(path.name for path in folder.iterdir()) == ["history.npz", "summary.json"]
+
+
+def test_progress_bar_lines():
+    stream = io.StringIO()
+    bar = ProgressBar("sweep regulation", stream=stream, width=4)
+    bar.step(1, 2, "[1/2] rho2_bar=0: ok", keep=True)
+    bar.step(2, 2, "[2/2] rho2_bar=50: ok")
+    assert stream.getvalue().splitlines() == [
+        "sweep regulation [##..] [1/2] rho2_bar=0: ok",
+        "sweep regulation [####] [2/2] rho2_bar=50: ok"]
