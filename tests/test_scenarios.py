@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 
-from drake_sdre.experiment import build_experiment
+from drake_sdre.experiment import build_experiment, check_scenario
 from drake_sdre.learning import PDTypeRule
-from drake_sdre.scenario import ScenarioError, load_scenario
+from drake_sdre.results import folder_name
+from drake_sdre.scenario import ScenarioError, load_scenario, load_series, scenario_names
+from drake_sdre.study import run_named
 from drake_sdre.trajectory import cartesian_line, quintic_time_scaling
 from drake_sdre.trial_data import TrialData
 
@@ -190,3 +194,34 @@ def test_q_filter_is_zero_phase_low_pass():
 def test_bad_scenario_settings(overrides, message):
     with pytest.raises(ScenarioError, match=message):
         build_experiment(load_scenario("regulation", {"trials": 1, **overrides}))
+
+
+@pytest.mark.parametrize("name", scenario_names())
+def test_every_shipped_scenario_loads_and_checks(name):
+    """Each scenario file, and each variant of each series, with the model loaded and every
+    setting that needs it checked (check_scenario builds no diagram)."""
+    series = load_series(name)
+    if series is None:
+        scenarios = [load_scenario(name)]
+    else:
+        scenarios = [load_scenario(variant.base, variant.overrides) for variant in series[1]]
+        assert len(scenarios) >= 2
+    for scenario in scenarios:
+        check_scenario(scenario)
+        assert scenario.riccati_weight in ("current", "nominal")
+
+
+def test_a_multi_variant_series_runs_every_variant(tmp_path):
+    out = tmp_path / "r_law_study"
+    # Short trials, and r capped low so that the diverging variants stop at once.
+    table = run_named("r_law_study", {"trials": 1, "t_final": 0.2, "max_scaling": 10.0}, out,
+                      quiet=True)
+    _, variants = load_series("r_law_study")
+    rows = json.loads((out / "series.json").read_text())["rows"]
+    assert [row["label"] for row in rows] == [variant.label for variant in variants]
+    assert len(table.splitlines()) == 2 + len(variants)
+    for row, variant in zip(rows, variants, strict=True):
+        summary = json.loads((out / folder_name(variant.label) / "summary.json").read_text())
+        for key, value in variant.overrides.items():
+            assert summary["config"][key] == value, (variant.label, key)
+        assert summary["config"]["t_final"] == 0.2 and row["trials_run"] == 1
