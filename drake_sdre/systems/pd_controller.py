@@ -9,6 +9,7 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import AbstractParameterIndex, BasicVector, LeafSystem
 
 from drake_sdre import _validation
+from drake_sdre.systems.controller_ports import ControllerPorts
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -37,7 +38,7 @@ class PDParameters:
         return self.Kp.shape[0]
 
 
-class PDController(LeafSystem):
+class PDController(ControllerPorts, LeafSystem):
     """u_S = -Kp e - Kd e' with e = q - q_d, e' = v - v_d.
 
     Ports: inputs ``estimated_state`` (2N), ``desired_state`` (2N); outputs ``control``
@@ -77,22 +78,6 @@ class PDController(LeafSystem):
                                        self._desired_state.ticket()})
         self.DeclareVectorOutputPort("gains", 2 * size * size, self.CalcGains,
                                      prerequisites_of_calc={parameter_ticket})
-
-    def get_input_port_estimated_state(self):
-        """The ``estimated_state`` input x = [q; v] (2N)."""
-        return self._estimated_state
-
-    def get_input_port_desired_state(self):
-        """The ``desired_state`` input [q_d; v_d] (2N)."""
-        return self._desired_state
-
-    def get_output_port_control(self):
-        """The ``control`` output u_S (N)."""
-        return self.GetOutputPort("control")
-
-    def get_output_port_gains(self):
-        """The ``gains`` output [vec Kp; vec Kd] (2N^2)."""
-        return self.GetOutputPort("gains")
 
     def GetParameters(self, context) -> PDParameters:
         """Returns the gains held in ``context``."""

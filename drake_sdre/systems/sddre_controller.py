@@ -36,11 +36,12 @@ from drake_sdre.gains import lyapunov_function
 from drake_sdre.scaling_law import effective_scaling
 from drake_sdre.sddre_evaluation import SDDREEvaluation, evaluate, scaling_dynamics
 from drake_sdre.sddre_parameters import GainMode, SDDREParameters
+from drake_sdre.systems.controller_ports import ControllerPorts
 
 __all__ = ["GainMode", "SDDREController", "SDDREEvaluation", "SDDREParameters"]
 
 
-class SDDREController(LeafSystem):
+class SDDREController(ControllerPorts, LeafSystem):
     """The PD-type SDDRE (or SDRE) controller u_S = -K_SP e - K_SD e' [E15], [E16].
 
     Ports:
@@ -92,23 +93,7 @@ class SDDREController(LeafSystem):
         """h (s), 0 for the continuous controller."""
         return self._sample_period
 
-    # --- ports (Drake's accessor names) -----------------------------------------------
-
-    def get_input_port_estimated_state(self):
-        """The ``estimated_state`` input x = [q; v] (2N)."""
-        return self._estimated_state
-
-    def get_input_port_desired_state(self):
-        """The ``desired_state`` input [q_d; v_d] (2N)."""
-        return self._desired_state
-
-    def get_output_port_control(self):
-        """The ``control`` output u_S (N)."""
-        return self.GetOutputPort("control")
-
-    def get_output_port_gains(self):
-        """The ``gains`` output [vec K_SP; vec K_SD] (2N^2)."""
-        return self.GetOutputPort("gains")
+    # --- ports (Drake's accessor names; the shared ones in ControllerPorts) -------------
 
     def get_output_port_scaling(self):
         """The ``scaling`` output r (1)."""
