@@ -35,7 +35,6 @@ __all__ = [
 ]
 
 
-
 def _top_singular_pair(matrix: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
     """(sigma_1, u_1, v_1) of ``matrix`` (LAPACK dgesdd)."""
     left, singular_values, right_t, info = lapack.dgesdd(matrix)
@@ -43,11 +42,13 @@ def _top_singular_pair(matrix: np.ndarray) -> tuple[float, np.ndarray, np.ndarra
         raise np.linalg.LinAlgError(f"SVD did not converge (dgesdd info {info})")
     return float(singular_values[0]), left[:, 0], right_t[0, :]
 
+
 class NormOption(enum.StrEnum):
     """Which norm's derivative enters gamma'/gamma in [E16] (docs/method.md §11 b)."""
 
     SPECTRAL = "spectral"  # gamma = ||G||_2, gamma' = u1^T G' v1 (exact, the default)
     FROBENIUS = "frobenius"  # gamma = ||G||_F, gamma' = tr(G^T G') / ||G||_F (the source's)
+
 
 class RLaw(enum.StrEnum):
     """The candidates of docs/method.md §11 f for keeping r bounded."""
@@ -58,11 +59,13 @@ class RLaw(enum.StrEnum):
     TIME_TO_GO_FLOOR = "time_to_go_floor"  # the r law evaluated at max(tau, tau_min)
     CONSTANT = "constant"  # r = r0 (rho1 = 0 and no rho2): the plain PD-type SDDRE
 
+
 class RiccatiWeight(enum.StrEnum):
     """Which input weight the Riccati solve uses (docs/method.md §11 a)."""
 
     CURRENT = "current"  # R = (R0 / r)^-1 at the current r (the default)
     NOMINAL = "nominal"  # R_nom = (R0 / r0)^-1; r enters only through R^-1 = R0 / r [E15]
+
 
 def riccati_input_weight(R0: np.ndarray, r: float, r0: float,
                          mode: RiccatiWeight | str = RiccatiWeight.CURRENT) -> np.ndarray:
@@ -71,6 +74,7 @@ def riccati_input_weight(R0: np.ndarray, r: float, r0: float,
     if not scale > 0:
         raise ValueError(f"the scaling factor must be > 0, got {scale}")
     return np.linalg.inv(R0 / scale)
+
 
 @dataclass(frozen=True)
 class RLawOptions:
@@ -100,6 +104,7 @@ class RLawOptions:
         if not (math.isfinite(self.r_max_over_r0) and self.r_max_over_r0 > 1.0):
             raise ValueError(f"r_max_over_r0 must be finite and > 1, got {self.r_max_over_r0}")
 
+
 @dataclass(frozen=True)
 class ScalingTerms:
     """beta, beta', gamma, gamma' of docs/method.md §5 at one instant.
@@ -117,6 +122,7 @@ class ScalingTerms:
     spectral_norm: float
     gamma: float
     gamma_dot: float
+
 
 def scaling_terms(G, G_dot, R0, norm: NormOption | str = NormOption.SPECTRAL, *,
                   validate: bool = True) -> ScalingTerms:
@@ -150,6 +156,7 @@ def scaling_terms(G, G_dot, R0, norm: NormOption | str = NormOption.SPECTRAL, *,
         gamma_dot = float(np.sum(G * G_dot)) / gamma if gamma > 0 else 0.0
     return ScalingTerms(0.5 * (beta + beta.T), alpha + alpha.T, largest, gamma, gamma_dot)
 
+
 def rho1_rate(r: float, rho1: float, terms: ScalingTerms, eigenvalue_floor: float = 0.0) -> float:
     """Returns the first term of [E16]: rho1 r ||beta' - (gamma'/gamma) beta||_2 / lambda_min(beta).
 
@@ -176,6 +183,7 @@ def rho1_rate(r: float, rho1: float, terms: ScalingTerms, eigenvalue_floor: floa
         return math.inf
     return rho1 * r * numerator / smallest
 
+
 def rho2_rate(r: float, r0: float, rho2_bar: float, terms: ScalingTerms, e, e_dot,
               damping_min: float, *, validate: bool = True) -> float:
     """Returns [E34]: -rho2_bar 2 gamma / (1 + e^T beta e) lambda_min(D_f) ||e'||^2 (r - r0) / r.
@@ -201,6 +209,7 @@ def rho2_rate(r: float, r0: float, rho2_bar: float, terms: ScalingTerms, e, e_do
     return (-rho2_bar * 2.0 * terms.spectral_norm / (1.0 + float(e @ terms.beta @ e))
             * damping_min * float(e_dot @ e_dot) * (r - r0) / r)
 
+
 def effective_scaling(r: float, r0: float, options: RLawOptions) -> float:
     """Returns the r that acts: min(r, r_max) under SATURATION (exact even where the
     integrator's last step overshoots r_max), r otherwise."""
@@ -208,11 +217,13 @@ def effective_scaling(r: float, r0: float, options: RLawOptions) -> float:
         return min(r, options.r_max_over_r0 * r0)
     return r
 
+
 def r_law_time_to_go(time_to_go: float, options: RLawOptions) -> float:
     """Returns the time-to-go at which the r law's gains are evaluated (§11 f)."""
     if options.law is RLaw.TIME_TO_GO_FLOOR:
         return max(time_to_go, options.time_to_go_floor)
     return time_to_go
+
 
 def scaling_rate_terms(r: float, r0: float, rho1: float, rho2_bar: float,
                        terms: ScalingTerms, e, e_dot, damping_min: float,
@@ -228,6 +239,7 @@ def scaling_rate_terms(r: float, r0: float, rho1: float, rho2_bar: float,
     return (rho1_rate(r, rho1, terms, floor),
             rho2_rate(r, r0, rho2_bar, terms, e, e_dot, damping_min, validate=validate))
 
+
 def scaling_rate(r: float, r0: float, rho1: float, rho2_bar: float, terms: ScalingTerms,
                  e, e_dot, damping_min: float, options: RLawOptions) -> float:
     """Returns r' of [E16] with the rho2 term of [E34], under the chosen §11 f candidate.
@@ -237,6 +249,7 @@ def scaling_rate(r: float, r0: float, rho1: float, rho2_bar: float, terms: Scali
     """
     return saturated_rate(r, r0, sum(scaling_rate_terms(
         r, r0, rho1, rho2_bar, terms, e, e_dot, damping_min, options)), options)
+
 
 def saturated_rate(r: float, r0: float, rate: float, options: RLawOptions) -> float:
     """r' = 0 under SATURATION once r >= r_max and the rate is positive; ``rate`` otherwise."""
