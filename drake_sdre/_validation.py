@@ -6,6 +6,8 @@ problem, so that bad input is reported where it enters the library.
 
 from __future__ import annotations
 
+import enum
+
 import numpy as np
 
 _SYMMETRY_RTOL = 1e-9
@@ -99,3 +101,12 @@ def positive_definite(name: str, matrix: np.ndarray) -> np.ndarray:
             f"{name} must be positive definite; its smallest eigenvalue is {smallest:.3g}"
         )
     return matrix
+
+
+def choice(name: str, kind: type[enum.Enum], value):
+    """``value`` as a member of the enum ``kind``; ValueError listing the choices otherwise."""
+    try:
+        return kind(value)
+    except ValueError:
+        allowed = ", ".join(str(member.value) for member in kind)
+        raise ValueError(f"{name} must be one of {allowed}; got {value!r}") from None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 import numpy as np
@@ -20,61 +21,46 @@ from drake_sdre.learning import (
     RegulationRule,
     TrackingRule,
 )
-from drake_sdre.scaling_law import RLawOptions
-from drake_sdre.scenario import Scenario, ScenarioError
+from drake_sdre.scaling_law import RLaw
+from drake_sdre.scenario import (
+    ControllerKind,
+    LearningKind,
+    Scenario,
+    ScenarioError,
+    tunable_settings,
+)
 from drake_sdre.systems import PDController, PDParameters, SDDREController, SDDREParameters
 from drake_sdre.trajectory import JointTrajectory, cartesian_line
-from drake_sdre.trials import (
-    DivergenceBounds,
-    TrialHistory,
-    TrialRunner,
-    default_simulator_config,
-)
+from drake_sdre.trials import TrialHistory, TrialRunner
 
 __all__ = [
-    "TUNABLE_SETTINGS",
     "Experiment",
     "build_experiment",
     "check_scenario",
-    "divergence_bounds",
     "learning_rule",
     "sddre_parameters",
 ]
 
-# Settings held in the controller's Context or in the learning rule: a built experiment
-# switches between scenarios that differ in these alone (``Experiment.retune``).
-TUNABLE_SETTINGS = frozenset({
-    "trials", "Q", "F", "F_over_Q", "R0", "r0", "rho1", "rho2_bar", "r_law",
-    "r_max_over_r0", "eigenvalue_floor", "time_to_go_floor", "norm", "riccati_weight",
-    "derivative_time_constant", "gain_mode", "Kp", "Kd", "learning", "beta_R", "alpha_L",
-    "beta_T", "position_only_correction", "ilc_gain_P", "ilc_gain_D", "lookahead_samples",
-    "q_filter_cutoff", "max_abs_velocity", "max_abs_torque", "max_scaling"})
-
-
-def divergence_bounds(scenario: Scenario) -> DivergenceBounds:
-    """The scenario's divergence bounds."""
-    return DivergenceBounds(scenario.max_abs_velocity, scenario.max_abs_torque,
-                            scenario.max_scaling)
-
 
 def _joint_targets(scenario: Scenario, size: int) -> tuple[np.ndarray, np.ndarray]:
     """(q(0), q_target) from the joint-space settings or, for the arm, by IK."""
-    if scenario.initial_position or scenario.target_position:
-        pairs = (("initial_position", scenario.initial_position),
-                 ("target_position", scenario.target_position))
+    motion = scenario.motion
+    if motion.initial_position or motion.target_position:
+        pairs = (("initial_position", motion.initial_position),
+                 ("target_position", motion.target_position))
         joints = []
         for key, value in pairs:
             if len(value) != size:
-                raise ScenarioError(f"{key} must have {size} entries, got {len(value)}")
+                raise ScenarioError(f"motion.{key} must have {size} entries, got {len(value)}")
             joints.append(np.asarray(value, dtype=float))
         return joints[0], joints[1]
-    if size != 3 or len(scenario.start) != 3 or len(scenario.target) != 3:
+    if size != 3 or len(motion.start) != 3 or len(motion.target) != 3:
         raise ScenarioError("start and target (Cartesian, m) need the 3-DoF arm; give "
                             "initial_position and target_position for other models")
     geometry = SphericalArmGeometry()
     try:
-        return (geometry.inverse(scenario.start, scenario.elbow),
-                geometry.inverse(scenario.target, scenario.elbow))
+        return (geometry.inverse(motion.start, motion.elbow),
+                geometry.inverse(motion.target, motion.elbow))
     except ValueError as error:
         raise ScenarioError(f"inverse kinematics: {error}") from None
 
@@ -87,8 +73,8 @@ def _grid(scenario: Scenario) -> np.ndarray:
     return np.linspace(0.0, scenario.t_final, round(steps) + 1)
 
 
-def _matrix(scenario: Scenario, key: str, size: int) -> np.ndarray:
-    value = np.asarray(getattr(scenario, key), dtype=float)
+def _matrix(group, key: str, size: int) -> np.ndarray:
+    value = np.asarray(getattr(group, key), dtype=float)
     if value.shape != (size, size):
         raise ScenarioError(f"{key} must be {size}x{size} (or its diagonal), got {value.shape}")
     return value
@@ -96,16 +82,16 @@ def _matrix(scenario: Scenario, key: str, size: int) -> np.ndarray:
 
 def sddre_parameters(scenario: Scenario, size: int) -> SDDREParameters:
     """The controller's tunables from the scenario (checked)."""
+    settings = scenario.controller
     try:
         return SDDREParameters(
-            Q=_matrix(scenario, "Q", 2 * size),
-            F=scenario.resolved_final_weight(), R0=_matrix(scenario, "R0", size),
-            r0=scenario.resolved_r0(), rho1=scenario.rho1, rho2_bar=scenario.resolved_rho2_bar(),
-            t_final=scenario.t_final, gain_mode=scenario.gain_mode,
-            riccati_weight=scenario.riccati_weight,
-            r_law=RLawOptions(scenario.r_law, scenario.norm, scenario.r_max_over_r0,
-                              scenario.eigenvalue_floor, scenario.time_to_go_floor),
-            derivative_time_constant=scenario.derivative_time_constant)
+            Q=_matrix(settings, "Q", 2 * size),
+            F=settings.resolved_final_weight(), R0=_matrix(settings, "R0", size),
+            r0=settings.resolved_r0(), rho1=settings.rho1,
+            rho2_bar=settings.resolved_rho2_bar(), t_final=scenario.t_final,
+            gain_mode=settings.gain_mode, riccati_weight=settings.riccati_weight,
+            r_law=scenario.r_law.options(),
+            derivative_time_constant=settings.derivative_time_constant)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
 
@@ -119,22 +105,23 @@ def learning_rule(scenario: Scenario, desired_torque: np.ndarray | None = None,
         desired_torque: S_d on the grid (N x K), for the tracking rule.
         size: N.
     """
+    settings = scenario.learning
     try:
-        if scenario.learning == "regulation":
-            return RegulationRule(scenario.beta_R, scenario.alpha_L,
-                                  scenario.position_only_correction)
-        if scenario.learning == "none":
+        if settings.rule is LearningKind.REGULATION:
+            return RegulationRule(settings.beta_R, settings.alpha_L,
+                                  settings.position_only_correction)
+        if settings.rule is LearningKind.NONE:
             return NoLearning()
-        if scenario.learning == "pd_type":
-            return PDTypeRule(_matrix(scenario, "ilc_gain_P", size),
-                              _matrix(scenario, "ilc_gain_D", size),
+        if settings.rule is LearningKind.PD_TYPE:
+            return PDTypeRule(_matrix(settings, "ilc_gain_P", size),
+                              _matrix(settings, "ilc_gain_D", size),
                               grid_step=scenario.grid_step,
-                              lookahead=scenario.lookahead_samples,
-                              cutoff_hz=scenario.q_filter_cutoff)
+                              lookahead=settings.lookahead_samples,
+                              cutoff_hz=settings.q_filter_cutoff)
         if desired_torque is None:
             raise ScenarioError("learning 'tracking' needs a trajectory "
                                 "(trajectory_duration > 0)")
-        return TrackingRule(scenario.beta_T, desired_torque)
+        return TrackingRule(settings.beta_T, desired_torque)
     except ScenarioError:
         raise
     except ValueError as error:
@@ -142,14 +129,15 @@ def learning_rule(scenario: Scenario, desired_torque: np.ndarray | None = None,
 
 
 def _inertia_overrides(scenario: Scenario):
-    if scenario.literal_inertias and scenario.pendulum_com_distance is not None:
-        raise ScenarioError("literal_inertias (the arm) and pendulum_com_distance exclude "
-                            "each other")
-    if scenario.literal_inertias:
+    model = scenario.model
+    if model.literal_inertias and model.pendulum_com_distance is not None:
+        raise ScenarioError("model.literal_inertias (the arm) and model.pendulum_com_distance "
+                            "exclude each other")
+    if model.literal_inertias:
         return literal_spherical_arm_inertias()
-    if scenario.pendulum_com_distance is not None:
+    if model.pendulum_com_distance is not None:
         try:
-            return vp_pendulum_inertia(scenario.pendulum_com_distance)
+            return vp_pendulum_inertia(model.pendulum_com_distance)
         except ValueError as error:
             raise ScenarioError(str(error)) from None
     return None
@@ -157,7 +145,8 @@ def _inertia_overrides(scenario: Scenario):
 
 def _pd_parameters(scenario: Scenario, size: int) -> PDParameters:
     try:
-        return PDParameters(_matrix(scenario, "Kp", size), _matrix(scenario, "Kd", size))
+        return PDParameters(_matrix(scenario.controller, "Kp", size),
+                            _matrix(scenario.controller, "Kd", size))
     except ScenarioError:
         raise
     except ValueError as error:
@@ -166,26 +155,29 @@ def _pd_parameters(scenario: Scenario, size: int) -> PDParameters:
 
 def _controller(scenario: Scenario, model: ManipulatorModel):
     size = model.num_coordinates
-    if scenario.controller == "sddre":
+    sample_period = scenario.controller.sample_period
+    if scenario.controller.kind is ControllerKind.SDDRE:
         return SDDREController(model, sddre_parameters(scenario, size),
-                               sample_period=scenario.sample_period)
-    return PDController(_pd_parameters(scenario, size), sample_period=scenario.sample_period)
+                               sample_period=sample_period)
+    return PDController(_pd_parameters(scenario, size), sample_period=sample_period)
 
 
 def _controller_model(scenario: Scenario) -> ManipulatorModel:
     """The controller's model: its own plant, payload and damping (docs/method.md §1)."""
     try:
-        return ManipulatorModel.from_urdf(scenario.urdf_path(), scenario.controller_payload_mass,
+        return ManipulatorModel.from_urdf(scenario.model.urdf_path(),
+                                          scenario.mismatch.controller_payload_mass,
                                           inertia_overrides=_inertia_overrides(scenario),
-                                          damping=scenario.controller_damping)
+                                          damping=scenario.mismatch.controller_damping)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
 
 
 def _scaling_limit(scenario: Scenario) -> float | None:
     """r_max of a saturating r law (its first saturation is recorded), else None."""
-    if scenario.controller == "sddre" and scenario.r_law == "saturation":
-        return scenario.r_max_over_r0 * scenario.resolved_r0()
+    if (scenario.controller.kind is ControllerKind.SDDRE
+            and scenario.r_law.law is RLaw.SATURATION):
+        return scenario.r_law.r_max_over_r0 * scenario.controller.resolved_r0()
     return None
 
 
@@ -198,19 +190,20 @@ def check_scenario(scenario: Scenario) -> None:
     model = _controller_model(scenario)
     size = model.num_coordinates
     grid = _grid(scenario)
-    if scenario.trajectory_duration == 0:
+    motion = scenario.motion
+    if motion.trajectory_duration == 0:
         _joint_targets(scenario, size)
     else:
         try:
-            cartesian_line(model, scenario.start, scenario.target,
-                           scenario.trajectory_duration, grid[::50], scenario.elbow)
+            cartesian_line(model, motion.start, motion.target, motion.trajectory_duration,
+                           grid[::50], motion.elbow)
         except ValueError as error:
             raise ScenarioError(f"trajectory: {error}") from None
-    if scenario.controller == "sddre":
+    if scenario.controller.kind is ControllerKind.SDDRE:
         sddre_parameters(scenario, size)
     else:
         _pd_parameters(scenario, size)
-    if scenario.learning != "tracking":
+    if scenario.learning.rule is not LearningKind.TRACKING:
         learning_rule(scenario, None, size)
 
 
@@ -233,10 +226,11 @@ class Experiment:
         return self.runner.run(self.scenario.trials, self.rule, progress=progress)
 
     def can_retune(self, scenario: Scenario) -> bool:
-        """Whether ``scenario`` differs from this one in TUNABLE_SETTINGS only."""
-        mine, theirs = dataclasses.asdict(self.scenario), dataclasses.asdict(scenario)
-        return all(mine[key] == theirs[key] for key in mine
-                   if key not in TUNABLE_SETTINGS and key not in ("name", "description"))
+        """Whether ``scenario`` differs from this one in tunable settings only
+        (``drake_sdre.scenario.tunable_settings``)."""
+        mine, theirs = self.scenario.settings(), scenario.settings()
+        tunable = tunable_settings() | {"name", "description"}
+        return all(mine[key] == theirs[key] for key in mine if key not in tunable)
 
     def retune(self, scenario: Scenario) -> None:
         """Switches this built diagram to ``scenario`` by writing its tunables into the
@@ -250,7 +244,8 @@ class Experiment:
             raise ScenarioError("only tunable settings may differ on a built experiment")
         size = self.controlled.controller_model.num_coordinates
         desired_torque = (self.trajectory.desired_torque(self.controlled.controller_model)
-                          if self.trajectory is not None and scenario.learning == "tracking"
+                          if self.trajectory is not None
+                          and scenario.learning.rule is LearningKind.TRACKING
                           else None)
         rule = learning_rule(scenario, desired_torque, size)
         controller = self.controlled.controller
@@ -261,7 +256,7 @@ class Experiment:
         else:
             controller.SetParameters(context, _pd_parameters(scenario, size))
         self.runner.scaling_limit = _scaling_limit(scenario)
-        self.runner.bounds = divergence_bounds(scenario)
+        self.runner.bounds = scenario.divergence.bounds()
         self.rule = rule
         self.scenario = scenario
 
@@ -276,18 +271,19 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
         scenario: the settings.
         meshcat: a Meshcat instance, or None (no visualizer).
     """
-    urdf = scenario.urdf_path()
+    urdf = scenario.model.urdf_path()
     overrides = _inertia_overrides(scenario)
     model = _controller_model(scenario)
     size = model.num_coordinates
     grid = _grid(scenario)
+    motion = scenario.motion
     trajectory, desired_torque = None, None
-    if scenario.trajectory_duration > 0:
-        if size != 3 or len(scenario.start) != 3 or len(scenario.target) != 3:
+    if motion.trajectory_duration > 0:
+        if size != 3 or len(motion.start) != 3 or len(motion.target) != 3:
             raise ScenarioError("a Cartesian trajectory needs the 3-DoF arm, start and target")
         try:
-            trajectory = cartesian_line(model, scenario.start, scenario.target,
-                                        scenario.trajectory_duration, grid, scenario.elbow)
+            trajectory = cartesian_line(model, motion.start, motion.target,
+                                        motion.trajectory_duration, grid, motion.elbow)
         except ValueError as error:
             raise ScenarioError(f"trajectory: {error}") from None
         initial = trajectory.position[:, 0]
@@ -302,15 +298,15 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
     try:
         controlled = build_controlled_plant(
             urdf, model, controller, grid, plant_inertia_overrides=overrides,
-            plant_payload_mass=scenario.plant_payload_mass,
-            plant_damping=scenario.plant_damping, meshcat=meshcat, **desired)
+            plant_payload_mass=scenario.mismatch.plant_payload_mass,
+            plant_damping=scenario.mismatch.plant_damping, meshcat=meshcat, **desired)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     try:
         runner = TrialRunner(controlled, np.concatenate([initial, np.zeros(size)]),
                              scenario.t_final, grid,
-                             simulator_config=default_simulator_config(scenario.accuracy),
-                             bounds=divergence_bounds(scenario),
+                             simulator_config=copy.deepcopy(scenario.simulator),
+                             bounds=scenario.divergence.bounds(),
                              tracking=trajectory is not None,
                              scaling_limit=_scaling_limit(scenario))
     except ValueError as error:

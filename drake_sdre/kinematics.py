@@ -14,6 +14,7 @@ Inverse kinematics keeps r >= 0 (the arm faces the target) and has two elbow bra
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,11 +22,16 @@ import numpy as np
 from drake_sdre import _validation
 
 __all__ = [
-    "ELBOW_BRANCHES",
+    "Elbow",
     "SphericalArmGeometry",
 ]
 
-ELBOW_BRANCHES = ("elbow_up", "elbow_down")
+
+class Elbow(enum.StrEnum):
+    """The inverse kinematics' elbow branch."""
+
+    UP = "elbow_up"  # q3 <= 0: the elbow above the shoulder-to-tip line
+    DOWN = "elbow_down"  # q3 >= 0
 
 
 @dataclass(frozen=True)
@@ -43,12 +49,12 @@ class SphericalArmGeometry:
         height = self.a2 * np.sin(q2) + self.a3 * np.sin(q2 + q3)
         return np.array([radius * np.cos(q1), radius * np.sin(q1), self.d1 + height])
 
-    def inverse(self, position, elbow: str = "elbow_up") -> np.ndarray:
+    def inverse(self, position, elbow: Elbow | str = Elbow.UP) -> np.ndarray:
         """Returns joint angles q that put the end effector at ``position``.
 
         Args:
             position: the target (x, y, z) in metres.
-            elbow: "elbow_up" (q3 <= 0) or "elbow_down" (q3 >= 0).
+            elbow: the branch (Elbow or its value).
 
         Returns:
             q (3,), with q1 in (-pi, pi].
@@ -57,8 +63,7 @@ class SphericalArmGeometry:
             ValueError: an unknown branch, a target out of reach, or one on the joint-1
                 axis (where q1 is undetermined).
         """
-        if elbow not in ELBOW_BRANCHES:
-            raise ValueError(f"elbow must be one of {ELBOW_BRANCHES}, got {elbow!r}")
+        elbow = _validation.choice("elbow", Elbow, elbow)
         x, y, z = _validation.as_vector("position", position, 3)
         radius = float(np.hypot(x, y))
         if radius < 1e-9:
@@ -74,7 +79,7 @@ class SphericalArmGeometry:
                 f"[{reach_min:.4f}, {reach_max:.4f}] m")
         cosine = (distance**2 - self.a2**2 - self.a3**2) / (2.0 * self.a2 * self.a3)
         q3 = float(np.arccos(np.clip(cosine, -1.0, 1.0)))
-        if elbow == "elbow_up":
+        if elbow is Elbow.UP:
             q3 = -q3
         q2 = float(np.arctan2(height, radius)
                    - np.arctan2(self.a3 * np.sin(q3), self.a2 + self.a3 * np.cos(q3)))

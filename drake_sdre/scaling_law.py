@@ -95,8 +95,8 @@ class RLawOptions:
     time_to_go_floor: float = 0.2
 
     def __post_init__(self):
-        object.__setattr__(self, "law", RLaw(self.law))
-        object.__setattr__(self, "norm", NormOption(self.norm))
+        object.__setattr__(self, "law", _validation.choice("r_law", RLaw, self.law))
+        object.__setattr__(self, "norm", _validation.choice("norm", NormOption, self.norm))
         for name in ("eigenvalue_floor", "time_to_go_floor"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):

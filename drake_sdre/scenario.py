@@ -1,27 +1,58 @@
-"""Scenarios: typed settings loaded from the YAML files in drake_sdre/scenarios/.
+"""Scenarios: typed, nested settings loaded from the YAML files in drake_sdre/scenarios/.
 
-A scenario file holds settings of ``Scenario`` (loaded with pydrake's yaml_load_typed),
-optionally on top of another scenario named by ``base``. A *series* file instead names a
-scenario (``series``) and a list of variants, each a set of overrides; ``run`` executes
-them one after another. ``--set KEY=VALUE`` overrides take YAML values; a matrix may be
-given as a flat list (its diagonal), a scalar (times the identity) or nested lists.
+A ``Scenario`` holds a few top-level settings (trials, t_final, the table grid) and one
+group per concern: ``model``, ``motion``, ``controller``, ``r_law``, ``learning``,
+``mismatch``, ``simulator`` (Drake's own SimulatorConfig) and ``divergence``. Where a
+setting is also a library parameter (rho1, the r law, the divergence bounds, the
+integrator), its default is the library's, read from there. Choices are the library's
+enums; pydrake's yaml has no enum type, so they are checked and converted here and every
+other setting is loaded by pydrake's ``yaml_load_typed`` on top of the defaults.
+
+A setting is named by its dotted path (``controller.rho1``, ``simulator.accuracy``). Every
+name of a setting that appears once in the schema is also an alias for its path (``rho1``),
+and a group's name stands for its choice (``controller: pd`` is ``controller.kind: pd``;
+``learning`` is ``learning.rule``, ``r_law`` is ``r_law.law``). Scenario files, a series'
+variants, ``--set KEY=VALUE`` and ``--param`` accept either form; a group may also be
+given as a mapping. A scenario file may name another one as its ``base``. A *series* file
+instead names a scenario (``series``) and its variants, each a set of overrides; ``run``
+executes them one after another. Values are YAML; a matrix may be given as a flat list
+(its diagonal) or nested lists.
 """
 
 
 import dataclasses
+import enum
+import functools
 import math
+import typing
+from dataclasses import field
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
+from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
+from drake_sdre import _validation
 from drake_sdre.errors import ScenarioError
+from drake_sdre.kinematics import Elbow
 from drake_sdre.model_files import MODELS_DIRECTORY
+from drake_sdre.scaling_law import NormOption, RiccatiWeight, RLaw, RLawOptions
+from drake_sdre.sddre_parameters import GainMode, SDDREParameters
+from drake_sdre.trials import DivergenceBounds
 
 __all__ = [
-    "MATRIX_KEYS",
+    "MATRIX_SETTINGS",
     "SCENARIO_DIRECTORY",
+    "ControllerKind",
+    "ControllerSettings",
+    "DivergenceSettings",
+    "LearningKind",
+    "LearningSettings",
+    "MismatchSettings",
+    "ModelSettings",
+    "MotionSettings",
+    "RLawSettings",
     "Scenario",
     "ScenarioError",
     "Variant",
@@ -29,80 +60,103 @@ __all__ = [
     "load_series",
     "load_series_layout",
     "parse_override",
+    "resolve_setting",
     "scenario_names",
     "series_parameter",
+    "setting_aliases",
+    "tunable_settings",
 ]
 
 SCENARIO_DIRECTORY = Path(str(resources.files("drake_sdre") / "scenarios"))
-MATRIX_KEYS = ("Q", "F", "R0", "Kp", "Kd", "ilc_gain_P", "ilc_gain_D")
+
+_TUNABLE = {"tunable": True}  # held in the controller's Context or in the learning rule
+_CHOICE = {"choice": True}  # the group's choice: the group's name is its alias
+
+
+class ControllerKind(enum.StrEnum):
+    """The feedback controller of a scenario."""
+
+    SDDRE = "sddre"  # the PD-type SDDRE (or SDRE) of docs/method.md §3-§6
+    PD = "pd"  # u_S = -Kp e - Kd e' with gravity compensation (docs/method.md §10)
+
+
+class LearningKind(enum.StrEnum):
+    """The learning rule between trials (docs/method.md §7)."""
+
+    REGULATION = "regulation"  # [E30-E31]
+    TRACKING = "tracking"  # [E32-E33]
+    PD_TYPE = "pd_type"  # the error-driven PD-type (Arimoto) ILC
+    NONE = "none"  # the table stays zero
+
+
+# The controller's defaults, written in SDDREParameters (an r law's in RLawOptions, the
+# divergence bounds' in DivergenceBounds, the integrator's in Drake's SimulatorConfig).
+_SDDRE = {item.name: item.default for item in dataclasses.fields(SDDREParameters)}
 
 
 @dataclasses.dataclass
-class Scenario:
-    """Every setting of a run; SI units. Names follow docs/method.md §12.
+class ModelSettings:
+    """The URDF that both the controller's model and the simulated plant load.
 
-    Matrices are nested lists (flat lists are expanded to diagonals on loading).
-    ``F`` None means F = F_over_Q * Q; ``r0`` None means 1.1 ||R0||_2; ``rho2_bar`` None
-    means (27/4) r0^2 (the source's suggestion). ``trajectory_duration`` > 0 makes the
-    desired state the Cartesian line from ``start`` to ``target`` in that time (tracking);
-    0 a constant target (regulation).
+    Attributes:
+        urdf: a file, or the name of a model shipped in models/.
+        literal_inertias: apply the source's inertia table to the 3-DoF arm (§10).
+        pendulum_com_distance: r_c of the VP pendulum (m), or None for the URDF's.
     """
 
-    name: str = ""
-    description: str = ""
     urdf: str = "spherical_3dof.urdf"
     literal_inertias: bool = True
-    trials: int = 30
-    t_final: float = 4.0
-    grid_step: float = 1e-3
-    start: list[float] = dataclasses.field(default_factory=list)
-    target: list[float] = dataclasses.field(default_factory=list)
-    initial_position: list[float] = dataclasses.field(default_factory=list)
-    target_position: list[float] = dataclasses.field(default_factory=list)
-    elbow: str = "elbow_up"
-    trajectory_duration: float = 0.0
     pendulum_com_distance: float | None = None
-    controller: str = "sddre"
-    gain_mode: str = "sddre"
-    Q: list[list[float]] = dataclasses.field(default_factory=list)
-    F: list[list[float]] | None = None
-    F_over_Q: float = 5.0
-    R0: list[list[float]] = dataclasses.field(default_factory=list)
-    r0: float | None = None
-    rho1: float = 1.5
-    rho2_bar: float | None = None
-    r_law: str = "saturation"
-    r_max_over_r0: float = 2.0
-    eigenvalue_floor: float = 1e-2
-    time_to_go_floor: float = 0.2
-    norm: str = "spectral"
-    riccati_weight: str = "current"
-    derivative_time_constant: float = 5e-3
-    Kp: list[list[float]] = dataclasses.field(default_factory=list)
-    Kd: list[list[float]] = dataclasses.field(default_factory=list)
-    learning: str = "regulation"
-    beta_R: float = 0.3
-    alpha_L: float = 0.01
-    beta_T: float = 0.5
-    position_only_correction: bool = False
-    ilc_gain_P: list[list[float]] = dataclasses.field(default_factory=list)
-    ilc_gain_D: list[list[float]] = dataclasses.field(default_factory=list)
-    lookahead_samples: int = 0
-    q_filter_cutoff: float = 0.0
-    plant_payload_mass: float | None = None
-    controller_payload_mass: float | None = None
-    plant_damping: float | None = None
-    controller_damping: float | None = None
-    sample_period: float = 0.0
-    accuracy: float = 1e-4
-    max_abs_velocity: float = 100.0
-    max_abs_torque: float = 1e4
-    max_scaling: float = 1e6
 
     def urdf_path(self) -> Path:
         """The URDF: ``urdf`` itself if that file exists, else the shipped model of that name."""
         path = Path(self.urdf)
         return path if path.is_file() else MODELS_DIRECTORY / self.urdf
+
+
+@dataclasses.dataclass
+class MotionSettings:
+    """Where the arm starts and where it goes.
+
+    Either Cartesian ``start`` and ``target`` (m, the 3-DoF arm; joints by IK on ``elbow``)
+    or joint-space ``initial_position`` and ``target_position``. ``trajectory_duration``
+    > 0 makes the desired state the Cartesian line from start to target in that time
+    (tracking); 0 a constant target (regulation).
+    """
+
+    start: list[float] = field(default_factory=list)
+    target: list[float] = field(default_factory=list)
+    initial_position: list[float] = field(default_factory=list)
+    target_position: list[float] = field(default_factory=list)
+    elbow: Elbow = Elbow.UP
+    trajectory_duration: float = 0.0
+
+
+@dataclasses.dataclass
+class ControllerSettings:
+    """The feedback controller (docs/method.md §3-§6); matrices as nested lists.
+
+    ``F`` None means F = F_over_Q * Q; ``r0`` None means 1.1 ||R0||_2; ``rho2_bar`` None
+    means (27/4) r0^2 (the source's suggestion). ``Kp`` and ``Kd`` are the PD controller's.
+    ``sample_period`` > 0 samples the controller with that period (zero-order hold).
+    """
+
+    kind: ControllerKind = field(default=ControllerKind.SDDRE, metadata=_CHOICE)
+    gain_mode: GainMode = field(default=_SDDRE["gain_mode"], metadata=_TUNABLE)
+    Q: list[list[float]] = field(default_factory=list, metadata=_TUNABLE)
+    F: list[list[float]] | None = field(default=None, metadata=_TUNABLE)
+    F_over_Q: float = field(default=5.0, metadata=_TUNABLE)
+    R0: list[list[float]] = field(default_factory=list, metadata=_TUNABLE)
+    r0: float | None = field(default=None, metadata=_TUNABLE)
+    rho1: float = field(default=_SDDRE["rho1"], metadata=_TUNABLE)
+    rho2_bar: float | None = field(default=None, metadata=_TUNABLE)
+    riccati_weight: RiccatiWeight = field(default=_SDDRE["riccati_weight"],
+                                                    metadata=_TUNABLE)
+    derivative_time_constant: float = field(default=_SDDRE["derivative_time_constant"],
+                                            metadata=_TUNABLE)
+    Kp: list[list[float]] = field(default_factory=list, metadata=_TUNABLE)
+    Kd: list[list[float]] = field(default_factory=list, metadata=_TUNABLE)
+    sample_period: float = 0.0
 
     def resolved_r0(self) -> float:
         """r0, or 1.1 ||R0||_2 when unset."""
@@ -120,11 +174,104 @@ class Scenario:
             return np.asarray(self.F, dtype=float)
         return self.F_over_Q * np.asarray(self.Q, dtype=float)
 
+
+_R_LAW = RLawOptions()
+
+
+@dataclasses.dataclass
+class RLawSettings:
+    """The scaling-factor law (docs/method.md §11 b, f); the fields of RLawOptions."""
+
+    law: RLaw = field(default=_R_LAW.law, metadata=_CHOICE)
+    norm: NormOption = _R_LAW.norm
+    r_max_over_r0: float = _R_LAW.r_max_over_r0
+    eigenvalue_floor: float = _R_LAW.eigenvalue_floor
+    time_to_go_floor: float = _R_LAW.time_to_go_floor
+
+    def options(self) -> RLawOptions:
+        """The library's RLawOptions (checked)."""
+        return RLawOptions(**dataclasses.asdict(self))
+
+
+@dataclasses.dataclass
+class LearningSettings:
+    """The learning rule and its constants (docs/method.md §7).
+
+    ``beta_R``, ``alpha_L`` and ``position_only_correction`` are the regulation rule's,
+    ``beta_T`` the tracking rule's, the rest the PD-type rule's (gains as matrices,
+    ``lookahead_samples`` grid steps, ``q_filter_cutoff`` Hz; 0 means no Q-filter).
+    """
+
+    rule: LearningKind = field(default=LearningKind.REGULATION, metadata=_CHOICE)
+    beta_R: float = 0.3
+    alpha_L: float = 0.01
+    beta_T: float = 0.5
+    position_only_correction: bool = False
+    ilc_gain_P: list[list[float]] = field(default_factory=list)
+    ilc_gain_D: list[list[float]] = field(default_factory=list)
+    lookahead_samples: int = 0
+    q_filter_cutoff: float = 0.0
+
+
+@dataclasses.dataclass
+class MismatchSettings:
+    """Model mismatch (docs/method.md §1): None keeps the URDF's payload mass or damping."""
+
+    plant_payload_mass: float | None = None
+    controller_payload_mass: float | None = None
+    plant_damping: float | None = None
+    controller_damping: float | None = None
+
+
+_BOUNDS = DivergenceBounds()
+
+
+@dataclasses.dataclass
+class DivergenceSettings:
+    """The bounds beyond which a trial stops as diverged; the fields of DivergenceBounds."""
+
+    max_abs_velocity: float = _BOUNDS.max_abs_velocity
+    max_abs_torque: float = _BOUNDS.max_abs_torque
+    max_scaling: float = _BOUNDS.max_scaling
+
+    def bounds(self) -> DivergenceBounds:
+        """The library's DivergenceBounds."""
+        return DivergenceBounds(**dataclasses.asdict(self))
+
+
+@dataclasses.dataclass
+class Scenario:
+    """Every setting of a run; SI units. ``simulator`` is Drake's SimulatorConfig with its
+    own defaults (error-controlled RK3 at accuracy 1e-4, docs/method.md §11 e)."""
+
+    name: str = ""
+    description: str = ""
+    trials: int = field(default=30, metadata=_TUNABLE)
+    t_final: float = _SDDRE["t_final"]
+    grid_step: float = 1e-3
+    model: ModelSettings = field(default_factory=ModelSettings)
+    motion: MotionSettings = field(default_factory=MotionSettings)
+    controller: ControllerSettings = field(default_factory=ControllerSettings)
+    r_law: RLawSettings = field(default_factory=RLawSettings, metadata=_TUNABLE)
+    learning: LearningSettings = field(default_factory=LearningSettings, metadata=_TUNABLE)
+    mismatch: MismatchSettings = field(default_factory=MismatchSettings)
+    simulator: SimulatorConfig = field(default_factory=SimulatorConfig)
+    divergence: DivergenceSettings = field(default_factory=DivergenceSettings, metadata=_TUNABLE)
+
+    def settings(self) -> dict[str, object]:
+        """Every setting by its dotted path (enums as their values, matrices as lists)."""
+        return _flatten_plain(_plain(self))
+
+    def setting(self, key: str):
+        """The value of one setting, by dotted path or alias."""
+        return self.settings()[resolve_setting(key)]
+
     def as_config(self) -> dict:
-        """Every resolved setting, JSON-ready (for summary.json)."""
-        config = dataclasses.asdict(self)
-        config.update(r0=self.resolved_r0(), rho2_bar=self.resolved_rho2_bar(),
-                      F=self.resolved_final_weight().tolist())
+        """Every resolved setting, nested like the schema and JSON-ready (summary.json)."""
+        config = _plain(self)
+        config["controller"].update(r0=self.controller.resolved_r0(),
+                                    rho2_bar=self.controller.resolved_rho2_bar(),
+                                    F=self.controller.resolved_final_weight().tolist())
         return config
 
 
@@ -136,6 +283,127 @@ class Variant:
     base: str
     overrides: dict
 
+
+# The schema, read once: the groups, every setting's path and type, the aliases.
+
+def _field_types(schema) -> dict[str, object]:
+    if dataclasses.is_dataclass(schema):
+        return {item.name: item.type for item in dataclasses.fields(schema)}
+    return {item.name: item.type for item in schema.__fields__}  # a bound Drake config
+
+
+def _is_group(kind) -> bool:
+    return typing.get_origin(kind) is None and isinstance(kind, type) and (
+        dataclasses.is_dataclass(kind) or hasattr(kind, "__fields__"))
+
+
+@functools.cache
+def _schema() -> tuple[dict[str, object], dict[str, bool], dict[str, str]]:
+    """(type of every setting's path, whether each is tunable, the choice of each group)."""
+    types, tunable, choices = {}, {}, {}
+    for outer in dataclasses.fields(Scenario):
+        if not _is_group(outer.type):
+            types[outer.name] = outer.type
+            tunable[outer.name] = bool(outer.metadata.get("tunable"))
+            continue
+        inner_fields = (dataclasses.fields(outer.type) if dataclasses.is_dataclass(outer.type)
+                        else ())
+        metadata = {item.name: item.metadata for item in inner_fields}
+        for name, kind in _field_types(outer.type).items():
+            path = f"{outer.name}.{name}"
+            types[path] = kind
+            inner = metadata.get(name, {})
+            tunable[path] = bool(outer.metadata.get("tunable") or inner.get("tunable"))
+            if inner.get("choice"):
+                choices[outer.name] = path
+    return types, tunable, choices
+
+
+@functools.cache
+def setting_aliases() -> dict[str, str]:
+    """Every short name and the dotted path it stands for (a group's name: its choice)."""
+    types, _, choices = _schema()
+    leaves = [path.rpartition(".")[2] for path in types if "." in path]
+    aliases = {path: path for path in types if "." not in path}
+    for path in types:
+        group, _, leaf = path.rpartition(".")
+        if group and leaves.count(leaf) == 1 and path not in choices.values():
+            aliases[leaf] = path
+    aliases.update(choices)
+    return aliases
+
+
+def tunable_settings() -> frozenset[str]:
+    """The paths of the settings a built experiment can switch without a rebuild: those held
+    in the controller's Context or the learning rule (docs/method.md §6)."""
+    _, tunable, _ = _schema()
+    return frozenset(path for path, is_tunable in tunable.items() if is_tunable)
+
+
+MATRIX_SETTINGS = tuple(path for path, kind in _schema()[0].items()
+                        if kind in (list[list[float]], list[list[float]] | None))
+
+
+def resolve_setting(key: str) -> str:
+    """The dotted path of setting ``key`` (a path or an alias).
+
+    Raises:
+        ScenarioError: no such setting.
+    """
+    types = _schema()[0]
+    path = key if key in types else setting_aliases().get(key)
+    if path is None:
+        raise ScenarioError(f"unknown setting {key!r}")
+    return path
+
+
+def _groups() -> set[str]:
+    return {path.partition(".")[0] for path in _schema()[0] if "." in path}
+
+
+def _flatten(data: dict, where: str) -> dict[str, object]:
+    """The settings of a mapping (paths, aliases or whole groups) by their dotted paths."""
+    flat = {}
+    for key, value in data.items():
+        if key in _groups() and isinstance(value, dict):
+            for inner, inner_value in value.items():
+                path = f"{key}.{inner}"
+                if path not in _schema()[0]:
+                    raise ScenarioError(f"{where}: unknown setting {path!r}")
+                flat[path] = inner_value
+            continue
+        try:
+            flat[resolve_setting(key)] = value
+        except ScenarioError as error:
+            raise ScenarioError(f"{where}: {error}") from None
+    return flat
+
+
+def _plain(value):
+    """``value`` as JSON-ready data: groups as dicts, enums as their values."""
+    if dataclasses.is_dataclass(value):
+        return {item.name: _plain(getattr(value, item.name))
+                for item in dataclasses.fields(value)}
+    if isinstance(value, SimulatorConfig):
+        return {item.name: getattr(value, item.name) for item in value.__fields__}
+    if isinstance(value, enum.Enum):
+        return value.value
+    if isinstance(value, list):
+        return [_plain(item) for item in value]
+    return value
+
+
+def _flatten_plain(config: dict) -> dict[str, object]:
+    flat = {}
+    for key, value in config.items():
+        if key in _groups():
+            flat.update({f"{key}.{inner}": item for inner, item in value.items()})
+        else:
+            flat[key] = value
+    return flat
+
+
+# Reading scenario and series files.
 
 def scenario_names() -> list[str]:
     """The shipped scenarios and series."""
@@ -168,18 +436,8 @@ def _as_matrix_setting(key: str, value):
     return array.tolist()
 
 
-def _normalize(data: dict) -> dict:
-    data = dict(data)
-    for key in MATRIX_KEYS:
-        if key in data:
-            try:
-                data[key] = _as_matrix_setting(key, data[key])
-            except (TypeError, ValueError) as error:
-                raise ScenarioError(f"bad value for {key}: {error}") from None
-    return data
-
-
-def _merged_settings(name: str, depth: int = 0) -> dict:
+def _merged_settings(name: str, depth: int = 0) -> dict[str, object]:
+    """The settings of scenario ``name`` over those of its ``base`` chain, by path."""
     if depth > 10:
         raise ScenarioError(f"scenario {name!r}: 'base' chain too deep")
     data = _read(name)
@@ -187,25 +445,36 @@ def _merged_settings(name: str, depth: int = 0) -> dict:
         raise ScenarioError(f"{name!r} is a series; it has no settings of its own")
     base = data.pop("base", None)
     merged = _merged_settings(base, depth + 1) if base is not None else {}
-    merged.update(data)
+    merged.update(_flatten(data, f"scenario {name!r}"))
     merged["name"] = name
     return merged
 
 
 def parse_override(text: str) -> tuple[str, object]:
-    """Parses one ``KEY=VALUE`` (VALUE in YAML syntax)."""
+    """Parses one ``KEY=VALUE`` (KEY a dotted path or an alias, VALUE in YAML syntax).
+
+    Returns:
+        (KEY as given, the value).
+    """
     key, separator, value = text.partition("=")
     key = key.strip()
     if not separator or not key:
         raise ScenarioError(f"--set takes KEY=VALUE, got {text!r}")
-    known = {field.name for field in dataclasses.fields(Scenario)}
-    if key not in known:
-        raise ScenarioError(f"unknown setting {key!r}")
+    if key not in _groups():
+        resolve_setting(key)
     try:
         return key, yaml_load(data=f"value: {value}")["value"]
     except Exception as error:  # the YAML parser's own error types
         reason = str(error).splitlines()[0] if str(error) else type(error).__name__
         raise ScenarioError(f"bad YAML value for {key}: {value!r} ({reason})") from None
+
+
+def _nested(flat: dict[str, object]) -> dict:
+    nested = {}
+    for path, value in flat.items():
+        group, _, leaf = path.rpartition(".")
+        (nested.setdefault(group, {}) if group else nested)[leaf] = value
+    return nested
 
 
 def load_scenario(name: str, overrides: dict | None = None) -> Scenario:
@@ -214,14 +483,30 @@ def load_scenario(name: str, overrides: dict | None = None) -> Scenario:
     Raises:
         ScenarioError: an unknown scenario or setting, or a value of the wrong type.
     """
-    data = _merged_settings(name)
-    data.update(overrides or {})
-    data = _normalize(data)
+    flat = _merged_settings(name)
+    flat.update(_flatten(overrides or {}, "override"))
+    types = _schema()[0]
+    choices = {}
+    for path in list(flat):
+        kind = types[path]
+        if path in MATRIX_SETTINGS:
+            try:
+                flat[path] = _as_matrix_setting(path, flat[path])
+            except (TypeError, ValueError) as error:
+                raise ScenarioError(f"bad value for {path}: {error}") from None
+        elif isinstance(kind, type) and issubclass(kind, enum.Enum):
+            try:
+                choices[path] = _validation.choice(path, kind, flat.pop(path))
+            except ValueError as error:
+                raise ScenarioError(str(error)) from None
     try:
-        scenario = yaml_load_typed(schema=Scenario, data=yaml_dump(data))
+        scenario = yaml_load_typed(schema=Scenario, data=yaml_dump(_nested(flat)))
     except (RuntimeError, ValueError, TypeError) as error:
         message = str(error).splitlines()[0]
         raise ScenarioError(f"scenario {name!r}: {message}") from None
+    for path, member in choices.items():
+        group, _, leaf = path.rpartition(".")
+        setattr(getattr(scenario, group) if group else scenario, leaf, member)
     _check(scenario)
     return scenario
 
@@ -229,28 +514,29 @@ def load_scenario(name: str, overrides: dict | None = None) -> Scenario:
 def _check(scenario: Scenario) -> None:
     if scenario.trials < 1:
         raise ScenarioError(f"trials must be >= 1, got {scenario.trials}")
-    for key in ("t_final", "grid_step", "accuracy", "max_abs_velocity", "max_abs_torque",
-                "max_scaling"):
-        value = getattr(scenario, key)
+    positive = {"t_final": scenario.t_final, "grid_step": scenario.grid_step,
+                "simulator.accuracy": scenario.simulator.accuracy,
+                "simulator.max_step_size": scenario.simulator.max_step_size,
+                **{f"divergence.{key}": value
+                   for key, value in dataclasses.asdict(scenario.divergence).items()}}
+    for key, value in positive.items():
         if not (math.isfinite(value) and value > 0):
             raise ScenarioError(f"{key} must be > 0, got {value}")
-    if not scenario.urdf_path().is_file():
-        raise ScenarioError(f"URDF not found: {scenario.urdf} (neither a file nor a model in "
-                            f"{MODELS_DIRECTORY})")
+    if scenario.simulator.integration_scheme not in GetIntegrationSchemes():
+        raise ScenarioError(f"simulator.integration_scheme must be one of "
+                            f"{', '.join(GetIntegrationSchemes())}; got "
+                            f"{scenario.simulator.integration_scheme!r}")
+    if not scenario.model.urdf_path().is_file():
+        raise ScenarioError(f"URDF not found: {scenario.model.urdf} (neither a file nor a "
+                            f"model in {MODELS_DIRECTORY})")
     if scenario.grid_step > scenario.t_final:
         raise ScenarioError("grid_step must not exceed t_final")
-    for key in ("sample_period", "trajectory_duration"):
-        value = getattr(scenario, key)
+    for key, value in (("controller.sample_period", scenario.controller.sample_period),
+                       ("motion.trajectory_duration", scenario.motion.trajectory_duration)):
         if not (math.isfinite(value) and value >= 0):
             raise ScenarioError(f"{key} must be >= 0, got {value}")
-    if scenario.trajectory_duration > scenario.t_final:
-        raise ScenarioError("trajectory_duration must not exceed t_final")
-    choices = {"controller": ("sddre", "pd"), "gain_mode": ("sddre", "sdre"),
-               "learning": ("regulation", "tracking", "pd_type", "none"),
-               "elbow": ("elbow_up", "elbow_down")}
-    for key, allowed in choices.items():
-        if getattr(scenario, key) not in allowed:
-            raise ScenarioError(f"{key} must be one of {allowed}, got {getattr(scenario, key)!r}")
+    if scenario.motion.trajectory_duration > scenario.t_final:
+        raise ScenarioError("motion.trajectory_duration must not exceed t_final")
 
 
 def series_parameter(name: str) -> tuple[str, list] | None:

@@ -71,8 +71,10 @@ class SDDREParameters:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {value}")
-        object.__setattr__(self, "gain_mode", GainMode(self.gain_mode))
-        object.__setattr__(self, "riccati_weight", RiccatiWeight(self.riccati_weight))
+        object.__setattr__(self, "gain_mode",
+                           _validation.choice("gain_mode", GainMode, self.gain_mode))
+        object.__setattr__(self, "riccati_weight", _validation.choice(
+            "riccati_weight", RiccatiWeight, self.riccati_weight))
 
     @property
     def size(self) -> int:

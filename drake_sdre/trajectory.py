@@ -16,7 +16,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_sdre.dynamics import ManipulatorModel
-from drake_sdre.kinematics import SphericalArmGeometry
+from drake_sdre.kinematics import Elbow, SphericalArmGeometry
 
 __all__ = [
     "JointTrajectory",
@@ -67,7 +67,7 @@ class JointTrajectory:
 
 
 def cartesian_line(model: ManipulatorModel, start, end, duration: float, times,
-                   elbow: str = "elbow_up",
+                   elbow: Elbow | str = Elbow.UP,
                    geometry: SphericalArmGeometry | None = None) -> JointTrajectory:
     """Joint trajectory moving the arm's end effector along a straight line.
 

@@ -32,7 +32,6 @@ __all__ = [
     "TrialHistory",
     "TrialRecord",
     "TrialRunner",
-    "default_simulator_config",
 ]
 
 
@@ -150,12 +149,6 @@ class TrialHistory:
         return history
 
 
-def default_simulator_config(accuracy: float = 1e-4) -> SimulatorConfig:
-    """Error-controlled RK3 at ``accuracy``, no real-time pacing (docs/method.md §11 e)."""
-    return SimulatorConfig(integration_scheme="runge_kutta3", max_step_size=0.1,
-                           accuracy=accuracy, use_error_control=True, target_realtime_rate=0.0)
-
-
 class TrialRunner:
     """Runs trials on one built diagram and Simulator (built once, reset per trial)."""
 
@@ -168,7 +161,8 @@ class TrialRunner:
         initial_state: x(0) = [q; v] of the simulated plant.
         t_final: t_f (s), > 0.
         grid: the table grid (s), from 0 to t_f.
-        simulator_config: the integrator (default: ``default_simulator_config()``).
+        simulator_config: the integrator (default: Drake's SimulatorConfig(), error-controlled
+            RK3 at accuracy 1e-4 without real-time pacing, docs/method.md §11 e).
         bounds: the divergence bounds.
         tracking: report the RMS and max end-effector error over the trial.
         scaling_limit: r_max of a saturating r law (its first-saturation time is recorded).
@@ -187,7 +181,7 @@ class TrialRunner:
         self.controlled = controlled
         self.t_final = float(t_final)
         self.size = size
-        self.simulator_config = simulator_config or default_simulator_config()
+        self.simulator_config = simulator_config or SimulatorConfig()
         self.bounds = bounds or DivergenceBounds()
         self.tracking = tracking
         self.scaling_limit = scaling_limit

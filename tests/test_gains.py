@@ -172,8 +172,8 @@ def test_time_to_go_floor():
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
-    (dict(law="clamp"), "'clamp' is not a valid RLaw"),
-    (dict(norm="nuclear"), "'nuclear' is not a valid NormOption"),
+    (dict(law="clamp"), "r_law must be one of literal, saturation"),
+    (dict(norm="nuclear"), "norm must be one of spectral, frobenius; got 'nuclear'"),
     (dict(r_max_over_r0=1.0), "r_max_over_r0 must be finite and > 1"),
     (dict(eigenvalue_floor=0.0), "eigenvalue_floor must be finite and > 0"),
     (dict(time_to_go_floor=math.nan), "time_to_go_floor must be finite and > 0"),

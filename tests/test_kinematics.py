@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drake_sdre.kinematics import ELBOW_BRANCHES, SphericalArmGeometry
+from drake_sdre.kinematics import Elbow, SphericalArmGeometry
 
 SCENARIO_POINTS = [(0.7, 0.0, 0.7), (0.0, -0.4, 0.3), (0.7, 0.3, 0.7), (-0.651, 0.57, 0.7)]
 
 
-@pytest.mark.parametrize("elbow", ELBOW_BRANCHES)
+@pytest.mark.parametrize("elbow", Elbow)
 def test_inverse_kinematics_reaches_the_scenario_points(arm, elbow):
     geometry = SphericalArmGeometry()
     for point in SCENARIO_POINTS:
@@ -37,7 +37,7 @@ def test_inverse_kinematics_round_trips_random_poses(arm, rng):
             continue  # the tip behind the joint-1 axis: IK answers with q1 + pi (r >= 0)
         poses += 1
         point = arm.end_effector_position(q)
-        for elbow in ELBOW_BRANCHES:
+        for elbow in Elbow:
             np.testing.assert_allclose(
                 arm.end_effector_position(geometry.inverse(point, elbow)), point, atol=1e-12)
         np.testing.assert_allclose(geometry.inverse(point, "elbow_down"), q, atol=1e-9)

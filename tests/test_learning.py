@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drake_sdre.learning import NoLearning, RegulationRule, TrackingRule
+from drake_sdre.learning import NoLearning, PDTypeRule, RegulationRule, TrackingRule
+from drake_sdre.scenario import LearningKind
 from drake_sdre.trial_data import TrialData
 
 
@@ -69,3 +70,79 @@ def test_no_learning_keeps_the_table():
 def test_bad_learning_constants(make, message):
     with pytest.raises(ValueError, match=message):
         make()
+
+
+def error_trial(position_error, velocity_error) -> TrialData:
+    """N = 1: the given errors on a 1-ms grid, everything else zero."""
+    zeros = np.zeros_like(position_error)
+    k = position_error.shape[1]
+    return TrialData(np.arange(k) * 0.001, position_error, velocity_error, zeros, zeros,
+                     zeros, np.zeros((k, 1, 1)), np.zeros((k, 1, 1)), np.ones(k), np.ones(k),
+                     np.zeros((2, k)))
+
+
+def test_pd_type_rule_against_a_hand_computation():
+    e = np.array([[1.0, 2.0, 3.0, 4.0]])
+    e_dot = np.array([[0.5, 0.0, -0.5, 1.0]])
+    table = np.array([[10.0, 10.0, 10.0, 10.0]])
+    rule = PDTypeRule([[2.0]], [[4.0]], grid_step=0.001)
+    # H - 2 e - 4 e' = 10 - (2, 4, 6, 8) - (2, 0, -2, 4)
+    np.testing.assert_allclose(rule.update(table, error_trial(e, e_dot)),
+                               [[6.0, 6.0, 6.0, -2.0]])
+    ahead = PDTypeRule([[2.0]], [[0.0]], grid_step=0.001, lookahead=2)
+    # e(t + 2 dt) = (3, 4, 4, 4) with the last value held
+    np.testing.assert_allclose(ahead.update(table, error_trial(e, e_dot)),
+                               [[4.0, 2.0, 2.0, 2.0]])
+
+
+def test_q_filter_is_zero_phase_low_pass():
+    rule = PDTypeRule([[1.0]], [[0.0]], grid_step=0.001, cutoff_hz=10.0)
+    times = np.arange(4001) * 0.001
+    constant = np.full((1, times.size), 3.0)
+    np.testing.assert_allclose(rule.q_filter(constant), constant, rtol=1e-9)
+    slow = np.sin(2 * np.pi * 1.0 * times)[None, :]
+    fast = np.sin(2 * np.pi * 200.0 * times)[None, :]
+    filtered_slow = rule.q_filter(slow)
+    middle = slice(1000, 3000)
+    assert np.abs(filtered_slow - slow)[:, middle].max() < 0.01  # no phase lag, no loss
+    assert np.abs(rule.q_filter(fast))[:, middle].max() < 1e-3
+
+
+def test_without_a_cutoff_the_q_filter_is_the_identity():
+    rule = PDTypeRule([[1.0]], [[0.0]], grid_step=0.001)
+    noisy = np.random.default_rng(1).normal(size=(1, 500))
+    np.testing.assert_array_equal(rule.q_filter(noisy), noisy)
+
+
+def test_each_rule_is_named_by_its_scenario_choice():
+    """The name is what summary.json records and what a scenario's learning.rule selects."""
+    rules = {"regulation": RegulationRule(0.3, 0.01),
+             "tracking": TrackingRule(0.5, np.zeros((1, 2))),
+             "pd_type": PDTypeRule([[1.0]], [[1.0]], grid_step=0.001), "none": NoLearning()}
+    assert set(rules) == {kind.value for kind in LearningKind}
+    for choice, rule in rules.items():
+        assert rule.name == choice
+
+
+@pytest.mark.parametrize(("arguments", "message"), [
+    (dict(gain_P=[[1.0, 0.0]], gain_D=[[1.0]]), r"Gamma_P must be a finite square matrix"),
+    (dict(gain_P=[[1.0]], gain_D=[[1.0, 0.0], [0.0, 1.0]]), r"Gamma_D must be a finite square"),
+    (dict(gain_P=[[np.nan]], gain_D=[[1.0]]), r"Gamma_P must be a finite square matrix"),
+    (dict(gain_P=np.zeros((0, 0)), gain_D=np.zeros((0, 0))), r"Gamma_P must be a finite"),
+    (dict(grid_step=0.0), r"grid_step must be > 0, got 0.0"),
+    (dict(grid_step=np.inf), r"grid_step must be > 0"),
+    (dict(lookahead=-1), r"lookahead must be a whole number >= 0, got -1"),
+    (dict(lookahead=1.5), r"lookahead must be a whole number >= 0, got 1.5"),
+    (dict(cutoff_hz=-1.0), r"cutoff_hz must lie in \[0, 500\) Hz, got -1.0"),
+    (dict(cutoff_hz=500.0), r"cutoff_hz must lie in \[0, 500\) Hz, got 500.0"),
+])
+def test_bad_pd_type_settings_name_the_problem(arguments, message):
+    settings = dict(gain_P=[[1.0]], gain_D=[[1.0]], grid_step=0.001) | arguments
+    gains = settings.pop("gain_P"), settings.pop("gain_D")
+    with pytest.raises(ValueError, match=message):
+        PDTypeRule(*gains, **settings)
+
+
+def test_pd_type_settings_at_their_limits_are_accepted():
+    rule = PDTypeRule([[1.0]], [[1.0]], grid_step=0.001, lookahead=0, cutoff_hz=499.0)
+    assert (rule.lookahead, rule.cutoff_hz) == (0, 499.0)

@@ -9,12 +9,18 @@ import pytest
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 
 from drake_sdre.experiment import build_experiment, check_scenario
-from drake_sdre.learning import PDTypeRule
 from drake_sdre.results import folder_name
-from drake_sdre.scenario import ScenarioError, load_scenario, load_series, scenario_names
+from drake_sdre.scaling_law import RiccatiWeight
+from drake_sdre.scenario import (
+    ControllerKind,
+    ScenarioError,
+    load_scenario,
+    load_series,
+    resolve_setting,
+    scenario_names,
+)
 from drake_sdre.study import run_named
 from drake_sdre.trajectory import cartesian_line, quintic_time_scaling
-from drake_sdre.trial_data import TrialData
 
 A, B = np.array([0.7, 0.3, 0.7]), np.array([-0.651, 0.57, 0.7])
 
@@ -147,41 +153,6 @@ def test_sampled_controller_approaches_the_continuous_one():
     assert deviations[2] < 0.2 * deviations[0]
 
 
-def tiny_trial(position_error, velocity_error):
-    zeros = np.zeros_like(position_error)
-    k = position_error.shape[1]
-    return TrialData(np.arange(k) * 0.001, position_error, velocity_error, zeros, zeros,
-                     zeros, np.zeros((k, 1, 1)), np.zeros((k, 1, 1)), np.ones(k), np.ones(k),
-                     np.zeros((2, k)))
-
-
-def test_pd_type_rule_against_a_hand_computation():
-    e = np.array([[1.0, 2.0, 3.0, 4.0]])
-    e_dot = np.array([[0.5, 0.0, -0.5, 1.0]])
-    table = np.array([[10.0, 10.0, 10.0, 10.0]])
-    rule = PDTypeRule([[2.0]], [[4.0]], grid_step=0.001)
-    # H - 2 e - 4 e' = 10 - (2, 4, 6, 8) - (2, 0, -2, 4)
-    np.testing.assert_allclose(rule.update(table, tiny_trial(e, e_dot)),
-                               [[6.0, 6.0, 6.0, -2.0]])
-    ahead = PDTypeRule([[2.0]], [[0.0]], grid_step=0.001, lookahead=2)
-    # e(t + 2 dt) = (3, 4, 4, 4) with the last value held
-    np.testing.assert_allclose(ahead.update(table, tiny_trial(e, e_dot)),
-                               [[4.0, 2.0, 2.0, 2.0]])
-
-
-def test_q_filter_is_zero_phase_low_pass():
-    rule = PDTypeRule([[1.0]], [[0.0]], grid_step=0.001, cutoff_hz=10.0)
-    times = np.arange(4001) * 0.001
-    constant = np.full((1, times.size), 3.0)
-    np.testing.assert_allclose(rule.q_filter(constant), constant, rtol=1e-9)
-    slow = np.sin(2 * np.pi * 1.0 * times)[None, :]
-    fast = np.sin(2 * np.pi * 200.0 * times)[None, :]
-    filtered_slow = rule.q_filter(slow)
-    middle = slice(1000, 3000)
-    assert np.abs(filtered_slow - slow)[:, middle].max() < 0.01  # no phase lag, no loss
-    assert np.abs(rule.q_filter(fast))[:, middle].max() < 1e-3
-
-
 @pytest.mark.parametrize(("overrides", "message"), [
     ({"learning": "pd_type"}, "ilc_gain_P must be 3x3"),
     ({"learning": "pd_type", "ilc_gain_P": [1, 1, 1], "ilc_gain_D": [1, 1, 1],
@@ -208,7 +179,8 @@ def test_every_shipped_scenario_loads_and_checks(name):
         assert len(scenarios) >= 2
     for scenario in scenarios:
         check_scenario(scenario)
-        assert scenario.riccati_weight in ("current", "nominal")
+        assert isinstance(scenario.controller.riccati_weight, RiccatiWeight)
+        assert isinstance(scenario.controller.kind, ControllerKind)
 
 
 def test_a_multi_variant_series_runs_every_variant(tmp_path):
@@ -223,5 +195,8 @@ def test_a_multi_variant_series_runs_every_variant(tmp_path):
     for row, variant in zip(rows, variants, strict=True):
         summary = json.loads((out / folder_name(variant.label) / "summary.json").read_text())
         for key, value in variant.overrides.items():
-            assert summary["config"][key] == value, (variant.label, key)
+            stored = summary["config"]
+            for part in resolve_setting(key).split("."):
+                stored = stored[part]
+            assert stored == value, (variant.label, key)
         assert summary["config"]["t_final"] == 0.2 and row["trials_run"] == 1

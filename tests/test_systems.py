@@ -273,7 +273,7 @@ def test_pd_controller_output():
     (dict(rho1=-1.0), "rho1 must be finite and >= 0"),
     (dict(t_final=0.0), "t_final must be finite and > 0"),
     (dict(Q=np.eye(4)), "Q must be 6x6"),
-    (dict(gain_mode="lqr"), "'lqr' is not a valid GainMode"),
+    (dict(gain_mode="lqr"), "gain_mode must be one of sdre, sddre; got 'lqr'"),
 ])
 def test_bad_parameters_name_the_problem(changes, message):
     with pytest.raises(ValueError, match=message):

@@ -45,7 +45,7 @@ def test_logs_are_on_the_grid_and_end_at_rest_near_the_target(regulation_runs):
     assert np.all(np.isfinite(data.position)) and np.all(np.isfinite(data.position_gain))
     np.testing.assert_allclose(data.position[:, 0], experiment.runner._initial_state[:3])
     assert np.linalg.norm(data.final_velocity_error) < 0.05
-    r_max = experiment.scenario.r_max_over_r0 * experiment.scenario.resolved_r0()
+    r_max = experiment.scenario.r_law.r_max_over_r0 * experiment.scenario.controller.resolved_r0()
     assert np.nanmax(data.scaling) <= r_max * (1 + 1e-6)
 
 
@@ -65,8 +65,8 @@ def test_summary_follows_the_schema(regulation_runs, tmp_path):
     document = json.loads((folder / "summary.json").read_text())
     assert document == json.loads(json.dumps(summary(experiment.scenario, history)))
     assert document["scenario"] == "regulation"
-    assert document["config"]["rho2_bar"] == pytest.approx(27 / 4 * 1.1**2)
-    assert len(document["config"]["F"]) == 6
+    assert document["config"]["controller"]["rho2_bar"] == pytest.approx(27 / 4 * 1.1**2)
+    assert len(document["config"]["controller"]["F"]) == 6
     for index, trial in enumerate(document["trials"], start=1):
         assert trial["trial"] == index and trial["status"] == "ok"
         assert isinstance(trial["final_ee_error_m"], float) and trial["final_ee_error_m"] > 0
@@ -148,7 +148,7 @@ def test_the_monitor_stops_a_trial_where_the_logs_cross_its_bound(regulation_run
 
 def test_first_saturation_time_is_where_r_stops_rising(regulation_runs):
     experiment, history, _ = regulation_runs
-    r_max = experiment.scenario.r_max_over_r0 * experiment.scenario.resolved_r0()
+    r_max = experiment.scenario.r_law.r_max_over_r0 * experiment.scenario.controller.resolved_r0()
     for record, data in zip(history.records, history.data, strict=True):
         k = int(np.searchsorted(data.times, record.scaling_saturation_time_s))
         assert data.times[k] == record.scaling_saturation_time_s

@@ -9,13 +9,13 @@ variants:
   - {label: "regulation: PD + g + ILC [E31]", base: regulation_pd}
   - {label: "regulation: PD + g alone", base: regulation_pd_only}
   - {label: "payload_mismatch: [E31]", base: payload_mismatch}
-  - {label: "payload_mismatch: PD-type ILC", base: payload_mismatch, set: {trials: 10, learning: pd_type, ilc_gain_P: [5, 5, 5], ilc_gain_D: [1, 1, 1], q_filter_cutoff: 5.0}}
+  - {label: "payload_mismatch: PD-type ILC", base: payload_mismatch, set: {trials: 10, learning.rule: pd_type, learning.ilc_gain_P: [5, 5, 5], learning.ilc_gain_D: [1, 1, 1], learning.q_filter_cutoff: 5.0}}
   - {label: "payload_bound: [E31]", base: payload_bound}
   - {label: "tracking: [E33]", base: tracking}
-  - {label: "tracking: PD-type ILC", base: tracking, set: {learning: pd_type, ilc_gain_P: [50, 50, 50], ilc_gain_D: [5, 5, 5], q_filter_cutoff: 20.0}}
+  - {label: "tracking: PD-type ILC", base: tracking, set: {learning.rule: pd_type, learning.ilc_gain_P: [50, 50, 50], learning.ilc_gain_D: [5, 5, 5], learning.q_filter_cutoff: 20.0}}
   - {label: "tracking_payload_mismatch: [E33]", base: tracking_payload_mismatch}
-  - {label: "tracking_payload_mismatch: PD-type ILC", base: tracking_payload_mismatch, set: {learning: pd_type, ilc_gain_P: [50, 50, 50], ilc_gain_D: [5, 5, 5], q_filter_cutoff: 20.0}}
+  - {label: "tracking_payload_mismatch: PD-type ILC", base: tracking_payload_mismatch, set: {learning.rule: pd_type, learning.ilc_gain_P: [50, 50, 50], learning.ilc_gain_D: [5, 5, 5], learning.q_filter_cutoff: 20.0}}
   - {label: "friction_mismatch: [E33]", base: friction_mismatch}
-  - {label: "friction_mismatch: PD-type ILC", base: friction_mismatch, set: {learning: pd_type, ilc_gain_P: [50, 50, 50], ilc_gain_D: [5, 5, 5], q_filter_cutoff: 20.0}}
+  - {label: "friction_mismatch: PD-type ILC", base: friction_mismatch, set: {learning.rule: pd_type, learning.ilc_gain_P: [50, 50, 50], learning.ilc_gain_D: [5, 5, 5], learning.q_filter_cutoff: 20.0}}
   - {label: "vp_pendulum: sampled 27/1024 s, [E31]", base: vp_pendulum}
-  - {label: "vp_pendulum: continuous, [E31]", base: vp_pendulum, set: {sample_period: 0.0}}
+  - {label: "vp_pendulum: continuous, [E31]", base: vp_pendulum, set: {controller.sample_period: 0.0}}

@@ -2,4 +2,5 @@
 base: regulation_pd
 description: "PD + g regulation without learning (1 trial)"
 trials: 1
-learning: none
+learning:
+  rule: none

@@ -1,0 +1,190 @@
+"""The scenario schema: nested groups, enums, dotted names and their flat aliases, defaults
+read from the library, tunables derived from the schema."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import pytest
+from pydrake.systems.analysis import SimulatorConfig
+
+from drake_sdre import scenario as scenario_module
+from drake_sdre.kinematics import Elbow
+from drake_sdre.scaling_law import NormOption, RiccatiWeight, RLaw, RLawOptions
+from drake_sdre.scenario import (
+    ControllerKind,
+    LearningKind,
+    Scenario,
+    ScenarioError,
+    load_scenario,
+    load_series,
+    resolve_setting,
+    scenario_names,
+    setting_aliases,
+    tunable_settings,
+)
+from drake_sdre.sddre_parameters import GainMode, SDDREParameters
+from drake_sdre.trials import DivergenceBounds
+
+# The flat names of the scenario before it was nested (every README command uses them):
+# each must keep naming the same setting.
+FLAT_NAMES = {
+    "name": "name", "description": "description", "trials": "trials", "t_final": "t_final",
+    "grid_step": "grid_step", "urdf": "model.urdf", "literal_inertias": "model.literal_inertias",
+    "pendulum_com_distance": "model.pendulum_com_distance", "start": "motion.start",
+    "target": "motion.target", "initial_position": "motion.initial_position",
+    "target_position": "motion.target_position", "elbow": "motion.elbow",
+    "trajectory_duration": "motion.trajectory_duration", "controller": "controller.kind",
+    "gain_mode": "controller.gain_mode", "Q": "controller.Q", "F": "controller.F",
+    "F_over_Q": "controller.F_over_Q", "R0": "controller.R0", "r0": "controller.r0",
+    "rho1": "controller.rho1", "rho2_bar": "controller.rho2_bar",
+    "riccati_weight": "controller.riccati_weight",
+    "derivative_time_constant": "controller.derivative_time_constant",
+    "Kp": "controller.Kp", "Kd": "controller.Kd", "sample_period": "controller.sample_period",
+    "r_law": "r_law.law", "r_max_over_r0": "r_law.r_max_over_r0",
+    "eigenvalue_floor": "r_law.eigenvalue_floor", "time_to_go_floor": "r_law.time_to_go_floor",
+    "norm": "r_law.norm", "learning": "learning.rule", "beta_R": "learning.beta_R",
+    "alpha_L": "learning.alpha_L", "beta_T": "learning.beta_T",
+    "position_only_correction": "learning.position_only_correction",
+    "ilc_gain_P": "learning.ilc_gain_P", "ilc_gain_D": "learning.ilc_gain_D",
+    "lookahead_samples": "learning.lookahead_samples",
+    "q_filter_cutoff": "learning.q_filter_cutoff",
+    "plant_payload_mass": "mismatch.plant_payload_mass",
+    "controller_payload_mass": "mismatch.controller_payload_mass",
+    "plant_damping": "mismatch.plant_damping",
+    "controller_damping": "mismatch.controller_damping", "accuracy": "simulator.accuracy",
+    "max_abs_velocity": "divergence.max_abs_velocity",
+    "max_abs_torque": "divergence.max_abs_torque", "max_scaling": "divergence.max_scaling",
+}
+
+# The settings a built experiment could switch before the schema was nested.
+FORMER_TUNABLES = {
+    "trials", "Q", "F", "F_over_Q", "R0", "r0", "rho1", "rho2_bar", "r_law",
+    "r_max_over_r0", "eigenvalue_floor", "time_to_go_floor", "norm", "riccati_weight",
+    "derivative_time_constant", "gain_mode", "Kp", "Kd", "learning", "beta_R", "alpha_L",
+    "beta_T", "position_only_correction", "ilc_gain_P", "ilc_gain_D", "lookahead_samples",
+    "q_filter_cutoff", "max_abs_velocity", "max_abs_torque", "max_scaling"}
+
+# A value for each flat name that differs from the regulation scenario's.
+CHANGED_VALUES = {"trials": 2, "rho1": 2.5, "Q": [1, 2, 3, 4, 5, 6], "r_law": "literal",
+                  "controller": "pd", "learning": "none", "accuracy": 1e-5, "elbow": "elbow_down",
+                  "plant_payload_mass": 0.3, "max_scaling": 50.0, "norm": "frobenius",
+                  "position_only_correction": True, "lookahead_samples": 3}
+
+
+@pytest.mark.parametrize(("flat", "path"), FLAT_NAMES.items())
+def test_every_former_flat_name_names_its_setting(flat, path):
+    assert resolve_setting(flat) == path
+    assert resolve_setting(path) == path
+
+
+@pytest.mark.parametrize(("key", "value"), CHANGED_VALUES.items())
+def test_a_flat_alias_a_dotted_name_and_a_group_mapping_load_the_same(key, value):
+    path = resolve_setting(key)
+    regulation = load_scenario("regulation").settings()
+    by_alias = load_scenario("regulation", {key: value}).settings()
+    by_path = load_scenario("regulation", {path: value}).settings()
+    assert by_alias == by_path
+    assert by_alias[path] != regulation[path]
+    assert {k for k in regulation if regulation[k] != by_alias[k]} == {path}
+    if "." in path:
+        group, _, leaf = path.partition(".")
+        assert load_scenario("regulation", {group: {leaf: value}}).settings() == by_alias
+
+
+def test_choices_load_as_the_library_enums():
+    scenario = load_scenario("regulation", {"r_law": "literal", "norm": "frobenius",
+                                            "riccati_weight": "nominal"})
+    assert scenario.controller.kind is ControllerKind.SDDRE
+    assert scenario.controller.gain_mode is GainMode.SDDRE
+    assert scenario.controller.riccati_weight is RiccatiWeight.NOMINAL
+    assert scenario.r_law.law is RLaw.LITERAL and scenario.r_law.norm is NormOption.FROBENIUS
+    assert scenario.learning.rule is LearningKind.REGULATION
+    assert scenario.motion.elbow is Elbow.UP
+
+
+def test_defaults_are_the_librarys():
+    """Settings that are library parameters take their defaults from the library."""
+    scenario = Scenario()
+    assert scenario.r_law.options() == RLawOptions()
+    assert scenario.divergence.bounds() == DivergenceBounds()
+    drake_defaults = SimulatorConfig()
+    for field in drake_defaults.__fields__:
+        assert getattr(scenario.simulator, field.name) == getattr(drake_defaults, field.name)
+    parameters = {field.name: field.default for field in dataclasses.fields(SDDREParameters)}
+    for name in ("rho1", "gain_mode", "riccati_weight", "derivative_time_constant"):
+        assert getattr(scenario.controller, name) == parameters[name], name
+    assert scenario.t_final == parameters["t_final"]
+
+
+def test_tunables_are_derived_from_the_schema():
+    assert {resolve_setting(name) for name in FORMER_TUNABLES} == tunable_settings()
+    for structural in ("controller.kind", "controller.sample_period", "model.urdf",
+                       "simulator.accuracy", "t_final", "motion.target"):
+        assert structural not in tunable_settings()
+
+
+def test_short_names_are_unique_and_complete():
+    aliases = setting_aliases()
+    assert set(aliases.values()) <= set(load_scenario("regulation").settings())
+    for path in load_scenario("regulation").settings():
+        leaf = path.rpartition(".")[2]
+        if leaf not in ("kind", "rule", "law"):
+            assert aliases.get(leaf) == path, path
+
+
+@pytest.mark.parametrize("name", [name for name in scenario_names() if load_series(name) is None])
+def test_a_scenario_round_trips_through_its_settings(name):
+    """Loading a scenario with its own settings as overrides gives them back, as does its
+    summary.json config (nested, JSON)."""
+    scenario = load_scenario(name)
+    assert load_scenario(name, scenario.settings()).settings() == scenario.settings()
+    config = json.loads(json.dumps(scenario.as_config()))
+    assert config["controller"]["r0"] == scenario.controller.resolved_r0()
+    config["controller"]["F"] = scenario.controller.F  # as_config resolves F; keep it unset
+    assert load_scenario(name, config).settings() == scenario.settings() | {
+        "controller.r0": scenario.controller.resolved_r0(),
+        "controller.rho2_bar": scenario.controller.resolved_rho2_bar()}
+
+
+def test_a_flat_scenario_file_loads_like_the_nested_one(tmp_path, monkeypatch):
+    (tmp_path / "nested.yaml").write_text(
+        "trials: 3\ncontroller:\n  kind: pd\n  Kp: [1, 1, 1]\n  Kd: [2, 2, 2]\n"
+        "learning: {rule: none}\nmotion:\n  start: [0.7, 0.0, 0.7]\n  target: [0.0, -0.4, 0.3]\n"
+        "simulator: {accuracy: 1.0e-5}\n")
+    (tmp_path / "flat.yaml").write_text(
+        "trials: 3\ncontroller: pd\nKp: [1, 1, 1]\nKd: [2, 2, 2]\nlearning: none\n"
+        "start: [0.7, 0.0, 0.7]\ntarget: [0.0, -0.4, 0.3]\naccuracy: 1.0e-5\n")
+    (tmp_path / "child.yaml").write_text("base: nested\nrho1: 3.0\nsimulator.accuracy: 1.0e-6\n")
+    monkeypatch.setattr(scenario_module, "SCENARIO_DIRECTORY", tmp_path)
+    nested, flat = load_scenario("nested").settings(), load_scenario("flat").settings()
+    assert nested == flat | {"name": "nested"}
+    assert nested["controller.kind"] == "pd" and nested["simulator.accuracy"] == 1e-5
+    child = load_scenario("child").settings()
+    assert child == nested | {"name": "child", "controller.rho1": 3.0,
+                              "simulator.accuracy": 1e-6}
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    ({"controller": {"gain": 1}}, "unknown setting 'controller.gain'"),
+    ({"simulator.accurracy": 1e-5}, "unknown setting 'simulator.accurracy'"),
+    ({"controller.kind": "lqr"}, "controller.kind must be one of sddre, pd; got 'lqr'"),
+    ({"learning": "ilc"}, "learning.rule must be one of regulation, tracking, pd_type, none"),
+    ({"simulator.max_step_size": 0.0}, "simulator.max_step_size must be > 0"),
+    ({"divergence.max_abs_torque": -1.0}, "divergence.max_abs_torque must be > 0"),
+    ({"simulator.integration_scheme": "rk9"}, "simulator.integration_scheme must be one of"),
+])
+def test_bad_settings_name_their_path(overrides, message):
+    with pytest.raises(ScenarioError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        load_scenario("regulation", overrides)
+
+
+def test_the_simulator_group_reaches_the_trial_runner():
+    from drake_sdre.experiment import build_experiment
+
+    experiment = build_experiment(load_scenario(
+        "regulation", {"trials": 1, "simulator": {"integration_scheme": "runge_kutta5",
+                                                  "accuracy": 1e-6}}))
+    config = experiment.runner.simulator_config
+    assert (config.integration_scheme, config.accuracy) == ("runge_kutta5", 1e-6)
