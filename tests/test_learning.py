@@ -129,6 +129,7 @@ def test_each_rule_is_named_by_its_scenario_choice():
     (dict(gain_P=[[1.0]], gain_D=[[1.0, 0.0], [0.0, 1.0]]), r"Gamma_D must be a finite square"),
     (dict(gain_P=[[np.nan]], gain_D=[[1.0]]), r"Gamma_P must be a finite square matrix"),
     (dict(gain_P=np.zeros((0, 0)), gain_D=np.zeros((0, 0))), r"Gamma_P must be a finite"),
+    (dict(gain_P=2.0, gain_D=[[1.0]]), r"Gamma_P must be a finite square matrix, got \(\)"),
     (dict(grid_step=0.0), r"grid_step must be > 0, got 0.0"),
     (dict(grid_step=np.inf), r"grid_step must be > 0"),
     (dict(lookahead=-1), r"lookahead must be a whole number >= 0, got -1"),
@@ -146,3 +147,26 @@ def test_bad_pd_type_settings_name_the_problem(arguments, message):
 def test_pd_type_settings_at_their_limits_are_accepted():
     rule = PDTypeRule([[1.0]], [[1.0]], grid_step=0.001, lookahead=0, cutoff_hz=499.0)
     assert (rule.lookahead, rule.cutoff_hz) == (0, 499.0)
+
+
+def test_q_filter_attenuates_as_a_second_order_butterworth_run_twice():
+    """filtfilt squares the gain: |H(f)|^2 = 1 / (1 + (f / f_c)^(2 n)), n = 2 by default."""
+    cutoff = 10.0
+    rule = PDTypeRule([[1.0]], [[0.0]], grid_step=0.001, cutoff_hz=cutoff)
+    times = np.arange(8001) * 0.001
+    for ratio in (0.5, 1.0, 2.0):
+        signal = np.sin(2 * np.pi * ratio * cutoff * times)[None, :]
+        amplitude = np.abs(rule.q_filter(signal)[:, 2000:6000]).max()
+        assert amplitude == pytest.approx(1.0 / (1.0 + ratio**4), rel=0.02), ratio
+
+
+def test_a_cutoff_below_one_hertz_still_filters():
+    rule = PDTypeRule([[1.0]], [[0.0]], grid_step=0.001, cutoff_hz=0.5)
+    times = np.arange(8001) * 0.001
+    signal = np.sin(2 * np.pi * 5.0 * times)[None, :]
+    assert np.abs(rule.q_filter(signal)[:, 2000:6000]).max() < 0.01
+
+
+def test_a_one_sample_lookahead_shifts_by_one():
+    rule = PDTypeRule([[1.0]], [[0.0]], grid_step=0.001, lookahead=1)
+    np.testing.assert_array_equal(rule.shifted(np.array([[1.0, 2.0, 3.0]])), [[2.0, 3.0, 3.0]])
