@@ -23,6 +23,7 @@ executes them one after another. Values are YAML; a matrix may be given as a fla
 import dataclasses
 import enum
 import functools
+import inspect
 import math
 import typing
 from dataclasses import field
@@ -36,6 +37,7 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 from drake_sdre import _validation
 from drake_sdre.errors import ScenarioError
 from drake_sdre.kinematics import Elbow
+from drake_sdre.learning import PDTypeRule
 from drake_sdre.model_files import MODELS_DIRECTORY
 from drake_sdre.scaling_law import NormOption, RiccatiWeight, RLaw, RLawOptions
 from drake_sdre.sddre_parameters import GainMode, SDDREParameters
@@ -193,6 +195,9 @@ class RLawSettings:
         return RLawOptions(**dataclasses.asdict(self))
 
 
+_PD_TYPE = inspect.signature(PDTypeRule).parameters
+
+
 @dataclasses.dataclass
 class LearningSettings:
     """The learning rule and its constants (docs/method.md §7).
@@ -209,8 +214,8 @@ class LearningSettings:
     position_only_correction: bool = False
     ilc_gain_P: list[list[float]] = field(default_factory=list)
     ilc_gain_D: list[list[float]] = field(default_factory=list)
-    lookahead_samples: int = 0
-    q_filter_cutoff: float = 0.0
+    lookahead_samples: int = _PD_TYPE["lookahead"].default
+    q_filter_cutoff: float = _PD_TYPE["cutoff_hz"].default
 
 
 @dataclasses.dataclass

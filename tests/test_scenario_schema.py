@@ -4,6 +4,7 @@ read from the library, tunables derived from the schema."""
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import json
 
 import pytest
@@ -11,6 +12,7 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from drake_sdre import scenario as scenario_module
 from drake_sdre.kinematics import Elbow
+from drake_sdre.learning import PDTypeRule
 from drake_sdre.scaling_law import NormOption, RiccatiWeight, RLaw, RLawOptions
 from drake_sdre.scenario import (
     ControllerKind,
@@ -116,6 +118,9 @@ def test_defaults_are_the_librarys():
     for name in ("rho1", "gain_mode", "riccati_weight", "derivative_time_constant"):
         assert getattr(scenario.controller, name) == parameters[name], name
     assert scenario.t_final == parameters["t_final"]
+    pd_type = inspect.signature(PDTypeRule).parameters
+    assert scenario.learning.lookahead_samples == pd_type["lookahead"].default
+    assert scenario.learning.q_filter_cutoff == pd_type["cutoff_hz"].default
 
 
 def test_tunables_are_derived_from_the_schema():
