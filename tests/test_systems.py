@@ -238,9 +238,9 @@ def test_feedforward_interpolates_and_holds_its_ends():
 
 @pytest.mark.parametrize(("times", "values", "message"), [
     ([0.0], [[0.0]], "vector of >= 2 entries"),
-    ([0.0, 0.0], [[0.0, 1.0]], "strictly increasing"),
+    ([0.0, 0.0], [[0.0, 1.0]], "the table's times must be strictly increasing"),
     ([0.0, 1.0], [[0.0, 1.0, 2.0]], "must be 1x2"),
-    ([0.0, 1.0], [[0.0, np.nan]], "non-finite"),
+    ([0.0, 1.0], [[0.0, np.nan]], "the table has a non-finite entry"),
 ])
 def test_feedforward_table_errors(times, values, message):
     source = FeedforwardSource(1, [0.0, 1.0])
@@ -373,6 +373,7 @@ def test_sampled_controller_matches_a_hand_rolled_sampled_loop(literal_arm, rng)
     damping_min = float(np.min(np.diag(literal_arm.damping())))
     r, previous = params.r0, None
     for k in range(samples):
+        r_at_sample = r
         G, _ = law_factor_by_integration(literal_arm, x, r, 4.0 - (start + k * period))
         G_dot = np.zeros((3, 3)) if previous is None else (G - previous) / period
         terms = scaling_terms(G, G_dot, params.R0)
@@ -385,3 +386,97 @@ def test_sampled_controller_matches_a_hand_rolled_sampled_loop(literal_arm, rng)
     assert held[0] == pytest.approx(r, rel=1e-8)
     assert r > params.r0  # the test exercises the update, not just the floor
     np.testing.assert_allclose(held[1:10].reshape(3, 3), previous, rtol=1e-8, atol=1e-10)
+    # The outputs hold the last sample's u, gains and V, made at that sample's r.
+    control, K_SP, K_SD = independent_pd_type_control(
+        literal_arm, x, x_d, np.linalg.inv(params.R0 / r_at_sample), params.R0 / r_at_sample,
+        4.0 - (start + (samples - 1) * period))
+    outputs = {name: controller.GetOutputPort(name).Eval(context)
+               for name in ("control", "gains", "lyapunov", "scaling")}
+    np.testing.assert_allclose(outputs["control"], control, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(outputs["gains"], np.concatenate([K_SP.ravel(), K_SD.ravel()]),
+                               rtol=1e-6, atol=1e-9)
+    mass = literal_arm.mass_matrix(x[:3])
+    assert outputs["lyapunov"][0] == pytest.approx(
+        0.5 * (e_dot @ mass @ e_dot + e @ K_SP @ e), rel=1e-6)
+    assert outputs["scaling"][0] == held[0]
+
+
+def test_controllers_refuse_bad_construction_arguments(literal_arm):
+    with pytest.raises(TypeError, match="parameters must be SDDREParameters, got <class 'dict'>"):
+        SDDREController(literal_arm, {})
+    with pytest.raises(TypeError, match="parameters must be PDParameters, got <class 'dict'>"):
+        PDController({})
+    for period in (-1.0, np.nan, np.inf):
+        with pytest.raises(ValueError, match="sample_period must be finite and >= 0, got"):
+            SDDREController(literal_arm, parameters(), sample_period=period)
+
+
+@pytest.mark.parametrize(("gains", "message"), [
+    ((np.ones((2, 3)), np.eye(2)), r"Kp must be a non-empty square matrix, got shape \(2, 3\)"),
+    ((np.eye(2), np.eye(3)), "Kd must be 2x2"),
+    ((-np.eye(2), np.eye(2)), "Kp must be positive semidefinite"),
+    ((np.eye(2), np.array([[1.0, 2.0], [0.0, 1.0]])), "Kd must be symmetric"),
+])
+def test_bad_pd_gains_name_the_problem(gains, message):
+    with pytest.raises(ValueError, match=message):
+        PDParameters(*gains)
+
+
+def test_parameters_are_read_only():
+    pd = PDParameters(np.eye(2), 2 * np.eye(2))
+    for matrix in (pd.Kp, pd.Kd, parameters().Q, parameters().R0):
+        with pytest.raises(ValueError, match="read-only"):
+            matrix[0, 0] = 5.0
+
+
+def test_pd_gains_output_and_retuning():
+    pd = PDController(PDParameters(np.diag([1.0, 2.0]), np.array([[3.0, 1.0], [1.0, 4.0]])))
+    context = pd.CreateDefaultContext()
+    np.testing.assert_array_equal(pd.GetOutputPort("gains").Eval(context),
+                                  [1.0, 0.0, 0.0, 2.0, 3.0, 1.0, 1.0, 4.0])
+    pd.get_input_port_estimated_state().FixValue(context, [1.0, 0.0, 0.0, 0.0])
+    pd.get_input_port_desired_state().FixValue(context, np.zeros(4))
+    pd.SetParameters(context, PDParameters(5 * np.eye(2), np.eye(2)))
+    np.testing.assert_array_equal(pd.get_output_port_control().Eval(context), [-5.0, 0.0])
+    np.testing.assert_array_equal(pd.GetOutputPort("gains").Eval(context),
+                                  [5.0, 0.0, 0.0, 5.0, 1.0, 0.0, 0.0, 1.0])
+    with pytest.raises(ValueError, match="parameters must be PDParameters for N = 2"):
+        pd.SetParameters(context, PDParameters(np.eye(3), np.eye(3)))
+
+
+def test_evaluations_are_counted_once_per_state(literal_arm, rng):
+    """Every output of one Context shares one cached evaluation; a new state makes one more."""
+    controller = SDDREController(literal_arm, parameters())
+    assert controller.evaluation_count == 0
+    simulator = Simulator(controller)
+    context = simulator.get_mutable_context()
+    controller.get_input_port_estimated_state().FixValue(context, rng.uniform(-1, 1, 6))
+    controller.get_input_port_desired_state().FixValue(context, np.zeros(6))
+    simulator.Initialize()  # r(0) = r0 and the G' filter at G(x0): one evaluation
+    assert controller.evaluation_count == 1
+    for name in ("control", "gains", "lyapunov", "control"):
+        controller.GetOutputPort(name).Eval(context)
+    assert controller.evaluation_count == 2
+    controller.get_input_port_estimated_state().FixValue(context, rng.uniform(-1, 1, 6))
+    controller.get_output_port_control().Eval(context)
+    assert controller.evaluation_count == 3
+
+
+def test_a_sampled_controller_has_no_continuous_evaluation(literal_arm):
+    controller = SDDREController(literal_arm, parameters(), sample_period=0.01)
+    context = controller.CreateDefaultContext()
+    assert context.num_continuous_states() == 0
+    derivatives = controller.AllocateTimeDerivatives()
+    controller.CalcTimeDerivatives(context, derivatives)
+    assert derivatives.size() == 0
+    with pytest.raises(RuntimeError, match="a sampled controller holds its evaluation"):
+        controller.GetEvaluation(context)
+
+
+def test_feedforward_starts_from_the_table_it_is_given():
+    source = FeedforwardSource(1, [0.0, 1.0], [[2.0, 4.0]])
+    context = source.CreateDefaultContext()
+    context.SetTime(0.25)
+    np.testing.assert_allclose(source.get_output_port().Eval(context), [2.5])
+    with pytest.raises(ValueError, match="size must be >= 1, got 0"):
+        FeedforwardSource(0, [0.0, 1.0])
