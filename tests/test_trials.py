@@ -56,7 +56,21 @@ def test_history_round_trips_through_disk(regulation_runs, tmp_path):
     np.testing.assert_array_equal(loaded.final_errors(), history.final_errors())
     np.testing.assert_array_equal(loaded.tables[2], history.tables[2])
     np.testing.assert_array_equal(loaded.data[1].velocity_gain, history.data[1].velocity_gain)
-    assert loaded.records[0] == history.records[0]
+    assert loaded.records == history.records
+    assert [record.trial for record in loaded.records] == [1, 2, 3]
+    np.testing.assert_array_equal(loaded.grid, history.grid)
+    np.testing.assert_array_equal(loaded.last_good_table, history.last_good_table)
+    assert loaded.last_good_table.shape == (3, 4001)
+
+
+def test_a_history_without_a_last_good_table_round_trips(regulation_runs, tmp_path):
+    _, history, _ = regulation_runs
+    partial = TrialHistory(grid=history.grid, records=history.records[:1],
+                           tables=history.tables[:1], data=history.data[:1])
+    partial.save(tmp_path / "history.npz")
+    loaded = TrialHistory.load(tmp_path / "history.npz")
+    assert loaded.last_good_table is None
+    assert loaded.records == partial.records
 
 
 def test_summary_follows_the_schema(regulation_runs, tmp_path):
@@ -101,6 +115,13 @@ def test_a_diverging_trial_is_recorded_and_the_history_kept(regulation_runs):
     assert history.records[0].status.startswith("diverged at t = ")
     assert "|u| exceeded 5" in history.records[0].status
     np.testing.assert_array_equal(history.last_good_table, 0.0)
+    # A given first table is the one the first trial runs with.
+    first_table = np.full((3, runner.grid.size), 0.5)
+    started = runner.run(2, experiment.rule, initial_table=first_table.tolist())
+    np.testing.assert_array_equal(started.tables[0], first_table)
+    assert started.tables[0].dtype == float and started.records[0].trial == 1
+    with pytest.raises(ValueError, match="trials must be >= 1, got 0"):
+        runner.run(0, experiment.rule)
 
 
 def test_pd_baseline_runs_through_the_same_loop():
@@ -168,3 +189,34 @@ def test_tracking_rms_and_max_are_those_of_the_logged_error():
     assert record.rms_ee_error_m == pytest.approx(np.sqrt(np.mean(error**2)), rel=1e-9)
     assert record.max_ee_error_m == pytest.approx(error.max(), rel=1e-9)
     assert record.final_ee_error_m == pytest.approx(error[-1], rel=1e-9)
+
+
+@pytest.mark.parametrize(("changes", "message"), [
+    (dict(t_final=0.0), r"t_final must be > 0, got 0.0"),
+    (dict(t_final=-4.0), r"t_final must be > 0, got -4.0"),
+    (dict(t_final=np.inf), r"t_final must be > 0, got inf"),
+    (dict(initial_state=np.zeros(5)), r"the initial state must be 6 finite numbers, got \[0"),
+    (dict(initial_state=[np.nan, 0, 0, 0, 0, 0]), r"the initial state must be 6 finite numbers"),
+    (dict(grid=np.linspace(0.1, 4.0, 40)), r"the grid must run from 0 to t_final"),
+    (dict(grid=np.linspace(0.0, 3.0, 40)), r"the grid must run from 0 to t_final"),
+])
+def test_bad_runner_arguments_name_the_problem(regulation_runs, changes, message):
+    experiment, _, _ = regulation_runs
+    arguments = dict(initial_state=experiment.runner._initial_state, t_final=4.0,
+                     grid=experiment.runner.grid) | changes
+    with pytest.raises(ValueError, match=message):
+        TrialRunner(experiment.controlled, **arguments)
+
+
+def test_a_runner_with_its_defaults_runs_a_short_regulation_trial(regulation_runs):
+    """Below one second, from the scenario's x(0) given as a list; no tracking metrics."""
+    experiment, _, _ = regulation_runs
+    runner = TrialRunner(experiment.controlled, experiment.runner._initial_state.tolist(), 0.5,
+                         np.linspace(0.0, 0.5, 501))
+    assert runner.tracking is False and runner.scaling_limit is None
+    history = runner.run(1, experiment.rule)
+    record, data = history.records[0], history.data[0]
+    assert record.status == "ok" and record.trial == 1
+    assert record.rms_ee_error_m is None and record.max_ee_error_m is None
+    assert data.times[-1] == 0.5 and data.position.shape == (3, 501)
+    np.testing.assert_array_equal(data.position[:, 0], experiment.runner._initial_state[:3])
