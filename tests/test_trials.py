@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
 import numpy as np
 import pytest
+from pydrake.systems.framework import EventStatus
 
 from drake_sdre.experiment import build_experiment
 from drake_sdre.kinematics import SphericalArmGeometry
@@ -220,3 +222,41 @@ def test_a_runner_with_its_defaults_runs_a_short_regulation_trial(regulation_run
     assert record.rms_ee_error_m is None and record.max_ee_error_m is None
     assert data.times[-1] == 0.5 and data.position.shape == (3, 501)
     np.testing.assert_array_equal(data.position[:, 0], experiment.runner._initial_state[:3])
+
+
+def test_the_monitor_flags_values_beyond_its_bounds_and_not_at_them(regulation_runs):
+    """The monitor called on a state set by hand: each bound is "exceeded" only strictly
+    above it."""
+    experiment, _, _ = regulation_runs
+    controlled = experiment.controlled
+    runner = TrialRunner(controlled, experiment.runner._initial_state, 0.5,
+                         np.linspace(0.0, 0.5, 501))
+    runner.run(1, experiment.rule)  # a valid Context to start from (r, filter, logs)
+    root = runner.simulator.get_mutable_context()
+    plant_context = controlled.plant.GetMyMutableContextFromRoot(root)
+    velocity = np.array([0.3, -1.2, 0.4])
+    controlled.plant.SetVelocities(plant_context, velocity)
+    torque = np.max(np.abs(controlled.torque_sum.get_output_port().Eval(
+        controlled.torque_sum.GetMyContextFromRoot(root))))
+    r = controlled.controller.get_output_port_scaling().Eval(
+        controlled.controller.GetMyContextFromRoot(root))[0]
+    exact = DivergenceBounds(max_abs_velocity=1.2, max_abs_torque=torque, max_scaling=r)
+    for name, value in dataclasses.asdict(exact).items():
+        runner.bounds = exact
+        assert runner._monitor(root).severity() == EventStatus.Severity.kSucceeded, name
+        runner.bounds = dataclasses.replace(exact, **{name: value * (1 - 1e-9)})
+        status = runner._monitor(root)
+        assert status.severity() == EventStatus.Severity.kFailed, name
+        assert "exceeded" in status.message(), name
+
+
+def test_a_diverged_trial_leaves_the_grid_after_its_end_empty(regulation_runs):
+    experiment, _, _ = regulation_runs
+    runner = TrialRunner(experiment.controlled, experiment.runner._initial_state, 4.0,
+                         experiment.runner.grid, bounds=DivergenceBounds(max_abs_torque=5.0))
+    data = runner.run(1, experiment.rule).data[0]
+    logged = np.all(np.isfinite(data.position), axis=0)
+    assert logged[0] and not logged[-1]
+    end = np.flatnonzero(logged)[-1]
+    assert np.all(logged[:end + 1]) and np.all(np.isnan(data.position[:, end + 1:]))
+    assert np.all(np.isnan(data.torque[:, end + 1:]))
