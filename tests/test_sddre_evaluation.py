@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from drake_sdre.errors import RiccatiError
 from drake_sdre.riccati import integrate_riccati_ode
-from drake_sdre.scaling_law import scaling_rate, scaling_terms
+from drake_sdre.scaling_law import RLaw, RLawOptions, scaling_rate, scaling_terms
 from drake_sdre.sddre_evaluation import evaluate, scaling_dynamics
 from drake_sdre.sddre_parameters import SDDREParameters
 
@@ -44,3 +46,14 @@ def test_scaling_dynamics_is_the_law_of_the_evaluation(literal_arm, rng):
 def test_a_non_finite_state_names_the_time(literal_arm):
     with pytest.raises(RiccatiError, match=r"non-finite state at t = 1\.5 s"):
         evaluate(literal_arm, np.full(6, np.nan), 1.5, 1.1, PARAMETERS)
+
+
+def test_an_undefined_r_law_names_the_time(literal_arm, rng):
+    """A rank-deficient G (lambda_min(beta) = 0) with a G' that moves beta: [E16] is
+    infinite under the literal law; the error names t and r."""
+    evaluation = evaluate(literal_arm, rng.uniform(-1, 1, 6), 2.75, 1.1, PARAMETERS)
+    singular = dataclasses.replace(evaluation, law_factor=np.diag([1.0, 2.0, 0.0]))
+    literal = PARAMETERS.replace(r_law=RLawOptions(RLaw.LITERAL))
+    with pytest.raises(RiccatiError, match=r"the r law is undefined at t = 2\.75 s .*r = 1\.1\)"):
+        scaling_dynamics(literal, singular, 1.1, rng.uniform(-1, 1, (3, 3)),
+                         rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3), 0.025, 2.75)
