@@ -6,6 +6,8 @@ from __future__ import annotations
 import dataclasses
 import inspect
 import json
+import re
+from pathlib import Path
 
 import pytest
 from pydrake.systems.analysis import SimulatorConfig
@@ -21,12 +23,14 @@ from drake_sdre.scenario import (
     ScenarioError,
     load_scenario,
     load_series,
+    parse_override,
     resolve_setting,
     scenario_names,
     setting_aliases,
     tunable_settings,
 )
 from drake_sdre.sddre_parameters import GainMode, SDDREParameters
+from drake_sdre.sweep import parse_param
 from drake_sdre.trials import DivergenceBounds
 
 # The flat names of the scenario before it was nested (every README command uses them):
@@ -193,3 +197,25 @@ def test_the_simulator_group_reaches_the_trial_runner():
                                                   "accuracy": 1e-6}}))
     config = experiment.runner.simulator_config
     assert (config.integration_scheme, config.accuracy) == ("runge_kutta5", 1e-6)
+
+
+def test_every_setting_the_readme_names_loads():
+    """Each ``--set``/``--param`` the README shows names a setting and loads on regulation
+    (placeholders such as KEY=VALUE and r_law=... aside)."""
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    found = re.findall(r"--(set|param)\s+([A-Za-z_][\w.]*)=(\{[^}]*\}|[^\s`]+)", text)
+    checked = 0
+    for option, key, value in found:
+        if value in ("VALUE", "...") or key == "KEY":
+            continue
+        if value.endswith("]") and value.count("[") < value.count("]"):
+            value = value[:-1]  # "[--set riccati_weight=nominal]": the optional part's bracket
+        if option == "param":
+            key, values = parse_param(f"{key}={value}")
+        else:
+            key, parsed = parse_override(f"{key}={value}")
+            values = [parsed]
+        for parsed in values:
+            load_scenario("regulation", {key: parsed})
+            checked += 1
+    assert checked >= 15
