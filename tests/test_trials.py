@@ -260,3 +260,23 @@ def test_a_diverged_trial_leaves_the_grid_after_its_end_empty(regulation_runs):
     end = np.flatnonzero(logged)[-1]
     assert np.all(logged[:end + 1]) and np.all(np.isnan(data.position[:, end + 1:]))
     assert np.all(np.isnan(data.torque[:, end + 1:]))
+
+
+def test_the_logged_lyapunov_and_r_rates_are_those_of_the_logged_trial(regulation_runs):
+    """V [E18] from the logged errors, gains and the model's M; the logged r is the integral
+    of its logged rate terms (trapezoids on the grid, up to where r first saturates)."""
+    experiment, history, _ = regulation_runs
+    data, record = history.data[0], history.records[0]
+    model = experiment.controlled.controller_model
+    e = data.position - data.desired_position
+    e_dot = data.velocity - data.desired_velocity
+    for k in (0, 500, 1500, 3000, 4000):
+        mass = model.mass_matrix(data.position[:, k])
+        V = 0.5 * (e_dot[:, k] @ mass @ e_dot[:, k] + e[:, k] @ data.position_gain[k] @ e[:, k])
+        assert data.lyapunov[k] == pytest.approx(V, rel=1e-2 if k else 1e-9), k
+    end = (int(np.searchsorted(data.times, record.scaling_saturation_time_s)) - 1
+           if record.scaling_saturation_time_s is not None else data.times.size - 1)
+    rates = data.scaling_rates.sum(axis=0)[:end + 1]
+    rise = float(np.sum(0.5 * (rates[1:] + rates[:-1])) * (data.times[1] - data.times[0]))
+    assert end > 100 and data.scaling[end] - data.scaling[0] > 0.05
+    assert rise == pytest.approx(data.scaling[end] - data.scaling[0], rel=1e-2)
