@@ -362,8 +362,9 @@ def resolve_setting(key: str) -> str:
     return path
 
 
-def _groups() -> set[str]:
-    return {path.partition(".")[0] for path in _schema()[0] if "." in path}
+@functools.cache
+def _groups() -> frozenset[str]:
+    return frozenset({path.partition(".")[0] for path in _schema()[0] if "." in path})
 
 
 def _flatten(data: dict, where: str) -> dict[str, object]:

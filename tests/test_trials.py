@@ -220,6 +220,7 @@ def test_a_runner_with_its_defaults_runs_a_short_regulation_trial(regulation_run
     record, data = history.records[0], history.data[0]
     assert record.status == "ok" and record.trial == 1
     assert record.rms_ee_error_m is None and record.max_ee_error_m is None
+    assert record.scaling_saturation_time_s is None  # no r limit without a scaling_limit
     assert data.times[-1] == 0.5 and data.position.shape == (3, 501)
     np.testing.assert_array_equal(data.position[:, 0], experiment.runner._initial_state[:3])
 
