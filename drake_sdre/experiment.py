@@ -91,7 +91,8 @@ def sddre_parameters(scenario: Scenario, size: int) -> SDDREParameters:
             rho2_bar=settings.resolved_rho2_bar(), t_final=scenario.t_final,
             gain_mode=settings.gain_mode, riccati_weight=settings.riccati_weight,
             r_law=scenario.r_law.options(),
-            derivative_time_constant=settings.derivative_time_constant)
+            derivative_time_constant=settings.derivative_time_constant,
+            riccati_form=settings.riccati_form)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
 

@@ -2,32 +2,53 @@
 
 At each evaluation the state-dependent coefficient matrices A(x), B(x) are frozen.
 The infinite-horizon gain K_ss is the stabilizing solution of the algebraic Riccati
-equation [E4] (Drake's C++ solver). The finite-horizon gain solves the differential
-Riccati equation [E5] backwards from K(t_f) = F; with frozen matrices it has the closed
-form of docs/method.md §3, which never inverts F - K_ss:
+equation [E4]. The finite-horizon gain solves the differential Riccati equation [E5]
+backwards from K(t_f) = F; with frozen matrices it has the closed form of
+docs/method.md §3, which never inverts F - K_ss:
 
     A_cl = A - S K_ss,   A_cl D + D A_cl^T = S,   S = B R^-1 B^T,
     Phi = exp(A_cl tau),  W = Phi D Phi^T - D,   P0 = F - K_ss,
     K(tau) = K_ss + Phi^T P0 (I + W P0)^-1 Phi.
+
+Two forms compute its ingredients (RiccatiForm, docs/method.md §3):
+
+- EIGENVECTOR (the default): one eigendecomposition of the Hamiltonian
+  [[A, -S], [-Q, -A^T]]. Its stable invariant subspace [V1; V2] gives K_ss = V2 V1^-1,
+  and A_cl V1 = V1 Lambda, so Phi = V1 e^(Lambda tau) V1^-1 and, with
+  S~ = V1^-1 S V1^-H, W = V1 W~ V1^H, W~_ij = S~_ij (e^(z_ij tau) - 1) / z_ij,
+  z_ij = lambda_i + conj(lambda_j) (Re z_ij < 0, so z_ij is never 0).
+- ROBUST: Drake's CARE solver, its Lyapunov solver for D and a matrix exponential.
+
+The eigenvector form falls back to the robust one when V1 is ill-conditioned
+(cond_1(V1) > MODAL_CONDITION_LIMIT: a defective or nearly defective closed loop, an
+unstabilizable pair) or when the Hamiltonian has eigenvalues within
+IMAGINARY_AXIS_MARGIN ||H||_1 of the imaginary axis (no stabilizing solution, or a
+nearly singular one); the robust form then solves, or raises the RiccatiError.
 
 Pure numerics: nothing here builds a Drake system.
 """
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 from pydrake.math import ContinuousAlgebraicRiccatiEquation, RealContinuousLyapunovEquation
+from scipy.linalg import lapack
 
 from drake_sdre import _validation
 from drake_sdre.errors import RiccatiError
 
 __all__ = [
+    "IMAGINARY_AXIS_MARGIN",
+    "MODAL_CONDITION_LIMIT",
     "FrozenRiccati",
+    "ModalRiccati",
     "RiccatiError",
+    "RiccatiForm",
     "care",
     "check_final_weight",
     "integrate_riccati_ode",
@@ -35,10 +56,47 @@ __all__ = [
     "solve_frozen_riccati",
 ]
 
+MODAL_CONDITION_LIMIT = 2e3
+"""The largest cond_1(V1) the eigenvector form accepts. Near a defective closed loop the
+rounding of Phi and W grows like cond^2 (a double integrator with a near-double pole:
+2e-11 relative at cond 1.3e3, 2e-10 at 4e3); 2e3 keeps K(tau) within ~1e-10. On the
+regulation scenario cond_1(V1) stays below 4e2 (the 7-DoF arm's below 1.2e3)."""
+
+IMAGINARY_AXIS_MARGIN = 1e-9
+"""Hamiltonian eigenvalues with |Re lambda| <= this * ||H||_1 send the solve to the robust form."""
+
+
+class RiccatiForm(enum.StrEnum):
+    """How the frozen Riccati solution is computed (docs/method.md §3)."""
+
+    EIGENVECTOR = "eigenvector"  # one Hamiltonian eigendecomposition (the default)
+    ROBUST = "robust"  # Drake's CARE and Lyapunov solvers and expm
+
+
+def _checked_time_to_go(time_to_go: float) -> float:
+    """tau clipped at 0; NaN refused (inf passes through)."""
+    if math.isnan(time_to_go):
+        raise ValueError("time_to_go is NaN")
+    return max(float(time_to_go), 0.0)
+
+
+def _finite_horizon_gain(steady_state: np.ndarray, transition: np.ndarray,
+                         gramian: np.ndarray, final_weight: np.ndarray,
+                         tau: float) -> np.ndarray:
+    """K(tau) = K_ss + Phi^T P0 (I + W P0)^-1 Phi, exactly symmetric."""
+    offset = final_weight - steady_state
+    size = offset.shape[0]
+    middle = np.linalg.solve(np.eye(size) + gramian @ offset, transition)
+    gain = steady_state + transition.T @ offset @ middle
+    gain = 0.5 * (gain + gain.T)
+    if not np.all(np.isfinite(gain)):
+        raise RiccatiError(f"the SDDRE gain is not finite at time_to_go = {tau}")
+    return gain
+
 
 @dataclass(frozen=True)
 class FrozenRiccati:
-    """The Riccati solution for one frozen pair (A, B); evaluates K(tau) for any tau.
+    """The robust-form Riccati solution for one frozen pair (A, B); K(tau) for any tau.
 
     Attributes:
         steady_state: K_ss, the stabilizing solution of [E4].
@@ -51,6 +109,7 @@ class FrozenRiccati:
     closed_loop: np.ndarray
     input_coupling: np.ndarray
     lyapunov: np.ndarray
+    form = RiccatiForm.ROBUST
 
     def gain(self, final_weight: np.ndarray, time_to_go: float) -> np.ndarray:
         """Returns the SDDRE gain K at ``time_to_go`` [E5], exactly symmetric.
@@ -62,21 +121,52 @@ class FrozenRiccati:
         Returns:
             K(tau), 2N x 2N.
         """
-        if math.isnan(time_to_go):
-            raise ValueError("time_to_go is NaN")
-        if math.isinf(time_to_go) and time_to_go > 0:
+        tau = _checked_time_to_go(time_to_go)
+        if math.isinf(tau):
             return self.steady_state.copy()
-        tau = max(float(time_to_go), 0.0)
         transition = scipy.linalg.expm(self.closed_loop * tau)
         gramian = transition @ self.lyapunov @ transition.T - self.lyapunov
-        offset = final_weight - self.steady_state
-        size = offset.shape[0]
-        middle = np.linalg.solve(np.eye(size) + gramian @ offset, transition)
-        gain = self.steady_state + transition.T @ offset @ middle
-        gain = 0.5 * (gain + gain.T)
-        if not np.all(np.isfinite(gain)):
-            raise RiccatiError(f"the SDDRE gain is not finite at time_to_go = {tau}")
-        return gain
+        return _finite_horizon_gain(self.steady_state, transition, gramian, final_weight, tau)
+
+
+@dataclass(frozen=True)
+class ModalRiccati:
+    """The eigenvector-form Riccati solution for one frozen pair; K(tau) for any tau.
+
+    Attributes:
+        steady_state: K_ss = V2 V1^-1, the stabilizing solution of [E4].
+        eigenvalues: Lambda, the closed-loop eigenvalues (n, complex, Re < 0).
+        modes: V1, the closed-loop eigenvectors, A_cl V1 = V1 Lambda (n x n, complex).
+        modes_inverse: V1^-1.
+        modal_coupling: S~ = V1^-1 S V1^-H.
+        pair_sums: z_ij = lambda_i + conj(lambda_j).
+    """
+
+    steady_state: np.ndarray
+    eigenvalues: np.ndarray
+    modes: np.ndarray
+    modes_inverse: np.ndarray
+    modal_coupling: np.ndarray
+    pair_sums: np.ndarray
+    form = RiccatiForm.EIGENVECTOR
+
+    def gain(self, final_weight: np.ndarray, time_to_go: float) -> np.ndarray:
+        """Returns the SDDRE gain K at ``time_to_go`` [E5] from the modal terms.
+
+        Args:
+            final_weight: F, assumed already checked (symmetric PSD, right size).
+            time_to_go: tau = t_f - t; negative values are clipped to 0, ``inf`` gives K_ss.
+
+        Returns:
+            K(tau), 2N x 2N, exactly symmetric.
+        """
+        tau = _checked_time_to_go(time_to_go)
+        if math.isinf(tau):
+            return self.steady_state.copy()
+        transition = ((self.modes * np.exp(self.eigenvalues * tau)) @ self.modes_inverse).real
+        modal_gramian = self.modal_coupling * (np.expm1(self.pair_sums * tau) / self.pair_sums)
+        gramian = (self.modes @ modal_gramian @ self.modes.conj().T).real
+        return _finite_horizon_gain(self.steady_state, transition, gramian, final_weight, tau)
 
 
 def _check_problem(A, B, Q, R) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -97,8 +187,63 @@ def check_final_weight(F, size: int) -> np.ndarray:
     return _validation.positive_semidefinite("F", _validation.as_matrix("F", F, size))
 
 
+def _modal_solution(A: np.ndarray, Q: np.ndarray,
+                    input_coupling: np.ndarray) -> ModalRiccati | None:
+    """The eigenvector form, or None where it is not reliable (see the module's notes)."""
+    n = A.shape[0]
+    hamiltonian = np.empty((2 * n, 2 * n))
+    hamiltonian[:n, :n] = A
+    hamiltonian[:n, n:] = -input_coupling
+    hamiltonian[n:, :n] = -Q
+    hamiltonian[n:, n:] = -A.T
+    real_parts, imaginary_parts, _, vectors, info = lapack.dgeev(hamiltonian, compute_vl=0)
+    if info != 0:
+        return None
+    margin = IMAGINARY_AXIS_MARGIN * float(np.abs(hamiltonian).sum(axis=0).max())
+    stable = np.flatnonzero(real_parts < -margin)
+    if stable.size != n or np.count_nonzero(real_parts > margin) != n:
+        return None
+    # dgeev stores a conjugate pair as (Re v, Im v) in consecutive columns, Im lambda > 0 first.
+    first = np.flatnonzero(imaginary_parts > 0)
+    complex_vectors = vectors.astype(complex)
+    complex_vectors[:, first] += 1j * vectors[:, first + 1]
+    complex_vectors[:, first + 1] = complex_vectors[:, first].conj()
+    eigenvalues = real_parts[stable] + 1j * imaginary_parts[stable]
+    modes = complex_vectors[:n, stable]
+    try:
+        modes_inverse = np.linalg.inv(modes)
+    except np.linalg.LinAlgError:
+        return None
+    condition = (np.abs(modes).sum(axis=0).max() * np.abs(modes_inverse).sum(axis=0).max())
+    if not condition <= MODAL_CONDITION_LIMIT:
+        return None
+    steady_state = (complex_vectors[n:, stable] @ modes_inverse).real
+    steady_state = 0.5 * (steady_state + steady_state.T)
+    modal_coupling = modes_inverse @ input_coupling @ modes_inverse.conj().T
+    pair_sums = eigenvalues[:, None] + eigenvalues.conj()[None, :]
+    return ModalRiccati(steady_state, eigenvalues, modes, modes_inverse, modal_coupling,
+                        pair_sums)
+
+
+def _robust_solution(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
+                     input_coupling: np.ndarray) -> FrozenRiccati:
+    try:
+        steady_state = ContinuousAlgebraicRiccatiEquation(A, B, Q, R)
+    except RuntimeError as error:
+        raise RiccatiError(
+            f"no stabilizing solution of the algebraic Riccati equation: {error}") from None
+    steady_state = 0.5 * (steady_state + steady_state.T)
+    closed_loop = A - input_coupling @ steady_state
+    # Drake solves X^T-form equations: A'^T X + X A' + Q' = 0 with A' = A_cl^T, Q' = -S.
+    lyapunov = RealContinuousLyapunovEquation(closed_loop.T, -input_coupling)
+    lyapunov = 0.5 * (lyapunov + lyapunov.T)
+    return FrozenRiccati(steady_state, closed_loop, input_coupling, lyapunov)
+
+
 def solve_frozen_riccati(A, B, Q, R, *, validate: bool = True,
-                         R_inverse: np.ndarray | None = None) -> FrozenRiccati:
+                         R_inverse: np.ndarray | None = None,
+                         form: RiccatiForm = RiccatiForm.EIGENVECTOR,
+                         ) -> FrozenRiccati | ModalRiccati:
     """Solves [E4] for a frozen pair and prepares the closed form of [E5].
 
     Args:
@@ -109,35 +254,35 @@ def solve_frozen_riccati(A, B, Q, R, *, validate: bool = True,
         validate: check shapes, symmetry and definiteness first (skip only for inputs
             already checked, e.g. weights validated once at construction).
         R_inverse: R^-1 if the caller has it already (it is computed otherwise).
+        form: EIGENVECTOR (falls back to ROBUST where it is not reliable) or ROBUST.
 
     Returns:
-        The FrozenRiccati solution.
+        A ModalRiccati (eigenvector form) or a FrozenRiccati (robust form); its ``form``
+        says which, and both give K_ss as ``steady_state`` and K(tau) by ``gain``.
 
     Raises:
-        ValueError: bad shapes, non-symmetric or indefinite Q, R not positive definite.
-        RiccatiError: (A, B) not stabilizable, (Q, A) not detectable, or non-finite input.
+        ValueError: bad shapes, non-symmetric or indefinite Q, R not positive definite,
+            an unknown form.
+        RiccatiError: (A, B) not stabilizable, (Q, A) not detectable (robust form; the
+            eigenvector form returns the stabilizing solution wherever it exists), or
+            non-finite input.
     """
     if validate:
         A, B, Q, R = _check_problem(A, B, Q, R)
+        form = _validation.choice("form", RiccatiForm, form)
     elif not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
         raise RiccatiError("the frozen SDC matrices A, B have a non-finite entry")
-    try:
-        steady_state = ContinuousAlgebraicRiccatiEquation(A, B, Q, R)
-    except RuntimeError as error:
-        raise RiccatiError(
-            f"no stabilizing solution of the algebraic Riccati equation: {error}") from None
-    steady_state = 0.5 * (steady_state + steady_state.T)
     input_coupling = (B @ np.linalg.solve(R, B.T) if R_inverse is None
                       else B @ R_inverse @ B.T)
     input_coupling = 0.5 * (input_coupling + input_coupling.T)
-    closed_loop = A - input_coupling @ steady_state
-    # Drake solves X^T-form equations: A'^T X + X A' + Q' = 0 with A' = A_cl^T, Q' = -S.
-    lyapunov = RealContinuousLyapunovEquation(closed_loop.T, -input_coupling)
-    lyapunov = 0.5 * (lyapunov + lyapunov.T)
-    return FrozenRiccati(steady_state, closed_loop, input_coupling, lyapunov)
+    if form is RiccatiForm.EIGENVECTOR:
+        solution = _modal_solution(A, Q, input_coupling)
+        if solution is not None:
+            return solution
+    return _robust_solution(A, B, Q, R, input_coupling)
 
 
-def care(A, B, Q, R) -> np.ndarray:
+def care(A, B, Q, R, *, form: RiccatiForm = RiccatiForm.EIGENVECTOR) -> np.ndarray:
     """Returns K_ss, the stabilizing solution of A^T K + K A - K B R^-1 B^T K + Q = 0 [E4].
 
     Args:
@@ -145,6 +290,7 @@ def care(A, B, Q, R) -> np.ndarray:
         B: n x m input matrix.
         Q: n x n symmetric positive semidefinite state weight.
         R: m x m symmetric positive definite input weight.
+        form: the RiccatiForm.
 
     Returns:
         K_ss, n x n, exactly symmetric.
@@ -153,10 +299,11 @@ def care(A, B, Q, R) -> np.ndarray:
         ValueError: bad shapes or weights.
         RiccatiError: no stabilizing solution.
     """
-    return solve_frozen_riccati(A, B, Q, R).steady_state
+    return solve_frozen_riccati(A, B, Q, R, form=form).steady_state
 
 
-def sddre_gain(A, B, Q, R, F, time_to_go: float) -> np.ndarray:
+def sddre_gain(A, B, Q, R, F, time_to_go: float, *,
+               form: RiccatiForm = RiccatiForm.EIGENVECTOR) -> np.ndarray:
     """Returns the SDDRE gain K(tau) of -K' = A^T K + K A - K S K + Q, K(t_f) = F [E5].
 
     Args:
@@ -166,6 +313,7 @@ def sddre_gain(A, B, Q, R, F, time_to_go: float) -> np.ndarray:
         R: m x m symmetric positive definite input weight.
         F: n x n symmetric positive semidefinite final-time weight.
         time_to_go: tau = t_f - t; ``inf`` gives K_ss, negative values are clipped to 0.
+        form: the RiccatiForm.
 
     Returns:
         K(tau), n x n, exactly symmetric.
@@ -174,7 +322,7 @@ def sddre_gain(A, B, Q, R, F, time_to_go: float) -> np.ndarray:
         ValueError: bad shapes or weights, or a NaN time_to_go.
         RiccatiError: no stabilizing solution of [E4].
     """
-    solution = solve_frozen_riccati(A, B, Q, R)
+    solution = solve_frozen_riccati(A, B, Q, R, form=form)
     final_weight = check_final_weight(F, solution.steady_state.shape[0])
     return solution.gain(final_weight, float(time_to_go))
 

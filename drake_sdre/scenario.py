@@ -39,6 +39,7 @@ from drake_sdre.errors import ScenarioError
 from drake_sdre.kinematics import Elbow
 from drake_sdre.learning import PDTypeRule
 from drake_sdre.model_files import MODELS_DIRECTORY
+from drake_sdre.riccati import RiccatiForm
 from drake_sdre.scaling_law import NormOption, RiccatiWeight, RLaw, RLawOptions
 from drake_sdre.sddre_parameters import GainMode, SDDREParameters
 from drake_sdre.trials import DivergenceBounds
@@ -156,6 +157,7 @@ class ControllerSettings:
                                                     metadata=_TUNABLE)
     derivative_time_constant: float = field(default=_SDDRE["derivative_time_constant"],
                                             metadata=_TUNABLE)
+    riccati_form: RiccatiForm = field(default=_SDDRE["riccati_form"], metadata=_TUNABLE)
     Kp: list[list[float]] = field(default_factory=list, metadata=_TUNABLE)
     Kd: list[list[float]] = field(default_factory=list, metadata=_TUNABLE)
     sample_period: float = 0.0

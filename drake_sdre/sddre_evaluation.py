@@ -75,7 +75,8 @@ def evaluate(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
         terms = model.sdc_terms(q, v)
         weight, weight_inverse = parameters.riccati_weights(r)
         frozen = solve_frozen_riccati(terms.A, terms.B, parameters.Q, weight,
-                                      validate=False, R_inverse=weight_inverse)
+                                      validate=False, R_inverse=weight_inverse,
+                                      form=parameters.riccati_form)
         if parameters.gain_mode is GainMode.SDRE:
             time_to_go = math.inf
         else:

@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from drake_sdre import _validation
+from drake_sdre.riccati import RiccatiForm
 from drake_sdre.scaling_law import RiccatiWeight, RLawOptions, riccati_input_weight
 
 __all__ = ["GainMode", "SDDREParameters"]
@@ -38,6 +39,7 @@ class SDDREParameters:
         riccati_weight: the input weight of the Riccati solve (docs/method.md §11 a).
         r_law: the r law's candidate and norm options (docs/method.md §11 b, f).
         derivative_time_constant: tau_d of the G' estimator (s), > 0.
+        riccati_form: how the frozen Riccati solution is computed (docs/method.md §3).
     """
 
     Q: np.ndarray
@@ -51,6 +53,7 @@ class SDDREParameters:
     riccati_weight: RiccatiWeight = RiccatiWeight.CURRENT
     r_law: RLawOptions = dataclasses.field(default_factory=RLawOptions)
     derivative_time_constant: float = 5e-3
+    riccati_form: RiccatiForm = RiccatiForm.EIGENVECTOR
 
     def __post_init__(self):
         size = _validation.square_size("R0", self.R0)
@@ -75,6 +78,8 @@ class SDDREParameters:
                            _validation.choice("gain_mode", GainMode, self.gain_mode))
         object.__setattr__(self, "riccati_weight", _validation.choice(
             "riccati_weight", RiccatiWeight, self.riccati_weight))
+        object.__setattr__(self, "riccati_form", _validation.choice(
+            "riccati_form", RiccatiForm, self.riccati_form))
 
     @property
     def size(self) -> int:

@@ -1,8 +1,10 @@
 """Stored regulation runs that later work must reproduce (tests/data/regulation_reference_*.json).
 
 Each case is the regulation scenario, 2 trials, with the settings in CASES; a stored file
-holds the per-trial metrics and the logs at a few grid indices. Regenerate a case (only
-when a change of the numbers is intended, and say why in the commit) with
+holds the per-trial metrics and the logs at a few grid indices. The files were written
+with the robust Riccati form (the only one before the eigenvector form, docs/method.md
+§3), which ``run_case`` uses unless told otherwise. Regenerate a case (only when a change
+of the numbers is intended, and say why in the commit) with
 
     python tests/reference_runs.py CASE
 """
@@ -34,10 +36,11 @@ def reference_path(case: str) -> Path:
     return DATA / f"regulation_reference_{case}.json"
 
 
-def run_case(case: str) -> TrialHistory:
-    """Runs ``case`` with the current code."""
+def run_case(case: str, riccati_form: str = "robust") -> TrialHistory:
+    """Runs ``case`` with the current code and the given Riccati form."""
     overrides, _ = CASES[case]
-    return build_experiment(load_scenario("regulation", overrides)).run()
+    return build_experiment(load_scenario(
+        "regulation", {**overrides, "riccati_form": riccati_form})).run()
 
 
 def summarize(history: TrialHistory) -> dict:

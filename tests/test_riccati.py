@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from drake_sdre.riccati import (
+    MODAL_CONDITION_LIMIT,
     RiccatiError,
+    RiccatiForm,
     care,
     integrate_riccati_ode,
     sddre_gain,
@@ -15,6 +17,7 @@ from drake_sdre.riccati import (
 
 TIMES_TO_GO = [0.0, 1e-3, 0.3, 2.0, 25.0]
 FINAL_WEIGHT_CASES = ["above", "equal", "zero", "below"]
+FORMS = list(RiccatiForm)
 
 
 def final_weight(case: str, K_ss: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -54,60 +57,150 @@ def relative_error(K, reference):
     return np.linalg.norm(K - reference) / (scale if scale > 0 else 1.0)
 
 
+@pytest.mark.parametrize("form", FORMS)
 @pytest.mark.parametrize("case", FINAL_WEIGHT_CASES)
-def test_sddre_gain_matches_backward_integration_on_random_systems(case, rng):
+def test_sddre_gain_matches_backward_integration_on_random_systems(case, form, rng):
     for _ in range(3):
         A, B, Q, R = random_problem(rng)
-        F = final_weight(case, care(A, B, Q, R), rng)
+        assert solve_frozen_riccati(A, B, Q, R, form=form).form is form
+        F = final_weight(case, care(A, B, Q, R, form=form), rng)
         for tau in TIMES_TO_GO:
-            K = sddre_gain(A, B, Q, R, F, tau)
+            K = sddre_gain(A, B, Q, R, F, tau, form=form)
             assert relative_error(K, integrate_riccati_ode(A, B, Q, R, F, tau)) <= 1e-8, (case, tau)
 
 
+@pytest.mark.parametrize("form", FORMS)
 @pytest.mark.parametrize("case", FINAL_WEIGHT_CASES)
-def test_sddre_gain_matches_backward_integration_on_the_arm(case, arm, rng):
+def test_sddre_gain_matches_backward_integration_on_the_arm(case, form, arm, rng):
     for A, B, Q, R in arm_problems(arm):
-        F = final_weight(case, care(A, B, Q, R), rng)
+        assert solve_frozen_riccati(A, B, Q, R, form=form).form is form
+        F = final_weight(case, care(A, B, Q, R, form=form), rng)
         for tau in TIMES_TO_GO:
-            K = sddre_gain(A, B, Q, R, F, tau)
+            K = sddre_gain(A, B, Q, R, F, tau, form=form)
             assert relative_error(K, integrate_riccati_ode(A, B, Q, R, F, tau)) <= 1e-8, (case, tau)
 
 
-def test_scenario_final_weight_on_the_arm(arm):
+@pytest.mark.parametrize("form", FORMS)
+def test_scenario_final_weight_on_the_arm(form, arm):
     """F = 5 Q, the regulation scenario's weight, at the trial's time-to-go range."""
     for A, B, Q, R in arm_problems(arm):
         for tau in (0.0, 0.05, 1.0, 4.0):
-            K = sddre_gain(A, B, Q, R, 5 * Q, tau)
+            K = sddre_gain(A, B, Q, R, 5 * Q, tau, form=form)
             assert relative_error(K, integrate_riccati_ode(A, B, Q, R, 5 * Q, tau)) <= 1e-8
 
 
-def test_care_satisfies_the_algebraic_equation_and_stabilizes(rng):
+@pytest.mark.parametrize("form", FORMS)
+def test_care_satisfies_the_algebraic_equation_and_stabilizes(form, rng):
     A, B, Q, R = random_problem(rng)
-    K = care(A, B, Q, R)
+    K = care(A, B, Q, R, form=form)
     S = B @ np.linalg.solve(R, B.T)
     residual = A.T @ K + K @ A - K @ S @ K + Q
     assert np.abs(residual).max() <= 1e-9 * np.abs(K).max()
     assert np.linalg.eigvals(A - S @ K).real.max() < 0
 
 
-def test_gains_are_exactly_symmetric_and_limits_hold(rng):
+@pytest.mark.parametrize("form", FORMS)
+def test_gains_are_exactly_symmetric_and_limits_hold(form, rng):
     A, B, Q, R = random_problem(rng)
-    K_ss = care(A, B, Q, R)
+    K_ss = care(A, B, Q, R, form=form)
     F = final_weight("above", K_ss, rng)
     for tau in TIMES_TO_GO:
-        K = sddre_gain(A, B, Q, R, F, tau)
+        K = sddre_gain(A, B, Q, R, F, tau, form=form)
         assert np.array_equal(K, K.T)
     assert np.array_equal(K_ss, K_ss.T)
-    assert np.array_equal(sddre_gain(A, B, Q, R, F, np.inf), K_ss)
-    np.testing.assert_allclose(sddre_gain(A, B, Q, R, F, -1.0), F, rtol=1e-14, atol=1e-14)
-    np.testing.assert_allclose(sddre_gain(A, B, Q, R, F, 200.0), K_ss, rtol=1e-10)
+    assert np.array_equal(sddre_gain(A, B, Q, R, F, np.inf, form=form), K_ss)
+    np.testing.assert_allclose(sddre_gain(A, B, Q, R, F, -1.0, form=form), F, rtol=1e-14,
+                               atol=1e-14)
+    np.testing.assert_allclose(sddre_gain(A, B, Q, R, F, 200.0, form=form), K_ss, rtol=1e-10)
 
 
 def test_frozen_lyapunov_term_solves_its_equation(rng):
     A, B, Q, R = random_problem(rng)
-    solution = solve_frozen_riccati(A, B, Q, R)
+    solution = solve_frozen_riccati(A, B, Q, R, form="robust")
     A_cl, D, S = solution.closed_loop, solution.lyapunov, solution.input_coupling
     assert np.abs(A_cl @ D + D @ A_cl.T - S).max() <= 1e-10 * np.abs(S).max()
+
+
+def test_the_modal_terms_are_the_closed_loop_eigenpairs_and_the_lyapunov_solution(rng):
+    """A_cl V1 = V1 Lambda with A_cl = A - S K_ss, Re Lambda < 0, and D = V1 D~ V1^H with
+    D~_ij = S~_ij / z_ij solves A_cl D + D A_cl^T = S (D~ = -W~ at tau = inf)."""
+    for _ in range(5):
+        A, B, Q, R = random_problem(rng)
+        modal = solve_frozen_riccati(A, B, Q, R)
+        assert modal.form is RiccatiForm.EIGENVECTOR
+        S = B @ np.linalg.solve(R, B.T)
+        A_cl = A - S @ modal.steady_state
+        V1, eigenvalues = modal.modes, modal.eigenvalues
+        assert np.abs(A_cl @ V1 - V1 * eigenvalues).max() <= 1e-12 * np.abs(A_cl).max()
+        assert eigenvalues.real.max() < 0
+        np.testing.assert_allclose(modal.modes_inverse @ V1, np.eye(4), atol=1e-12)
+        np.testing.assert_allclose(V1 @ modal.modal_coupling @ V1.conj().T, S, atol=1e-12)
+        D = (V1 @ (modal.modal_coupling / modal.pair_sums) @ V1.conj().T).real
+        assert np.abs(A_cl @ D + D @ A_cl.T - S).max() <= 1e-10 * np.abs(S).max()
+
+
+@pytest.mark.parametrize("tau", TIMES_TO_GO)
+def test_both_forms_give_the_same_gain(tau, arm, rng):
+    for A, B, Q, R in arm_problems(arm):
+        F = final_weight("above", care(A, B, Q, R), rng)
+        modal = sddre_gain(A, B, Q, R, F, tau)
+        robust = sddre_gain(A, B, Q, R, F, tau, form="robust")
+        assert relative_error(modal, robust) <= 1e-11
+
+
+def double_integrator(q2: float):
+    """x'' = u with Q = diag(1, q2), R = 1: closed-loop poles are the roots of
+    s^2 + sqrt(q2 + 2) s + 1, a double pole at -1 (a defective A_cl) for q2 = 2."""
+    return (np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]),
+            np.diag([1.0, q2]), np.eye(1))
+
+
+def test_a_defective_closed_loop_switches_to_the_robust_form():
+    A, B, Q, R = double_integrator(2.0)
+    solution = solve_frozen_riccati(A, B, Q, R)
+    assert solution.form is RiccatiForm.ROBUST
+    F = 5 * Q
+    for tau in TIMES_TO_GO:
+        assert relative_error(solution.gain(F, tau),
+                              integrate_riccati_ode(A, B, Q, R, F, tau)) <= 1e-8
+
+
+def stable_modes_condition(A, B, Q, R) -> float:
+    """cond_1 of the top halves of the Hamiltonian's stable eigenvectors (numpy's eig,
+    unit-norm eigenvectors as LAPACK returns them)."""
+    S = B @ np.linalg.solve(R, B.T)
+    eigenvalues, vectors = np.linalg.eig(np.block([[A, -S], [-Q, -A.T]]))
+    return float(np.linalg.cond(vectors[: A.shape[0], eigenvalues.real < 0], 1))
+
+
+def test_the_switch_is_the_condition_of_the_modes():
+    """Approaching the defective case the eigenvectors align and cond_1(V1) grows; the
+    eigenvector form is used exactly where cond_1(V1) <= MODAL_CONDITION_LIMIT, and every
+    gain on the way matches the integration to 1e-9 (the eigenvector form's alone would
+    not: 8e-8 at q2 = 2 + 1e-9)."""
+    forms = []
+    for exponent in range(1, 13):
+        A, B, Q, R = double_integrator(2.0 + 10.0 ** -exponent)
+        solution = solve_frozen_riccati(A, B, Q, R)
+        forms.append(solution.form)
+        condition = stable_modes_condition(A, B, Q, R)
+        expected = (RiccatiForm.EIGENVECTOR if condition <= MODAL_CONDITION_LIMIT
+                    else RiccatiForm.ROBUST)
+        assert solution.form is expected, (exponent, condition)
+        for tau in (0.3, 2.0):
+            assert relative_error(solution.gain(5 * Q, tau),
+                                  integrate_riccati_ode(A, B, Q, R, 5 * Q, tau)) <= 1e-9
+    switch = forms.index(RiccatiForm.ROBUST)
+    assert switch >= 2 and forms[switch:] == [RiccatiForm.ROBUST] * (len(forms) - switch)
+
+
+def test_an_undetectable_weight_still_has_its_stabilizing_solution_in_the_eigenvector_form():
+    """The unstable mode is controllable but unseen by Q: Drake's solver refuses it, while
+    the stabilizing solution exists (K = diag(2, 1/2)) and the eigenvector form returns it."""
+    A = np.diag([1.0, -1.0])
+    B = np.array([[1.0], [0.0]])
+    K = care(A, B, np.diag([0.0, 1.0]), np.eye(1))
+    np.testing.assert_allclose(K, np.diag([2.0, 0.5]), atol=1e-14)
 
 
 @pytest.mark.parametrize(("change", "message"), [
@@ -136,15 +229,33 @@ def test_nan_time_to_go_is_refused(rng):
         sddre_gain(A, B, Q, R, np.eye(4), float("nan"))
 
 
-def test_unstabilizable_pair_is_a_riccati_error():
+@pytest.mark.parametrize("form", FORMS)
+def test_unstabilizable_pair_is_a_riccati_error(form):
+    """The eigenvector form finds V1 singular and hands over to the robust one, which names
+    the cause."""
     A = np.diag([1.0, -1.0])
     B = np.array([[0.0], [1.0]])
     with pytest.raises(RiccatiError, match="not stabilizable"):
-        care(A, B, np.eye(2), np.eye(1))
+        care(A, B, np.eye(2), np.eye(1), form=form)
 
 
-def test_undetectable_weight_is_a_riccati_error():
+@pytest.mark.parametrize("form", FORMS)
+def test_no_stabilizing_solution_on_the_imaginary_axis_is_a_riccati_error(form):
+    """An undamped oscillator unseen by Q and uncontrolled: Hamiltonian eigenvalues +-i."""
+    A = np.array([[0.0, 1.0], [-1.0, 0.0]])
+    B = np.array([[1.0], [0.0]])
+    with pytest.raises(RiccatiError, match="no stabilizing solution"):
+        care(A, 0.0 * B, np.zeros((2, 2)), np.eye(1), form=form)
+
+
+def test_undetectable_weight_is_a_riccati_error_in_the_robust_form():
     A = np.diag([1.0, -1.0])
     B = np.array([[1.0], [0.0]])
     with pytest.raises(RiccatiError, match="not detectable"):
-        sddre_gain(A, B, np.diag([0.0, 1.0]), np.eye(1), np.eye(2), 1.0)
+        sddre_gain(A, B, np.diag([0.0, 1.0]), np.eye(1), np.eye(2), 1.0, form="robust")
+
+
+def test_an_unknown_form_is_refused(rng):
+    A, B, Q, R = random_problem(rng)
+    with pytest.raises(ValueError, match="form must be one of eigenvector, robust; got 'schur'"):
+        care(A, B, Q, R, form="schur")

@@ -15,6 +15,7 @@ from pydrake.systems.analysis import SimulatorConfig
 from drake_sdre import scenario as scenario_module
 from drake_sdre.kinematics import Elbow
 from drake_sdre.learning import PDTypeRule
+from drake_sdre.riccati import RiccatiForm
 from drake_sdre.scaling_law import NormOption, RiccatiWeight, RLaw, RLawOptions
 from drake_sdre.scenario import (
     ControllerKind,
@@ -101,8 +102,10 @@ def test_a_flat_alias_a_dotted_name_and_a_group_mapping_load_the_same(key, value
 
 def test_choices_load_as_the_library_enums():
     scenario = load_scenario("regulation", {"r_law": "literal", "norm": "frobenius",
-                                            "riccati_weight": "nominal"})
+                                            "riccati_weight": "nominal",
+                                            "riccati_form": "robust"})
     assert scenario.controller.kind is ControllerKind.SDDRE
+    assert scenario.controller.riccati_form is RiccatiForm.ROBUST
     assert scenario.controller.gain_mode is GainMode.SDDRE
     assert scenario.controller.riccati_weight is RiccatiWeight.NOMINAL
     assert scenario.r_law.law is RLaw.LITERAL and scenario.r_law.norm is NormOption.FROBENIUS
@@ -119,7 +122,8 @@ def test_defaults_are_the_librarys():
     for field in drake_defaults.__fields__:
         assert getattr(scenario.simulator, field.name) == getattr(drake_defaults, field.name)
     parameters = {field.name: field.default for field in dataclasses.fields(SDDREParameters)}
-    for name in ("rho1", "gain_mode", "riccati_weight", "derivative_time_constant"):
+    for name in ("rho1", "gain_mode", "riccati_weight", "derivative_time_constant",
+                 "riccati_form"):
         assert getattr(scenario.controller, name) == parameters[name], name
     assert scenario.t_final == parameters["t_final"]
     pd_type = inspect.signature(PDTypeRule).parameters
@@ -128,7 +132,9 @@ def test_defaults_are_the_librarys():
 
 
 def test_tunables_are_derived_from_the_schema():
-    assert {resolve_setting(name) for name in FORMER_TUNABLES} == tunable_settings()
+    """The former list, and the Riccati form added with the eigenvector form."""
+    expected = {resolve_setting(name) for name in FORMER_TUNABLES} | {"controller.riccati_form"}
+    assert expected == tunable_settings()
     for structural in ("controller.kind", "controller.sample_period", "model.urdf",
                        "simulator.accuracy", "t_final", "motion.target"):
         assert structural not in tunable_settings()
