@@ -22,7 +22,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, SpatialInertia, UnitInertia
 
-from drake_sdre import _validation
+from drake_sdre import _lapack, _validation
 from drake_sdre.errors import ModelError
 
 __all__ = [
@@ -196,6 +196,7 @@ class ManipulatorModel:
                 raise ModelError(f"damping must be finite and >= 0, got {values}")
             self._damping = values
         self._damping_matrix = np.diag(self._damping)
+        self._identity = np.eye(self._size)
 
     @classmethod
     def from_urdf(cls, path: str | Path, payload_mass: float | None = None, *,
@@ -277,18 +278,14 @@ class ManipulatorModel:
 
     def _coriolis_at_context(self) -> np.ndarray:
         """C at the q, v already in the model's context (the velocities are left changed)."""
-        v = self._plant.GetVelocities(self._context)
-        coriolis = np.empty((self._size, self._size))
-        for j in range(self._size):
-            shifted = v.copy()
-            shifted[j] += 1.0
-            self._plant.SetVelocities(self._context, shifted)
-            forward = self._plant.CalcBiasTerm(self._context)
-            shifted[j] -= 2.0
-            self._plant.SetVelocities(self._context, shifted)
-            backward = self._plant.CalcBiasTerm(self._context)
-            coriolis[:, j] = 0.25 * (forward - backward)
-        return coriolis
+        plant, context = self._plant, self._context
+        v = plant.GetVelocities(context)
+        bias = []
+        for velocity in np.concatenate([v + self._identity, v - self._identity]):
+            plant.SetVelocities(context, velocity)
+            bias.append(plant.CalcBiasTerm(context))
+        bias = np.array(bias)
+        return 0.25 * (bias[: self._size] - bias[self._size:]).T
 
     def gravity(self, q) -> np.ndarray:
         """Returns g(q) of [E6], the torque that gravity compensation applies (u = g)."""
@@ -310,14 +307,21 @@ class ManipulatorModel:
 
     def sdc_terms(self, q, v) -> SdcTerms:
         """Returns M(q), M(q)^-1 and the SDC pair of [E7], each computed once."""
+        return self.sdc_terms_unchecked(_validation.as_vector("q", q, self._size),
+                                        _validation.as_vector("v", v, self._size))
+
+    def sdc_terms_unchecked(self, q: np.ndarray, v: np.ndarray) -> SdcTerms:
+        """``sdc_terms`` for q, v already checked (N finite floats each): the controller's
+        hot path, which checks its state once per evaluation."""
         size = self._size
-        self._set_state(q, v)
+        self._plant.SetPositions(self._context, q)
+        self._plant.SetVelocities(self._context, v)
         mass = self._plant.CalcMassMatrix(self._context)
         coriolis = self._coriolis_at_context()
-        mass_inverse = np.linalg.inv(mass)
+        mass_inverse = _lapack.inverse(mass)
         mass_inverse = 0.5 * (mass_inverse + mass_inverse.T)
         A = np.zeros((2 * size, 2 * size))
-        A[:size, size:] = np.eye(size)
+        A[:size, size:] = self._identity
         A[size:, size:] = -mass_inverse @ (coriolis + self._damping_matrix)
         B = np.zeros((2 * size, size))
         B[size:, :] = mass_inverse

@@ -19,7 +19,9 @@ __all__ = [
     "pd_type_gains",
     "position_factor",
     "spectral_norm",
+    "symmetric_gain",
     "symmetric_pd_gains",
+    "top_singular_triple",
     "untransformed_gains",
 ]
 
@@ -46,9 +48,26 @@ def spectral_norm(matrix: np.ndarray) -> float:
     return float(singular_values[0])
 
 
-def _symmetric_gain(factor: np.ndarray, R_inv: np.ndarray) -> np.ndarray:
-    """Returns factor R^-1 factor^T / ||factor||_2, and 0 for factor = 0 (its limit)."""
-    norm = spectral_norm(factor)
+def top_singular_triple(matrix: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """(sigma_1, u_1, v_1) of ``matrix``: its 2-norm and top singular vectors (LAPACK
+    dgesdd)."""
+    left, singular_values, right_t, info = lapack.dgesdd(matrix)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"SVD did not converge (dgesdd info {info})")
+    return float(singular_values[0]), left[:, 0], right_t[0, :]
+
+
+def symmetric_gain(factor: np.ndarray, R_inv: np.ndarray,
+                   norm: float | None = None) -> np.ndarray:
+    """Returns factor R^-1 factor^T / ||factor||_2 [E15], and 0 for factor = 0 (its limit).
+
+    Args:
+        factor: G or H (N x N).
+        R_inv: R^-1 (N x N).
+        norm: ||factor||_2 if the caller has it already (computed otherwise).
+    """
+    if norm is None:
+        norm = spectral_norm(factor)
     if norm == 0.0:
         return np.zeros_like(R_inv)
     gain = factor @ R_inv @ factor.T / norm
@@ -87,8 +106,8 @@ def symmetric_pd_gains(K: np.ndarray, mass_inverse: np.ndarray,
         (K_SP, K_SD).
     """
     size = mass_inverse.shape[0]
-    return (_symmetric_gain(K[:size, size:] @ mass_inverse, R_inv),
-            _symmetric_gain(K[size:, size:] @ mass_inverse, R_inv))
+    return (symmetric_gain(K[:size, size:] @ mass_inverse, R_inv),
+            symmetric_gain(K[size:, size:] @ mass_inverse, R_inv))
 
 
 def untransformed_gains(K, M, R_inv) -> tuple[np.ndarray, np.ndarray]:

@@ -20,10 +20,11 @@ Two forms compute its ingredients (RiccatiForm, docs/method.md §3):
 - ROBUST: Drake's CARE solver, its Lyapunov solver for D and a matrix exponential.
 
 The eigenvector form falls back to the robust one when V1 is ill-conditioned
-(cond_1(V1) > MODAL_CONDITION_LIMIT: a defective or nearly defective closed loop, an
-unstabilizable pair) or when the Hamiltonian has eigenvalues within
-IMAGINARY_AXIS_MARGIN ||H||_1 of the imaginary axis (no stabilizing solution, or a
-nearly singular one); the robust form then solves, or raises the RiccatiError.
+(cond_F(V1) = ||V1||_F ||V1^-1||_F > MODAL_CONDITION_LIMIT: a defective or nearly
+defective closed loop, an unstabilizable pair) or when fewer than n Hamiltonian
+eigenvalues have Re lambda < -IMAGINARY_AXIS_MARGIN max|H_ij| (eigenvalues on or near the
+imaginary axis: no stabilizing solution, or a nearly singular one); the robust form then
+solves, or raises the RiccatiError.
 
 Pure numerics: nothing here builds a Drake system.
 """
@@ -37,9 +38,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 from pydrake.math import ContinuousAlgebraicRiccatiEquation, RealContinuousLyapunovEquation
-from scipy.linalg import lapack
 
-from drake_sdre import _validation
+from drake_sdre import _lapack, _validation
 from drake_sdre.errors import RiccatiError
 
 __all__ = [
@@ -57,13 +57,16 @@ __all__ = [
 ]
 
 MODAL_CONDITION_LIMIT = 2e3
-"""The largest cond_1(V1) the eigenvector form accepts. Near a defective closed loop the
+"""The largest cond_F(V1) the eigenvector form accepts. Near a defective closed loop the
 rounding of Phi and W grows like cond^2 (a double integrator with a near-double pole:
-2e-11 relative at cond 1.3e3, 2e-10 at 4e3); 2e3 keeps K(tau) within ~1e-10. On the
-regulation scenario cond_1(V1) stays below 4e2 (the 7-DoF arm's below 1.2e3)."""
+1.4e-11 relative at cond_F 1.3e3, 1.4e-10 at 4e3); 2e3 keeps K(tau) within ~5e-11. Seen
+on the scenarios' trials: below 3e2 (3-DoF regulation), 99 % below 1e3 (7-DoF
+regulation), 99 % below 2.2e3 (3-DoF tracking)."""
 
 IMAGINARY_AXIS_MARGIN = 1e-9
-"""Hamiltonian eigenvalues with |Re lambda| <= this * ||H||_1 send the solve to the robust form."""
+"""Hamiltonian eigenvalues with |Re lambda| <= this * max|H_ij| count as on the imaginary
+axis. The spectrum is symmetric about that axis, so n stable eigenvalues beyond the margin
+leave none on it."""
 
 
 class RiccatiForm(enum.StrEnum):
@@ -80,16 +83,21 @@ def _checked_time_to_go(time_to_go: float) -> float:
     return max(float(time_to_go), 0.0)
 
 
+def _end_value(steady_state: np.ndarray, final_weight: np.ndarray, tau: float) -> np.ndarray:
+    """K(0) = F exactly (so F12 = 0 gives G = 0 exactly); K(inf) = K_ss."""
+    return (final_weight if tau == 0.0 else steady_state).copy()
+
+
 def _finite_horizon_gain(steady_state: np.ndarray, transition: np.ndarray,
                          gramian: np.ndarray, final_weight: np.ndarray,
                          tau: float) -> np.ndarray:
     """K(tau) = K_ss + Phi^T P0 (I + W P0)^-1 Phi, exactly symmetric."""
     offset = final_weight - steady_state
     size = offset.shape[0]
-    middle = np.linalg.solve(np.eye(size) + gramian @ offset, transition)
+    middle = _lapack.solve(np.eye(size) + gramian @ offset, transition)
     gain = steady_state + transition.T @ offset @ middle
     gain = 0.5 * (gain + gain.T)
-    if not np.all(np.isfinite(gain)):
+    if not np.isfinite(gain).all():
         raise RiccatiError(f"the SDDRE gain is not finite at time_to_go = {tau}")
     return gain
 
@@ -116,14 +124,15 @@ class FrozenRiccati:
 
         Args:
             final_weight: F, assumed already checked (symmetric PSD, right size).
-            time_to_go: tau = t_f - t; negative values are clipped to 0, ``inf`` gives K_ss.
+            time_to_go: tau = t_f - t; negative values are clipped to 0 (where K = F
+                exactly), ``inf`` gives K_ss.
 
         Returns:
             K(tau), 2N x 2N.
         """
         tau = _checked_time_to_go(time_to_go)
-        if math.isinf(tau):
-            return self.steady_state.copy()
+        if tau == 0.0 or math.isinf(tau):
+            return _end_value(self.steady_state, final_weight, tau)
         transition = scipy.linalg.expm(self.closed_loop * tau)
         gramian = transition @ self.lyapunov @ transition.T - self.lyapunov
         return _finite_horizon_gain(self.steady_state, transition, gramian, final_weight, tau)
@@ -155,14 +164,15 @@ class ModalRiccati:
 
         Args:
             final_weight: F, assumed already checked (symmetric PSD, right size).
-            time_to_go: tau = t_f - t; negative values are clipped to 0, ``inf`` gives K_ss.
+            time_to_go: tau = t_f - t; negative values are clipped to 0 (where K = F
+                exactly), ``inf`` gives K_ss.
 
         Returns:
             K(tau), 2N x 2N, exactly symmetric.
         """
         tau = _checked_time_to_go(time_to_go)
-        if math.isinf(tau):
-            return self.steady_state.copy()
+        if tau == 0.0 or math.isinf(tau):
+            return _end_value(self.steady_state, final_weight, tau)
         transition = ((self.modes * np.exp(self.eigenvalues * tau)) @ self.modes_inverse).real
         modal_gramian = self.modal_coupling * (np.expm1(self.pair_sums * tau) / self.pair_sums)
         gramian = (self.modes @ modal_gramian @ self.modes.conj().T).real
@@ -196,37 +206,33 @@ def _modal_solution(A: np.ndarray, Q: np.ndarray,
     hamiltonian[:n, n:] = -input_coupling
     hamiltonian[n:, :n] = -Q
     hamiltonian[n:, n:] = -A.T
-    real_parts, imaginary_parts, _, vectors, info = lapack.dgeev(hamiltonian, compute_vl=0)
-    if info != 0:
-        return None
-    margin = IMAGINARY_AXIS_MARGIN * float(np.abs(hamiltonian).sum(axis=0).max())
-    stable = np.flatnonzero(real_parts < -margin)
-    if stable.size != n or np.count_nonzero(real_parts > margin) != n:
-        return None
-    # dgeev stores a conjugate pair as (Re v, Im v) in consecutive columns, Im lambda > 0 first.
-    first = np.flatnonzero(imaginary_parts > 0)
-    complex_vectors = vectors.astype(complex)
-    complex_vectors[:, first] += 1j * vectors[:, first + 1]
-    complex_vectors[:, first + 1] = complex_vectors[:, first].conj()
-    eigenvalues = real_parts[stable] + 1j * imaginary_parts[stable]
-    modes = complex_vectors[:n, stable]
     try:
-        modes_inverse = np.linalg.inv(modes)
+        eigenvalues, vectors = np.linalg.eig(hamiltonian)
     except np.linalg.LinAlgError:
         return None
-    condition = (np.abs(modes).sum(axis=0).max() * np.abs(modes_inverse).sum(axis=0).max())
+    stable = eigenvalues.real < -IMAGINARY_AXIS_MARGIN * np.abs(hamiltonian).max()
+    if np.count_nonzero(stable) != n:
+        return None
+    eigenvalues = eigenvalues[stable]
+    modes = vectors[:n, stable]
+    try:
+        modes_inverse = _lapack.inverse(modes)
+    except np.linalg.LinAlgError:
+        return None
+    condition = math.sqrt(np.vdot(modes, modes).real * np.vdot(modes_inverse, modes_inverse).real)
     if not condition <= MODAL_CONDITION_LIMIT:
         return None
-    steady_state = (complex_vectors[n:, stable] @ modes_inverse).real
+    steady_state = (vectors[n:, stable] @ modes_inverse).real
     steady_state = 0.5 * (steady_state + steady_state.T)
     modal_coupling = modes_inverse @ input_coupling @ modes_inverse.conj().T
-    pair_sums = eigenvalues[:, None] + eigenvalues.conj()[None, :]
+    pair_sums = eigenvalues[:, None] + eigenvalues.conj()
     return ModalRiccati(steady_state, eigenvalues, modes, modes_inverse, modal_coupling,
                         pair_sums)
 
 
 def _robust_solution(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
                      input_coupling: np.ndarray) -> FrozenRiccati:
+    """Drake's CARE and Lyapunov solvers (the matrix exponential comes with each gain)."""
     try:
         steady_state = ContinuousAlgebraicRiccatiEquation(A, B, Q, R)
     except RuntimeError as error:
@@ -250,7 +256,8 @@ def solve_frozen_riccati(A, B, Q, R, *, validate: bool = True,
         A: n x n state matrix.
         B: n x m input matrix.
         Q: n x n state weight, symmetric positive semidefinite.
-        R: m x m input weight, symmetric positive definite.
+        R: m x m input weight, symmetric positive definite; None (with ``validate``
+            False and ``R_inverse`` given) to compute it only if the robust form runs.
         validate: check shapes, symmetry and definiteness first (skip only for inputs
             already checked, e.g. weights validated once at construction).
         R_inverse: R^-1 if the caller has it already (it is computed otherwise).
@@ -268,9 +275,11 @@ def solve_frozen_riccati(A, B, Q, R, *, validate: bool = True,
             non-finite input.
     """
     if validate:
+        if R is None:
+            raise ValueError("R is required when the inputs are validated")
         A, B, Q, R = _check_problem(A, B, Q, R)
         form = _validation.choice("form", RiccatiForm, form)
-    elif not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
+    elif not (np.isfinite(A).all() and np.isfinite(B).all()):
         raise RiccatiError("the frozen SDC matrices A, B have a non-finite entry")
     input_coupling = (B @ np.linalg.solve(R, B.T) if R_inverse is None
                       else B @ R_inverse @ B.T)
@@ -279,6 +288,8 @@ def solve_frozen_riccati(A, B, Q, R, *, validate: bool = True,
         solution = _modal_solution(A, Q, input_coupling)
         if solution is not None:
             return solution
+    if R is None:
+        R = np.linalg.inv(R_inverse)
     return _robust_solution(A, B, Q, R, input_coupling)
 
 

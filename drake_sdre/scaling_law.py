@@ -12,10 +12,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import lapack
 
-from drake_sdre import _validation
-from drake_sdre.gains import spectral_norm
+from drake_sdre import _lapack, _validation
+from drake_sdre.gains import spectral_norm, top_singular_triple
 
 __all__ = [
     "NormOption",
@@ -33,14 +32,6 @@ __all__ = [
     "scaling_rate_terms",
     "scaling_terms",
 ]
-
-
-def _top_singular_pair(matrix: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-    """(sigma_1, u_1, v_1) of ``matrix`` (LAPACK dgesdd)."""
-    left, singular_values, right_t, info = lapack.dgesdd(matrix)
-    if info != 0:
-        raise np.linalg.LinAlgError(f"SVD did not converge (dgesdd info {info})")
-    return float(singular_values[0]), left[:, 0], right_t[0, :]
 
 
 class NormOption(enum.StrEnum):
@@ -125,7 +116,9 @@ class ScalingTerms:
 
 
 def scaling_terms(G, G_dot, R0, norm: NormOption | str = NormOption.SPECTRAL, *,
-                  validate: bool = True) -> ScalingTerms:
+                  validate: bool = True,
+                  top_singular: tuple[float, np.ndarray, np.ndarray] | None = None,
+                  ) -> ScalingTerms:
     """Returns beta, beta', gamma, gamma' for G = K12 M^-1 and its time derivative G'.
 
     Args:
@@ -136,6 +129,7 @@ def scaling_terms(G, G_dot, R0, norm: NormOption | str = NormOption.SPECTRAL, *,
         R0: N x N nominal inverse input weight.
         norm: which norm gamma is (docs/method.md §11 b).
         validate: check shapes and finiteness (skip only for arrays already checked).
+        top_singular: (sigma_1, u_1, v_1) of G if the caller has them already.
 
     Returns:
         The ScalingTerms.
@@ -147,7 +141,7 @@ def scaling_terms(G, G_dot, R0, norm: NormOption | str = NormOption.SPECTRAL, *,
         R0 = _validation.as_matrix("R0", R0, size)
     beta = G @ R0 @ G.T
     alpha = G_dot @ R0 @ G.T
-    largest, left, right = _top_singular_pair(G)
+    largest, left, right = top_singular_triple(G) if top_singular is None else top_singular
     if NormOption(norm) is NormOption.SPECTRAL:
         gamma = largest
         gamma_dot = float(left @ G_dot @ right) if gamma > 0 else 0.0
@@ -177,7 +171,7 @@ def rho1_rate(r: float, rho1: float, terms: ScalingTerms, eigenvalue_floor: floa
     numerator = spectral_norm(terms.beta_dot - ratio * terms.beta)
     if numerator == 0.0:
         return 0.0
-    eigenvalues = np.linalg.eigvalsh(terms.beta)
+    eigenvalues = _lapack.symmetric_eigenvalues(terms.beta)
     smallest = max(float(eigenvalues[0]), eigenvalue_floor * float(np.max(np.abs(eigenvalues))))
     if smallest <= 0.0:
         return math.inf

@@ -9,13 +9,14 @@ them, and they can be tested and reused without a Simulator.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
 
 from drake_sdre.dynamics import ManipulatorModel
 from drake_sdre.errors import RiccatiError
-from drake_sdre.gains import symmetric_pd_gains
+from drake_sdre.gains import symmetric_gain, top_singular_triple
 from drake_sdre.riccati import solve_frozen_riccati
 from drake_sdre.scaling_law import (
     r_law_time_to_go,
@@ -48,6 +49,11 @@ class SDDREEvaluation:
     velocity_gain: np.ndarray
     law_factor: np.ndarray
 
+    @functools.cached_property
+    def law_factor_top(self) -> tuple[float, np.ndarray, np.ndarray]:
+        """(||G||_2, u_1, v_1) of ``law_factor`` (one SVD, shared by [E15] and the r law)."""
+        return top_singular_triple(self.law_factor)
+
 
 def evaluate(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
              parameters: SDDREParameters) -> SDDREEvaluation:
@@ -68,14 +74,13 @@ def evaluate(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
             message names the time and the state.
     """
     size = model.num_coordinates
-    if not np.all(np.isfinite(state)) or not math.isfinite(r):
+    if not np.isfinite(state).all() or not math.isfinite(r):
         raise RiccatiError(f"non-finite state at t = {time:.6g} s: x = {state}, r = {r}")
     q, v = state[:size], state[size:]
     try:
-        terms = model.sdc_terms(q, v)
-        weight, weight_inverse = parameters.riccati_weights(r)
-        frozen = solve_frozen_riccati(terms.A, terms.B, parameters.Q, weight,
-                                      validate=False, R_inverse=weight_inverse,
+        terms = model.sdc_terms_unchecked(q, v)
+        frozen = solve_frozen_riccati(terms.A, terms.B, parameters.Q, None, validate=False,
+                                      R_inverse=parameters.riccati_weight_inverse(r),
                                       form=parameters.riccati_form)
         if parameters.gain_mode is GainMode.SDRE:
             time_to_go = math.inf
@@ -89,11 +94,17 @@ def evaluate(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
         raise RiccatiError(
             f"SDDRE gain failed at t = {time:.6g} s, x = {np.array2string(state, precision=5)}"
             f": {error}") from None
-    position_gain, velocity_gain = symmetric_pd_gains(gain, terms.mass_inverse,
-                                                      parameters.R0 / r)
-    law_factor = law_gain[:size, size:] @ terms.mass_inverse
-    return SDDREEvaluation(time_to_go, terms.mass, gain, position_gain, velocity_gain,
-                           law_factor)
+    mass_inverse, R_inv = terms.mass_inverse, parameters.R0 / r
+    position_factor = gain[:size, size:] @ mass_inverse
+    law_factor = position_factor if law_gain is gain else law_gain[:size, size:] @ mass_inverse
+    law_factor_top = top_singular_triple(law_factor)
+    position_norm = law_factor_top[0] if law_gain is gain else None
+    position_gain = symmetric_gain(position_factor, R_inv, position_norm)
+    velocity_gain = symmetric_gain(gain[size:, size:] @ mass_inverse, R_inv)
+    evaluation = SDDREEvaluation(time_to_go, terms.mass, gain, position_gain, velocity_gain,
+                                 law_factor)
+    evaluation.__dict__["law_factor_top"] = law_factor_top  # the cached property, primed
+    return evaluation
 
 
 def scaling_dynamics(parameters: SDDREParameters, evaluation: SDDREEvaluation, r: float,
@@ -117,7 +128,8 @@ def scaling_dynamics(parameters: SDDREParameters, evaluation: SDDREEvaluation, r
         RiccatiError: the law is undefined (lambda_min(beta) = 0 under the literal law).
     """
     terms = scaling_terms(evaluation.law_factor, factor_rate, parameters.R0,
-                          parameters.r_law.norm, validate=False)
+                          parameters.r_law.norm, validate=False,
+                          top_singular=evaluation.law_factor_top)
     rate_terms = scaling_rate_terms(r, parameters.r0, parameters.rho1, parameters.rho2_bar,
                                     terms, e, e_dot, damping_min, parameters.r_law,
                                     validate=False)

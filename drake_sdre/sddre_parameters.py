@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-import functools
 import math
 
 import numpy as np
 
 from drake_sdre import _validation
 from drake_sdre.riccati import RiccatiForm
-from drake_sdre.scaling_law import RiccatiWeight, RLawOptions, riccati_input_weight
+from drake_sdre.scaling_law import RiccatiWeight, RLawOptions
 
 __all__ = ["GainMode", "SDDREParameters"]
 
@@ -86,16 +85,15 @@ class SDDREParameters:
         """N, the number of generalized coordinates."""
         return self.R0.shape[0]
 
-    @functools.cached_property
-    def _nominal_weights(self) -> tuple[np.ndarray, np.ndarray]:
-        return riccati_input_weight(self.R0, self.r0, self.r0), self.R0 / self.r0
-
-    def riccati_weights(self, r: float) -> tuple[np.ndarray, np.ndarray]:
-        """(R, R^-1) of the Riccati solve at scaling r (docs/method.md §11 a); the nominal pair
-        is computed once."""
+    def riccati_weight_inverse(self, r: float) -> np.ndarray:
+        """R^-1 of the Riccati solve at scaling r: R0 / r, or R0 / r0 under the nominal
+        weight (docs/method.md §11 a). R itself is its inverse (the robust form computes it
+        only when it is used)."""
         if self.riccati_weight is RiccatiWeight.NOMINAL:
-            return self._nominal_weights
-        return riccati_input_weight(self.R0, r, self.r0, RiccatiWeight.CURRENT), self.R0 / r
+            return self.R0 / self.r0
+        if not r > 0:
+            raise ValueError(f"the scaling factor must be > 0, got {r}")
+        return self.R0 / r
 
     def replace(self, **changes) -> SDDREParameters:
         """Returns a copy with ``changes`` applied (and checked)."""

@@ -1,10 +1,12 @@
 """Stored regulation runs that later work must reproduce (tests/data/regulation_reference_*.json).
 
 Each case is the regulation scenario, 2 trials, with the settings in CASES; a stored file
-holds the per-trial metrics and the logs at a few grid indices. The files were written
-with the robust Riccati form (the only one before the eigenvector form, docs/method.md
-§3), which ``run_case`` uses unless told otherwise. Regenerate a case (only when a change
-of the numbers is intended, and say why in the commit) with
+holds the per-trial metrics and the logs at a few grid indices. The files were rewritten
+with the eigenvector Riccati form (the default since issue 12, docs/method.md §3): its
+rounding, and that of the LAPACK calls that replaced numpy.linalg's, moved the earlier
+files' numbers by at most 3e-10 (metrics, logs) and 2e-7 (the learned table), normwise.
+Regenerate a case (only when a change of the numbers is intended, and say why in the
+commit) with
 
     python tests/reference_runs.py CASE
 """
@@ -23,10 +25,10 @@ DATA = Path(__file__).parent / "data"
 GRID_INDICES = [0, 500, 1500, 2950, 3500, 4000]
 CASES = {
     "current": ({"trials": 2}, "regulation, 2 trials, default settings (the Riccati "
-                "equation at the current r, docs/method.md §11 a)"),
+                "equation at the current r, docs/method.md §11 a; the eigenvector form)"),
     "nominal": ({"trials": 2, "riccati_weight": "nominal"}, "regulation, 2 trials, the "
-                "nominal Riccati weight (the default before issue 10), written before the "
-                "performance work"),
+                "nominal Riccati weight (the default before issue 10; the eigenvector "
+                "form)"),
 }
 RECORD_KEYS = ("final_ee_error_m", "final_joint_error", "max_scaling")
 
@@ -36,7 +38,7 @@ def reference_path(case: str) -> Path:
     return DATA / f"regulation_reference_{case}.json"
 
 
-def run_case(case: str, riccati_form: str = "robust") -> TrialHistory:
+def run_case(case: str, riccati_form: str = "eigenvector") -> TrialHistory:
     """Runs ``case`` with the current code and the given Riccati form."""
     overrides, _ = CASES[case]
     return build_experiment(load_scenario(

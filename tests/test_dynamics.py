@@ -306,3 +306,11 @@ def test_discrete_or_unfinalized_plant_is_refused():
     discrete.Finalize()
     with pytest.raises(ModelError, match="continuous plant"):
         ManipulatorModel(discrete)
+
+
+def test_unchecked_sdc_terms_are_the_checked_ones(arm, rng):
+    q, v = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
+    checked, unchecked = arm.sdc_terms(q, v), arm.sdc_terms_unchecked(q, v)
+    for name in ("mass", "mass_inverse", "A", "B"):
+        np.testing.assert_array_equal(getattr(unchecked, name), getattr(checked, name))
+    np.testing.assert_allclose(checked.mass_inverse @ checked.mass, np.eye(3), atol=1e-12)

@@ -8,7 +8,15 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from drake_sdre.gains import lyapunov_function, pd_type_gains, position_factor, untransformed_gains
+from drake_sdre.gains import (
+    lyapunov_function,
+    pd_type_gains,
+    position_factor,
+    spectral_norm,
+    symmetric_gain,
+    top_singular_triple,
+    untransformed_gains,
+)
 from drake_sdre.riccati import sddre_gain
 from drake_sdre.scaling_law import (
     NormOption,
@@ -209,3 +217,15 @@ def test_lyapunov_function_against_a_hand_computation():
 def test_bad_shapes_name_the_problem(call, message):
     with pytest.raises(ValueError, match=message):
         call()
+
+
+def test_top_singular_triple_and_a_given_norm(rng):
+    G = rng.standard_normal((3, 3))
+    sigma, u, v = top_singular_triple(G)
+    assert sigma == pytest.approx(np.linalg.svd(G, compute_uv=False)[0], rel=1e-14)
+    np.testing.assert_allclose(G @ v, sigma * u, atol=1e-13)
+    assert spectral_norm(G) == pytest.approx(sigma, rel=1e-14)
+    R_inv = np.diag([1.0, 2.0, 0.5])
+    np.testing.assert_allclose(symmetric_gain(G, R_inv, sigma), symmetric_gain(G, R_inv),
+                               rtol=1e-14)
+    np.testing.assert_array_equal(symmetric_gain(np.zeros((3, 3)), R_inv), 0.0)

@@ -2,11 +2,10 @@
 numbers must keep them to 1e-9 relative (tests/reference_runs.py says how they were made).
 
 Two cases: the default (Riccati at the current r) and the nominal weight, which was the
-default before and whose file was written before the performance work. Both files were
-written with the robust Riccati form, which must reproduce them to 1e-9; the eigenvector
-form (the default) computes the same gains to ~1e-13 (tests/test_riccati.py), and the
-closed loop carries that rounding to ~1e-10 in the logs and ~1e-7 in the learned table,
-so it is held to the same files normwise at 1e-6.
+default before. Both files were written with the eigenvector Riccati form (the default),
+which must reproduce them to 1e-9. The robust form computes the same gains to ~1e-13
+(tests/test_riccati.py); the closed loop carries that rounding to ~1e-10 in the logs and
+~1e-7 in the learned table, so the robust form is held to the same files normwise at 1e-6.
 """
 
 from __future__ import annotations
@@ -44,9 +43,9 @@ def _arrays(summary: dict) -> dict[str, np.ndarray]:
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_the_eigenvector_form_reproduces_the_stored_run_to_rounding(case):
+def test_the_robust_form_reproduces_the_stored_run_to_rounding(case):
     stored = _arrays(json.loads(reference_path(case).read_text()))
-    ours = _arrays(summarize(run_case(case, "eigenvector")))
+    ours = _arrays(summarize(run_case(case, "robust")))
     for key, expected in stored.items():
         difference = np.max(np.abs(ours[key] - expected)) / np.max(np.abs(expected))
         assert difference <= 1e-6, (key, difference)

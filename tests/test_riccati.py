@@ -109,8 +109,8 @@ def test_gains_are_exactly_symmetric_and_limits_hold(form, rng):
         assert np.array_equal(K, K.T)
     assert np.array_equal(K_ss, K_ss.T)
     assert np.array_equal(sddre_gain(A, B, Q, R, F, np.inf, form=form), K_ss)
-    np.testing.assert_allclose(sddre_gain(A, B, Q, R, F, -1.0, form=form), F, rtol=1e-14,
-                               atol=1e-14)
+    np.testing.assert_array_equal(sddre_gain(A, B, Q, R, F, -1.0, form=form), F)
+    np.testing.assert_array_equal(sddre_gain(A, B, Q, R, F, 0.0, form=form), F)
     np.testing.assert_allclose(sddre_gain(A, B, Q, R, F, 200.0, form=form), K_ss, rtol=1e-10)
 
 
@@ -166,16 +166,16 @@ def test_a_defective_closed_loop_switches_to_the_robust_form():
 
 
 def stable_modes_condition(A, B, Q, R) -> float:
-    """cond_1 of the top halves of the Hamiltonian's stable eigenvectors (numpy's eig,
+    """cond_F of the top halves of the Hamiltonian's stable eigenvectors (numpy's eig,
     unit-norm eigenvectors as LAPACK returns them)."""
     S = B @ np.linalg.solve(R, B.T)
     eigenvalues, vectors = np.linalg.eig(np.block([[A, -S], [-Q, -A.T]]))
-    return float(np.linalg.cond(vectors[: A.shape[0], eigenvalues.real < 0], 1))
+    return float(np.linalg.cond(vectors[: A.shape[0], eigenvalues.real < 0], "fro"))
 
 
 def test_the_switch_is_the_condition_of_the_modes():
-    """Approaching the defective case the eigenvectors align and cond_1(V1) grows; the
-    eigenvector form is used exactly where cond_1(V1) <= MODAL_CONDITION_LIMIT, and every
+    """Approaching the defective case the eigenvectors align and cond_F(V1) grows; the
+    eigenvector form is used exactly where cond_F(V1) <= MODAL_CONDITION_LIMIT, and every
     gain on the way matches the integration to 1e-9 (the eigenvector form's alone would
     not: 8e-8 at q2 = 2 + 1e-9)."""
     forms = []
@@ -259,3 +259,15 @@ def test_an_unknown_form_is_refused(rng):
     A, B, Q, R = random_problem(rng)
     with pytest.raises(ValueError, match="form must be one of eigenvector, robust; got 'schur'"):
         care(A, B, Q, R, form="schur")
+
+
+@pytest.mark.parametrize("form", FORMS)
+def test_a_given_R_inverse_alone_suffices_without_validation(form, rng):
+    """R = None with R^-1 given: the robust form inverts it only when it runs."""
+    A, B, Q, R = random_problem(rng)
+    with_R = solve_frozen_riccati(A, B, Q, R, form=form)
+    without = solve_frozen_riccati(A, B, Q, None, validate=False, R_inverse=np.linalg.inv(R),
+                                   form=form)
+    np.testing.assert_allclose(without.steady_state, with_R.steady_state, rtol=1e-12)
+    with pytest.raises(ValueError, match="R is required"):
+        solve_frozen_riccati(A, B, Q, None, R_inverse=np.linalg.inv(R))

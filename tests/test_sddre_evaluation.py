@@ -57,3 +57,26 @@ def test_an_undefined_r_law_names_the_time(literal_arm, rng):
     with pytest.raises(RiccatiError, match=r"the r law is undefined at t = 2\.75 s .*r = 1\.1\)"):
         scaling_dynamics(literal, singular, 1.1, rng.uniform(-1, 1, (3, 3)),
                          rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3), 0.025, 2.75)
+
+
+def test_the_shared_svd_is_that_of_the_law_factor(literal_arm, rng):
+    """The triple primed by evaluate is G's; a replaced G gets its own."""
+    evaluation = evaluate(literal_arm, rng.uniform(-1, 1, 6), 2.0, 1.3, PARAMETERS)
+    sigma, u, v = evaluation.law_factor_top
+    G = evaluation.law_factor
+    assert sigma == pytest.approx(np.linalg.norm(G, 2), rel=1e-13)
+    np.testing.assert_allclose(G @ v, sigma * u, atol=1e-12)
+    replaced = dataclasses.replace(evaluation, law_factor=np.diag([1.0, 2.0, 0.0]))
+    assert replaced.law_factor_top[0] == pytest.approx(2.0)
+    with_top = scaling_terms(G, G, np.eye(3), top_singular=evaluation.law_factor_top)
+    without = scaling_terms(G, G, np.eye(3))
+    assert with_top.gamma_dot == pytest.approx(without.gamma_dot, rel=1e-12)
+    assert with_top.spectral_norm == pytest.approx(without.spectral_norm, rel=1e-14)
+
+
+def test_the_inverse_riccati_weight_under_each_option():
+    assert np.array_equal(PARAMETERS.riccati_weight_inverse(2.0), np.eye(3) / 2.0)
+    nominal = PARAMETERS.replace(riccati_weight="nominal")
+    assert np.array_equal(nominal.riccati_weight_inverse(2.0), np.eye(3) / 1.1)
+    with pytest.raises(ValueError, match="scaling factor must be > 0, got -1"):
+        PARAMETERS.riccati_weight_inverse(-1.0)

@@ -26,6 +26,11 @@ from drake_sdre.systems import (
 Q = 10.0 * np.diag([1, 1, 1, 2, 2, 2])
 
 
+# DOP853's tolerance for the reference gains: over tau = 3-4 s with a closed-loop mode near
+# -95/s, rtol 1e-13 leaves ~1e-8 of its own error in G; 3e-14 leaves ~1e-11.
+REFERENCE_RTOL = 3e-14
+
+
 def parameters(**changes) -> SDDREParameters:
     values = dict(Q=Q, F=5 * Q, R0=np.eye(3), r0=1.1, rho1=1.5, rho2_bar=8.1675, t_final=4.0)
     values.update(changes)
@@ -97,7 +102,7 @@ def test_a_fully_wired_diagram_builds_and_runs(literal_arm):
 def independent_pd_type_control(arm, x, x_d, riccati_R, R_inv, time_to_go):
     """[E5] by backward integration (DOP853) and [E15] written out with numpy's norms."""
     A, B = arm.sdc(x[:3], x[3:])
-    K = integrate_riccati_ode(A, B, Q, riccati_R, 5 * Q, time_to_go)
+    K = integrate_riccati_ode(A, B, Q, riccati_R, 5 * Q, time_to_go, rtol=REFERENCE_RTOL)
     M_inv = np.linalg.inv(arm.mass_matrix(x[:3]))
     G, H = K[:3, 3:] @ M_inv, K[3:, 3:] @ M_inv
     K_SP = G @ R_inv @ G.T / np.linalg.norm(G, 2) if np.any(G) else np.zeros((3, 3))
@@ -332,7 +337,7 @@ def test_sampled_pd_controller_holds_u_between_samples():
 def law_factor_by_integration(arm, x, r, time_to_go):
     """G = K12 M^-1 at ``time_to_go`` with R = (R0 / r)^-1, K by DOP853 (independent)."""
     A, B = arm.sdc(x[:3], x[3:])
-    K = integrate_riccati_ode(A, B, Q, r * np.eye(3), 5 * Q, time_to_go)
+    K = integrate_riccati_ode(A, B, Q, r * np.eye(3), 5 * Q, time_to_go, rtol=REFERENCE_RTOL)
     return K[:3, 3:] @ np.linalg.inv(arm.mass_matrix(x[:3])), K
 
 
