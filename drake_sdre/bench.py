@@ -1,8 +1,9 @@
 """``drake-sdre bench``: the performance table, and sddre_gain's accuracy.
 
-Per model (the 1-DoF pendulum, the 3-DoF arm, the 7-DoF arm): the median per-call time of
-the numerics and of one whole controller evaluation (the gains output of an
-SDDREController, recomputed: the time is nudged between calls); the controller
+Per model (the 1-DoF pendulum, the 3-DoF arm, the 7-DoF arm) and per Riccati form
+(eigenvector and robust, side by side, with the robust/eigenvector ratio): the median
+per-call time of the numerics and of one whole controller evaluation (the gains output of
+an SDDREController, recomputed: the time is nudged between calls); the controller
 evaluations, wall time and real-time factor of one 4-s regulation trial (median of
 ``trial_repeats``); the process's peak RSS. ``--batch N`` also runs N trials on one built
 diagram and reports the RSS growth (the trial data are not kept, so what grows is the
@@ -12,6 +13,7 @@ simulator and the systems). Run with one BLAS thread (the CLI sets it before num
 from __future__ import annotations
 
 import dataclasses
+import functools
 import resource
 import statistics
 import time
@@ -22,13 +24,15 @@ import numpy as np
 from drake_sdre.experiment import build_experiment
 from drake_sdre.gains import pd_type_gains
 from drake_sdre.model_files import model_path
-from drake_sdre.riccati import care, integrate_riccati_ode, sddre_gain
+from drake_sdre.riccati import RiccatiForm, care, integrate_riccati_ode, sddre_gain
 from drake_sdre.scaling_law import riccati_input_weight
 from drake_sdre.scenario import load_scenario
 
 __all__ = [
     "BENCH_MODELS",
+    "FORMS",
     "ModelBench",
+    "TrialBench",
     "accuracy_table",
     "batch_growth",
     "bench_model",
@@ -73,23 +77,63 @@ def peak_megabytes() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+FORMS = (RiccatiForm.EIGENVECTOR, RiccatiForm.ROBUST)
+
+
+@dataclasses.dataclass
+class TrialBench:
+    """One 4-s regulation trial under one Riccati form."""
+
+    evaluations: int
+    wall_s: float
+    real_time_factor: float
+
+
 @dataclasses.dataclass
 class ModelBench:
-    """One row group of the table."""
+    """One column of the table: the per-call times (µs; a form in brackets where both
+    are timed) and a trial under each form."""
 
     label: str
     coordinates: int
     calls_us: dict[str, float]
-    evaluations_per_trial: int
-    trial_wall_s: float
-    real_time_factor: float
+    trials: dict[str, TrialBench]
     peak_rss_mb: float
+
+
+def _controller_evaluation(experiment, q: np.ndarray, v: np.ndarray) -> Callable[[], object]:
+    """One recomputed evaluation of the gains port at x = [q; v] (the time nudged)."""
+    controller = experiment.controlled.controller
+    context = controller.CreateDefaultContext()
+    size = q.size
+    controller.get_input_port(0).FixValue(context, np.concatenate([q, v]))
+    controller.get_input_port(1).FixValue(context, np.zeros(2 * size))
+    context.get_mutable_continuous_state_vector().SetAtIndex(
+        0, controller.GetParameters(context).r0)
+    gains_port = controller.GetOutputPort("gains")
+    clock = [1.0]
+
+    def evaluation():
+        clock[0] += 1e-9  # a new time: the cached evaluation is recomputed
+        context.SetTime(clock[0])
+        gains_port.Eval(context)
+
+    return evaluation
+
+
+def _trial(experiment, repeats: int) -> TrialBench:
+    table = np.zeros((experiment.runner.size, experiment.runner.grid.size))
+    records = [experiment.runner.run_trial(table)[0] for _ in range(repeats)]
+    wall = statistics.median(record.wall_time_s for record in records)
+    return TrialBench(records[0].evaluations, wall, experiment.scenario.t_final / wall)
 
 
 def bench_model(label: str, scenario_name: str, overrides: dict, repeats: int,
                 trial_repeats: int) -> ModelBench:
-    """Times the numerics and one regulation trial of one model."""
-    experiment = build_experiment(load_scenario(scenario_name, {"trials": 1, **overrides}))
+    """Times the numerics and one regulation trial of one model, under each form."""
+    experiments = {form: build_experiment(load_scenario(
+        scenario_name, {"trials": 1, **overrides, "riccati_form": form})) for form in FORMS}
+    experiment = experiments[RiccatiForm.EIGENVECTOR]
     controller = experiment.controlled.controller
     model = experiment.controlled.controller_model
     parameters = controller.GetParameters(controller.CreateDefaultContext())
@@ -100,32 +144,22 @@ def bench_model(label: str, scenario_name: str, overrides: dict, repeats: int,
     R = riccati_input_weight(parameters.R0, parameters.r0, parameters.r0)
     K = sddre_gain(A, B, parameters.Q, R, parameters.F, 1.0)
     M = model.mass_matrix(q)
-    context = controller.CreateDefaultContext()
-    controller.get_input_port(0).FixValue(context, np.concatenate([q, v]))
-    controller.get_input_port(1).FixValue(context, np.zeros(2 * size))
-    context.get_mutable_continuous_state_vector().SetAtIndex(0, parameters.r0)
-    gains_port = controller.GetOutputPort("gains")
-    clock = [1.0]
-
-    def controller_evaluation():
-        clock[0] += 1e-9  # a new time: the cached evaluation is recomputed
-        context.SetTime(clock[0])
-        gains_port.Eval(context)
-
     calls = {
         "mass_matrix": lambda: model.mass_matrix(q),
         "coriolis_matrix": lambda: model.coriolis_matrix(q, v),
-        "care": lambda: care(A, B, parameters.Q, R),
-        "sddre_gain": lambda: sddre_gain(A, B, parameters.Q, R, parameters.F, 1.0),
         "pd_type_gains": lambda: pd_type_gains(K, M, parameters.R0 / parameters.r0),
-        "controller evaluation": controller_evaluation,
     }
+    for form in FORMS:
+        calls[f"care [{form}]"] = functools.partial(care, A, B, parameters.Q, R, form=form)
+    for form in FORMS:
+        calls[f"sddre_gain [{form}]"] = functools.partial(
+            sddre_gain, A, B, parameters.Q, R, parameters.F, 1.0, form=form)
+    for form in FORMS:
+        calls[f"controller evaluation [{form}]"] = _controller_evaluation(experiments[form],
+                                                                          q, v)
     calls_us = {name: median_microseconds(call, repeats) for name, call in calls.items()}
-    table = np.zeros((size, experiment.runner.grid.size))
-    records = [experiment.runner.run_trial(table)[0] for _ in range(trial_repeats)]
-    wall = statistics.median(record.wall_time_s for record in records)
-    return ModelBench(label, size, calls_us, records[0].evaluations, wall,
-                      experiment.scenario.t_final / wall, peak_megabytes())
+    trials = {str(form): _trial(experiments[form], trial_repeats) for form in FORMS}
+    return ModelBench(label, size, calls_us, trials, peak_megabytes())
 
 
 def batch_growth(trials: int, scenario: str = "regulation") -> dict:
@@ -142,8 +176,9 @@ def batch_growth(trials: int, scenario: str = "regulation") -> dict:
             "wall_s": time.perf_counter() - start}
 
 
-def accuracy_table() -> list[tuple[str, float]]:
-    """(final-weight case, max relative error of sddre_gain vs integration), 3-DoF arm.
+def accuracy_table() -> list[tuple[str, dict[str, float]]]:
+    """(final-weight case, {form: max relative error of sddre_gain vs integration}), on the
+    3-DoF arm.
 
     The maximum runs over the arm's SDC at three states and tau in {0, 1e-3, 0.3, 2, 25}.
     """
@@ -164,15 +199,17 @@ def accuracy_table() -> list[tuple[str, float]]:
     }
     rows = []
     for label, make_final in finals.items():
-        worst = 0.0
+        worst = dict.fromkeys(map(str, FORMS), 0.0)
         for q, v in states:
             A, B = arm.sdc(q, v)
             F = make_final(care(A, B, Q, R))
             for tau in (0.0, 1e-3, 0.3, 2.0, 25.0):
                 reference = integrate_riccati_ode(A, B, Q, R, F, tau)
                 scale = np.linalg.norm(reference)
-                error = np.linalg.norm(sddre_gain(A, B, Q, R, F, tau) - reference)
-                worst = max(worst, error / (scale if scale > 0 else 1.0))
+                for form in FORMS:
+                    error = np.linalg.norm(sddre_gain(A, B, Q, R, F, tau, form=form)
+                                           - reference)
+                    worst[form] = max(worst[form], error / (scale if scale > 0 else 1.0))
         rows.append((label, worst))
     return rows
 
@@ -193,17 +230,33 @@ def run(repeats: int = 2000, trial_repeats: int = 3, batch: int = 0,
 def format_report(data: dict) -> str:
     """The printed table."""
     models = data["models"]
-    width = 24
+    width = 34
     header = f"{'':<{width}}" + "".join(f"{m['label']:>16}" for m in models)
+    robust, eigenvector = str(RiccatiForm.ROBUST), str(RiccatiForm.EIGENVECTOR)
+
+    def row(label: str, values, form: str = "{:>16.1f}") -> str:
+        return f"{label:<{width}}" + "".join(form.format(value) for value in values)
+
     lines = ["per-call time (median, µs, one thread) and one 4-s regulation trial", header]
     for name in models[0]["calls_us"]:
-        lines.append(f"{name:<{width}}" + "".join(f"{m['calls_us'][name]:>16.1f}"
-                                                  for m in models))
-    for key, label, form in (("evaluations_per_trial", "evaluations / trial", "{:>16d}"),
-                             ("trial_wall_s", "wall time / trial (s)", "{:>16.3f}"),
-                             ("real_time_factor", "real-time factor", "{:>16.2f}"),
-                             ("peak_rss_mb", "peak RSS so far (MB)", "{:>16.0f}")):
-        lines.append(f"{label:<{width}}" + "".join(form.format(m[key]) for m in models))
+        lines.append(row(name, [m["calls_us"][name] for m in models]))
+        if name.endswith(f"[{robust}]"):
+            base = name[: -len(f"[{robust}]")]
+            lines.append(row(f"{base}robust / eigenvector",
+                             [m["calls_us"][name] / m["calls_us"][f"{base}[{eigenvector}]"]
+                              for m in models], "{:>16.2f}"))
+    for form in (eigenvector, robust):
+        trials = [m["trials"][form] for m in models]
+        lines.append(row(f"evaluations / trial [{form}]", [t["evaluations"] for t in trials],
+                         "{:>16d}"))
+        lines.append(row(f"wall time / trial (s) [{form}]", [t["wall_s"] for t in trials],
+                         "{:>16.3f}"))
+        lines.append(row(f"real-time factor [{form}]",
+                         [t["real_time_factor"] for t in trials], "{:>16.2f}"))
+    lines.append(row("trial robust / eigenvector",
+                     [m["trials"][robust]["wall_s"] / m["trials"][eigenvector]["wall_s"]
+                      for m in models], "{:>16.2f}"))
+    lines.append(row("peak RSS so far (MB)", [m["peak_rss_mb"] for m in models], "{:>16.0f}"))
     if "batch" in data:
         batch = data["batch"]
         lines += ["", f"{batch['trials']} regulation trials on one diagram: RSS "
@@ -211,7 +264,7 @@ def format_report(data: dict) -> str:
                   f"(growth {batch['rss_growth_mb']:+.1f} MB), {batch['wall_s']:.1f} s"]
     if "sddre_gain_accuracy" in data:
         lines += ["", "sddre_gain vs DOP853 integration of [E5] (rtol 1e-13), 3-DoF arm SDC",
-                  f"{'case':<{width}}{'max rel. error':>16}"]
-        lines += [f"{label:<{width}}{error:>16.2e}"
-                  for label, error in data["sddre_gain_accuracy"].items()]
+                  row("case", []) + f"{eigenvector:>16}{robust:>16}"]
+        for label, errors in data["sddre_gain_accuracy"].items():
+            lines.append(row(label, [errors[eigenvector], errors[robust]], "{:>16.2e}"))
     return "\n".join(lines)

@@ -158,8 +158,12 @@ def _controller(scenario: Scenario, model: ManipulatorModel):
     size = model.num_coordinates
     sample_period = scenario.controller.sample_period
     if scenario.controller.kind is ControllerKind.SDDRE:
-        return SDDREController(model, sddre_parameters(scenario, size),
-                               sample_period=sample_period)
+        try:
+            return SDDREController(model, sddre_parameters(scenario, size),
+                                   sample_period=sample_period,
+                                   factor_rate=scenario.controller.factor_rate)
+        except ValueError as error:
+            raise ScenarioError(str(error)) from None
     return PDController(_pd_parameters(scenario, size), sample_period=sample_period)
 
 

@@ -41,7 +41,7 @@ from drake_sdre.learning import PDTypeRule
 from drake_sdre.model_files import MODELS_DIRECTORY
 from drake_sdre.riccati import RiccatiForm
 from drake_sdre.scaling_law import NormOption, RiccatiWeight, RLaw, RLawOptions
-from drake_sdre.sddre_parameters import GainMode, SDDREParameters
+from drake_sdre.sddre_parameters import FactorRate, GainMode, SDDREParameters
 from drake_sdre.trials import DivergenceBounds
 
 __all__ = [
@@ -142,6 +142,7 @@ class ControllerSettings:
     ``F`` None means F = F_over_Q * Q; ``r0`` None means 1.1 ||R0||_2; ``rho2_bar`` None
     means (27/4) r0^2 (the source's suggestion). ``Kp`` and ``Kd`` are the PD controller's.
     ``sample_period`` > 0 samples the controller with that period (zero-order hold).
+    ``factor_rate`` is the continuous controller's G' estimate (docs/method.md §11 c).
     """
 
     kind: ControllerKind = field(default=ControllerKind.SDDRE, metadata=_CHOICE)
@@ -161,6 +162,7 @@ class ControllerSettings:
     Kp: list[list[float]] = field(default_factory=list, metadata=_TUNABLE)
     Kd: list[list[float]] = field(default_factory=list, metadata=_TUNABLE)
     sample_period: float = 0.0
+    factor_rate: FactorRate = FactorRate.FILTER
 
     def resolved_r0(self) -> float:
         """r0, or 1.1 ||R0||_2 when unset."""

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from drake_sdre.dynamics import ManipulatorModel
+from drake_sdre.dynamics import ManipulatorModel, SdcTerms
 from drake_sdre.errors import RiccatiError
 from drake_sdre.gains import symmetric_gain, top_singular_triple
 from drake_sdre.riccati import solve_frozen_riccati
@@ -26,7 +26,13 @@ from drake_sdre.scaling_law import (
 )
 from drake_sdre.sddre_parameters import GainMode, SDDREParameters
 
-__all__ = ["SDDREEvaluation", "evaluate", "scaling_dynamics"]
+__all__ = [
+    "SDDREEvaluation",
+    "directional_factor_rate",
+    "evaluate",
+    "law_factor_at",
+    "scaling_dynamics",
+]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,6 +46,7 @@ class SDDREEvaluation:
         position_gain: K_SP [E15].
         velocity_gain: K_SD [E15].
         law_factor: G = K12 M^-1 at the r law's time-to-go.
+        sdc_terms: M, M^-1 and the SDC pair (A, B) of [E7] at the state.
     """
 
     time_to_go: float
@@ -48,11 +55,38 @@ class SDDREEvaluation:
     position_gain: np.ndarray
     velocity_gain: np.ndarray
     law_factor: np.ndarray
+    sdc_terms: SdcTerms
 
     @functools.cached_property
     def law_factor_top(self) -> tuple[float, np.ndarray, np.ndarray]:
         """(||G||_2, u_1, v_1) of ``law_factor`` (one SVD, shared by [E15] and the r law)."""
         return top_singular_triple(self.law_factor)
+
+
+def _riccati_gains(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
+                   parameters: SDDREParameters):
+    """(SDC terms, tau, K at tau, K at the r law's time-to-go) at one frozen state."""
+    size = model.num_coordinates
+    if not np.isfinite(state).all() or not math.isfinite(r):
+        raise RiccatiError(f"non-finite state at t = {time:.6g} s: x = {state}, r = {r}")
+    try:
+        terms = model.sdc_terms_unchecked(state[:size], state[size:])
+        frozen = solve_frozen_riccati(terms.A, terms.B, parameters.Q, None, validate=False,
+                                      R_inverse=parameters.riccati_weight_inverse(r),
+                                      form=parameters.riccati_form)
+        if parameters.gain_mode is GainMode.SDRE:
+            time_to_go = math.inf
+        else:
+            time_to_go = max(parameters.t_final - time, 0.0)
+        gain = frozen.gain(parameters.F, time_to_go)
+        law_time_to_go = r_law_time_to_go(time_to_go, parameters.r_law)
+        law_gain = gain if law_time_to_go == time_to_go else frozen.gain(
+            parameters.F, law_time_to_go)
+    except (RiccatiError, ValueError) as error:
+        raise RiccatiError(
+            f"SDDRE gain failed at t = {time:.6g} s, x = {np.array2string(state, precision=5)}"
+            f": {error}") from None
+    return terms, time_to_go, gain, law_gain
 
 
 def evaluate(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
@@ -74,26 +108,7 @@ def evaluate(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
             message names the time and the state.
     """
     size = model.num_coordinates
-    if not np.isfinite(state).all() or not math.isfinite(r):
-        raise RiccatiError(f"non-finite state at t = {time:.6g} s: x = {state}, r = {r}")
-    q, v = state[:size], state[size:]
-    try:
-        terms = model.sdc_terms_unchecked(q, v)
-        frozen = solve_frozen_riccati(terms.A, terms.B, parameters.Q, None, validate=False,
-                                      R_inverse=parameters.riccati_weight_inverse(r),
-                                      form=parameters.riccati_form)
-        if parameters.gain_mode is GainMode.SDRE:
-            time_to_go = math.inf
-        else:
-            time_to_go = max(parameters.t_final - time, 0.0)
-        gain = frozen.gain(parameters.F, time_to_go)
-        law_time_to_go = r_law_time_to_go(time_to_go, parameters.r_law)
-        law_gain = gain if law_time_to_go == time_to_go else frozen.gain(
-            parameters.F, law_time_to_go)
-    except (RiccatiError, ValueError) as error:
-        raise RiccatiError(
-            f"SDDRE gain failed at t = {time:.6g} s, x = {np.array2string(state, precision=5)}"
-            f": {error}") from None
+    terms, time_to_go, gain, law_gain = _riccati_gains(model, state, time, r, parameters)
     mass_inverse, R_inv = terms.mass_inverse, parameters.R0 / r
     position_factor = gain[:size, size:] @ mass_inverse
     law_factor = position_factor if law_gain is gain else law_gain[:size, size:] @ mass_inverse
@@ -102,9 +117,52 @@ def evaluate(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
     position_gain = symmetric_gain(position_factor, R_inv, position_norm)
     velocity_gain = symmetric_gain(gain[size:, size:] @ mass_inverse, R_inv)
     evaluation = SDDREEvaluation(time_to_go, terms.mass, gain, position_gain, velocity_gain,
-                                 law_factor)
+                                 law_factor, terms)
     evaluation.__dict__["law_factor_top"] = law_factor_top  # the cached property, primed
     return evaluation
+
+
+def law_factor_at(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
+                  parameters: SDDREParameters) -> np.ndarray:
+    """G = K12 M^-1 at the r law's time-to-go, alone (as ``evaluate``'s ``law_factor``).
+
+    Raises:
+        RiccatiError: as ``evaluate``.
+    """
+    size = model.num_coordinates
+    terms, _, _, law_gain = _riccati_gains(model, state, time, r, parameters)
+    return law_gain[:size, size:] @ terms.mass_inverse
+
+
+def directional_factor_rate(model: ManipulatorModel, state: np.ndarray, time: float,
+                            r: float, parameters: SDDREParameters,
+                            evaluation: SDDREEvaluation, control: np.ndarray,
+                            step: float) -> np.ndarray:
+    """G' along the motion the controller's model predicts, at fixed r (docs/method.md §11 c).
+
+    x' is taken as A(x) x + B(x) u_S, the SDC model [E7] under u_S with gravity compensated
+    and no feedforward; G' ~= (G(x + h x', t + h) - G(x, t)) / h.
+
+    Args:
+        model: the controller's model.
+        state: x = [q; v].
+        time: t (s).
+        r: the scaling factor that acts (held fixed).
+        parameters: the tunables.
+        evaluation: the evaluation at (x, t, r).
+        control: u_S at (x, t).
+        step: h (s).
+
+    Returns:
+        The G' estimate (N x N).
+
+    Raises:
+        RiccatiError: as ``evaluate``, at the shifted state.
+    """
+    terms = evaluation.sdc_terms
+    shifted = state + step * (terms.A @ state + terms.B @ control)
+    return (law_factor_at(model, shifted, time + step, r, parameters)
+            - evaluation.law_factor) / step
 
 
 def scaling_dynamics(parameters: SDDREParameters, evaluation: SDDREEvaluation, r: float,

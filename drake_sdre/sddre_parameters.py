@@ -12,7 +12,7 @@ from drake_sdre import _validation
 from drake_sdre.riccati import RiccatiForm
 from drake_sdre.scaling_law import RiccatiWeight, RLawOptions
 
-__all__ = ["GainMode", "SDDREParameters"]
+__all__ = ["FactorRate", "GainMode", "SDDREParameters"]
 
 
 class GainMode(enum.StrEnum):
@@ -20,6 +20,13 @@ class GainMode(enum.StrEnum):
 
     SDRE = "sdre"  # K = K_ss, the algebraic solution [E4]
     SDDRE = "sddre"  # K(t_f - t) of the differential equation [E5] (the default)
+
+
+class FactorRate(enum.StrEnum):
+    """How the continuous controller estimates G' for the r law (docs/method.md §11 c)."""
+
+    FILTER = "filter"  # the dirty derivative z' = (G - z) / tau_d (the default)
+    DIRECTIONAL = "directional"  # a difference of G along the SDC model's predicted motion
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

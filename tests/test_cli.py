@@ -118,14 +118,24 @@ def test_bad_model_exits_2_with_one_line(tmp_path):
 def test_bench_prints_its_table():
     result = run_cli("bench", "--repeats", "5", "--trial-repeats", "1")
     assert result.returncode == 0, result.stderr
-    for row in ("mass_matrix", "coriolis_matrix", "care", "sddre_gain", "pd_type_gains",
-                "controller evaluation", "evaluations / trial", "real-time factor",
-                "peak RSS", "pendulum 1-DoF", "arm 3-DoF", "arm 7-DoF", "F < K_ss"):
+    for row in ("mass_matrix", "coriolis_matrix", "pd_type_gains", "peak RSS",
+                "pendulum 1-DoF", "arm 3-DoF", "arm 7-DoF", "F < K_ss"):
         assert row in result.stdout
+    for timed in ("care", "sddre_gain", "controller evaluation", "evaluations / trial",
+                  "wall time / trial (s)", "real-time factor"):
+        for form in ("eigenvector", "robust"):
+            assert f"{timed} [{form}]" in result.stdout
+    for ratio in ("care robust / eigenvector", "sddre_gain robust / eigenvector",
+                  "controller evaluation robust / eigenvector", "trial robust / eigenvector"):
+        assert ratio in result.stdout
     as_json = run_cli("bench", "--repeats", "2", "--trial-repeats", "1", "--json")
     data = json.loads(as_json.stdout)
     assert [model["coordinates"] for model in data["models"]] == [1, 3, 7]
-    assert all(model["evaluations_per_trial"] > 0 for model in data["models"])
+    for model in data["models"]:
+        assert set(model["trials"]) == {"eigenvector", "robust"}
+        assert all(trial["evaluations"] > 0 for trial in model["trials"].values())
+    for errors in data["sddre_gain_accuracy"].values():
+        assert set(errors) == {"eigenvector", "robust"} and max(errors.values()) < 1e-8
 
 
 @pytest.mark.parametrize(("edit", "message"), [

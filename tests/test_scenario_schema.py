@@ -30,7 +30,7 @@ from drake_sdre.scenario import (
     setting_aliases,
     tunable_settings,
 )
-from drake_sdre.sddre_parameters import GainMode, SDDREParameters
+from drake_sdre.sddre_parameters import FactorRate, GainMode, SDDREParameters
 from drake_sdre.sweep import parse_param
 from drake_sdre.trials import DivergenceBounds
 
@@ -103,8 +103,10 @@ def test_a_flat_alias_a_dotted_name_and_a_group_mapping_load_the_same(key, value
 def test_choices_load_as_the_library_enums():
     scenario = load_scenario("regulation", {"r_law": "literal", "norm": "frobenius",
                                             "riccati_weight": "nominal",
-                                            "riccati_form": "robust"})
+                                            "riccati_form": "robust",
+                                            "factor_rate": "directional"})
     assert scenario.controller.kind is ControllerKind.SDDRE
+    assert scenario.controller.factor_rate is FactorRate.DIRECTIONAL
     assert scenario.controller.riccati_form is RiccatiForm.ROBUST
     assert scenario.controller.gain_mode is GainMode.SDDRE
     assert scenario.controller.riccati_weight is RiccatiWeight.NOMINAL
@@ -135,7 +137,8 @@ def test_tunables_are_derived_from_the_schema():
     """The former list, and the Riccati form added with the eigenvector form."""
     expected = {resolve_setting(name) for name in FORMER_TUNABLES} | {"controller.riccati_form"}
     assert expected == tunable_settings()
-    for structural in ("controller.kind", "controller.sample_period", "model.urdf",
+    for structural in ("controller.kind", "controller.sample_period",
+                       "controller.factor_rate", "model.urdf",
                        "simulator.accuracy", "t_final", "motion.target"):
         assert structural not in tunable_settings()
 

@@ -153,6 +153,23 @@ def test_sampled_controller_approaches_the_continuous_one():
     assert deviations[2] < 0.2 * deviations[0]
 
 
+def test_the_directional_g_rate_reaches_the_filter_result_in_fewer_evaluations():
+    """Under the nominal weight both estimate G' along the motion at fixed r: the filtered
+    one lags by tau_d, the directional one does not. One regulation trial each: final
+    errors within 0.5 %, the directional one with at most 60 % of the Riccati solves."""
+    records = {}
+    for factor_rate in ("filter", "directional"):
+        experiment = build_experiment(load_scenario("regulation", {
+            "trials": 1, "riccati_weight": "nominal", "factor_rate": factor_rate}))
+        assert experiment.controlled.controller.factor_rate == factor_rate
+        table = np.zeros((experiment.runner.size, experiment.runner.grid.size))
+        records[factor_rate] = experiment.runner.run_trial(table)[0]
+    filtered, directional = records["filter"], records["directional"]
+    assert directional.status == "ok"
+    assert directional.final_ee_error_m == pytest.approx(filtered.final_ee_error_m, rel=5e-3)
+    assert directional.evaluations <= 0.6 * filtered.evaluations
+
+
 @pytest.mark.parametrize(("overrides", "message"), [
     ({"learning": "pd_type"}, "ilc_gain_P must be 3x3"),
     ({"learning": "pd_type", "ilc_gain_P": [1, 1, 1], "ilc_gain_D": [1, 1, 1],
@@ -161,6 +178,8 @@ def test_sampled_controller_approaches_the_continuous_one():
     ({"sample_period": -0.1}, "sample_period must be >= 0"),
     ({"trajectory_duration": 9.0}, "trajectory_duration must not exceed t_final"),
     ({"plant_damping": -1.0}, "damping must be finite and >= 0"),
+    ({"factor_rate": "directional", "sample_period": 0.01},
+     "factor_rate 'directional' is for the continuous controller"),
 ])
 def test_bad_scenario_settings(overrides, message):
     with pytest.raises(ScenarioError, match=message):

@@ -14,6 +14,8 @@ from drake_sdre.gains import position_factor
 from drake_sdre.model_files import model_path
 from drake_sdre.riccati import integrate_riccati_ode, sddre_gain
 from drake_sdre.scaling_law import RLawOptions, saturated_rate, scaling_rate_terms, scaling_terms
+from drake_sdre.sddre_evaluation import evaluate
+from drake_sdre.sddre_parameters import FactorRate
 from drake_sdre.systems import (
     FeedforwardSource,
     GravityCompensation,
@@ -485,3 +487,72 @@ def test_feedforward_starts_from_the_table_it_is_given():
     np.testing.assert_allclose(source.get_output_port().Eval(context), [2.5])
     with pytest.raises(ValueError, match="size must be >= 1, got 0"):
         FeedforwardSource(0, [0.0, 1.0])
+
+
+def test_the_directional_estimate_is_the_derivative_of_g_along_the_model_motion(
+        literal_arm, rng):
+    """Independent: x' from M, C, D_f of the model and u_S = -K_SP e - K_SD e', then a
+    central difference of the evaluated G over +-1e-4 s; the controller's forward
+    difference over 1e-5 s agrees to 1e-3 in the rho1 term it drives. The controller's
+    state is r alone."""
+    params = parameters(rho2_bar=50.0)
+    controller = SDDREController(literal_arm, params, factor_rate="directional")
+    assert controller.factor_rate is FactorRate.DIRECTIONAL
+    context = controller.CreateDefaultContext()
+    assert context.num_continuous_states() == 1
+    x, x_d, r, time = rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 6), 1.4, 2.0
+    context.SetTime(time)
+    context.get_mutable_continuous_state_vector().SetAtIndex(0, r)
+    controller.get_input_port(0).FixValue(context, x)
+    controller.get_input_port(1).FixValue(context, x_d)
+    q, v = x[:3], x[3:]
+    evaluation = evaluate(literal_arm, x, time, r, params)
+    u = (-evaluation.position_gain @ (q - x_d[:3])
+         - evaluation.velocity_gain @ (v - x_d[3:]))
+    acceleration = np.linalg.solve(literal_arm.mass_matrix(q),
+                                   u - (literal_arm.coriolis_matrix(q, v)
+                                        + literal_arm.damping()) @ v)
+    x_dot, h = np.concatenate([v, acceleration]), 1e-4
+    expected = (evaluate(literal_arm, x + h * x_dot, time + h, r, params).law_factor
+                - evaluate(literal_arm, x - h * x_dot, time - h, r, params).law_factor) / (2 * h)
+    e, e_dot = q - x_d[:3], v - x_d[3:]
+    expected_terms = scaling_rate_terms(
+        r, params.r0, params.rho1, params.rho2_bar,
+        scaling_terms(evaluation.law_factor, expected, params.R0), e, e_dot,
+        float(np.min(np.diag(literal_arm.damping()))), params.r_law)
+    rates = controller.GetOutputPort("scaling_rates").Eval(context)
+    assert rates[0] > 0
+    np.testing.assert_allclose(rates, expected_terms, rtol=1e-3)
+    r_dot = controller.EvalTimeDerivatives(context).CopyToVector()
+    assert r_dot.tolist() == [pytest.approx(saturated_rate(r, params.r0, rates.sum(),
+                                                           params.r_law), rel=1e-12)]
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"factor_rate": "directional", "sample_period": 0.01},
+     "factor_rate 'directional' is for the continuous controller"),
+    ({"factor_rate": "central"}, "factor_rate must be one of filter, directional; got 'central'"),
+    ({"factor_rate": "directional", "directional_step": 0.0},
+     "directional_step must be finite and > 0, got 0.0"),
+])
+def test_bad_factor_rate_settings_name_the_problem(literal_arm, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        SDDREController(literal_arm, parameters(), **kwargs)
+
+
+def test_a_directional_closed_loop_initializes_r_alone_and_runs(literal_arm):
+    """The Simulator's initialization sets r = r0 (no filter state), and the loop runs."""
+    controller = SDDREController(literal_arm, parameters(), factor_rate="directional")
+    controlled = build_controlled_plant(model_path("spherical_3dof.urdf"), literal_arm,
+                                        controller, np.linspace(0, 4, 5),
+                                        desired_state=np.zeros(6))
+    simulator = Simulator(controlled.diagram)
+    root = simulator.get_mutable_context()
+    controlled.plant.SetPositions(controlled.plant.GetMyMutableContextFromRoot(root),
+                                  [0.2, 0.4, -0.3])
+    simulator.Initialize()
+    state = controller.GetMyContextFromRoot(root).get_continuous_state_vector()
+    assert state.CopyToVector().tolist() == [1.1]
+    simulator.AdvanceTo(0.2)
+    r = controller.GetOutputPort("scaling").Eval(controller.GetMyContextFromRoot(root))[0]
+    assert r > 1.1  # the rho1 term acted on the directional G'

@@ -5,6 +5,11 @@ filter state of the "dirty derivative" that estimates G' (docs/method.md §11 c)
 
     z' = (G - z) / tau_d,   G' ~= (G - z) / tau_d,   z(0) = G(x(0)).
 
+With ``factor_rate="directional"`` the state is [r] alone and G' is a forward difference
+of G along the motion the SDC model predicts, x' = A(x) x + B(x) u_S, over
+``directional_step`` at fixed r: one more Riccati solve per evaluation, and no filter
+pole at -1/tau_d to bound the integrator's step.
+
 G = K12 M^-1 is taken from the Riccati gain at which the r law is evaluated (the gain
 at max(tau, tau_min) under the TIME_TO_GO_FLOOR law, the control's gain otherwise). An
 initialization event sets r = r0 and z = G(x(0)) at every Simulator.Initialize(), so a
@@ -31,14 +36,20 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
+from drake_sdre import _validation
 from drake_sdre.dynamics import ManipulatorModel
 from drake_sdre.gains import lyapunov_function
 from drake_sdre.scaling_law import effective_scaling
-from drake_sdre.sddre_evaluation import SDDREEvaluation, evaluate, scaling_dynamics
-from drake_sdre.sddre_parameters import GainMode, SDDREParameters
+from drake_sdre.sddre_evaluation import (
+    SDDREEvaluation,
+    directional_factor_rate,
+    evaluate,
+    scaling_dynamics,
+)
+from drake_sdre.sddre_parameters import FactorRate, GainMode, SDDREParameters
 from drake_sdre.systems.controller_ports import ControllerPorts
 
-__all__ = ["GainMode", "SDDREController", "SDDREEvaluation", "SDDREParameters"]
+__all__ = ["FactorRate", "GainMode", "SDDREController", "SDDREEvaluation", "SDDREParameters"]
 
 
 class SDDREController(ControllerPorts, LeafSystem):
@@ -63,17 +74,27 @@ class SDDREController(ControllerPorts, LeafSystem):
     """
 
     def __init__(self, model: ManipulatorModel, parameters: SDDREParameters,
-                 sample_period: float = 0.0):
+                 sample_period: float = 0.0, factor_rate: FactorRate = FactorRate.FILTER,
+                 directional_step: float = 1e-5):
         """Args:
         model: the controller's model.
         parameters: the default tunables (each Context may hold others).
         sample_period: h (s); 0 for the continuous controller.
+        factor_rate: the G' estimate of the continuous controller (docs/method.md §11 c).
+        directional_step: the difference step (s) of the directional estimate.
         """
         super().__init__()
         size = model.num_coordinates
         self._check_size(parameters, size)
         if not (math.isfinite(sample_period) and sample_period >= 0):
             raise ValueError(f"sample_period must be finite and >= 0, got {sample_period}")
+        self._factor_rate = _validation.choice("factor_rate", FactorRate, factor_rate)
+        if self._factor_rate is FactorRate.DIRECTIONAL and sample_period > 0:
+            raise ValueError("factor_rate 'directional' is for the continuous controller; the "
+                             "sampled one differences its samples")
+        if not (math.isfinite(directional_step) and directional_step > 0):
+            raise ValueError(f"directional_step must be finite and > 0, got {directional_step}")
+        self._directional_step = float(directional_step)
         self._model = model
         self._size = size
         self._sample_period = float(sample_period)
@@ -92,6 +113,11 @@ class SDDREController(ControllerPorts, LeafSystem):
     def sample_period(self) -> float:
         """h (s), 0 for the continuous controller."""
         return self._sample_period
+
+    @property
+    def factor_rate(self) -> FactorRate:
+        """How the continuous controller estimates G'."""
+        return self._factor_rate
 
     # --- ports (Drake's accessor names; the shared ones in ControllerPorts) -------------
 
@@ -164,7 +190,8 @@ class SDDREController(ControllerPorts, LeafSystem):
 
     def _declare_continuous(self) -> None:
         size = self._size
-        self.DeclareContinuousState(1 + size * size)
+        filtered = self._factor_rate is FactorRate.FILTER
+        self.DeclareContinuousState(1 + size * size if filtered else 1)
         self._evaluation = self.DeclareCacheEntry(
             "SDDRE gain evaluation",
             ValueProducer(allocate=lambda: AbstractValue.Make(object()),
@@ -265,22 +292,35 @@ class SDDREController(ControllerPorts, LeafSystem):
     # --- dynamics of r and of the G' estimator ---------------------------------------------
 
     def DoCalcTimeDerivatives(self, context, derivatives) -> None:
-        """r' of [E16] + [E34] under the chosen law; z' = (G - z) / tau_d."""
+        """r' of [E16] + [E34] under the chosen law; z' = (G - z) / tau_d (filter mode)."""
         if self._sample_period > 0:
             return  # the sampled controller has no continuous state
         r_rate, _, factor_rate = self._dynamics.Eval(context)
-        derivatives.get_mutable_vector().SetFromVector(
-            np.concatenate([[r_rate], factor_rate.ravel()]))
+        if self._factor_rate is FactorRate.FILTER:
+            derivatives.get_mutable_vector().SetFromVector(
+                np.concatenate([[r_rate], factor_rate.ravel()]))
+        else:
+            derivatives.get_mutable_vector().SetAtIndex(0, r_rate)
 
     def _CalcDynamics(self, context, value: AbstractValue) -> None:
         """(r', [rho1 term, rho2 term], G' estimate) at a continuous-mode context."""
         parameters = self.GetParameters(context)
         evaluation = self._evaluation.Eval(context)
-        filtered = context.get_continuous_state_vector().CopyToVector()[1:].reshape(
-            self._size, self._size)
-        factor_rate = (evaluation.law_factor - filtered) / parameters.derivative_time_constant
-        r_rate, rate_terms = self._scaling_dynamics(
-            context, parameters, evaluation, self._scaling(context, parameters), factor_rate)
+        r = self._scaling(context, parameters)
+        if self._factor_rate is FactorRate.FILTER:
+            filtered = context.get_continuous_state_vector().CopyToVector()[1:].reshape(
+                self._size, self._size)
+            factor_rate = ((evaluation.law_factor - filtered)
+                           / parameters.derivative_time_constant)
+        else:
+            e, e_dot = self._errors(context)
+            control = -evaluation.position_gain @ e - evaluation.velocity_gain @ e_dot
+            self.evaluation_count += 1
+            factor_rate = directional_factor_rate(
+                self._model, self._estimated_state.Eval(context), context.get_time(), r,
+                parameters, evaluation, control, self._directional_step)
+        r_rate, rate_terms = self._scaling_dynamics(context, parameters, evaluation, r,
+                                                    factor_rate)
         value.set_value((r_rate, rate_terms, factor_rate))
 
     def _scaling_dynamics(self, context, parameters: SDDREParameters,
@@ -296,6 +336,9 @@ class SDDREController(ControllerPorts, LeafSystem):
 
     def _Initialize(self, context, state) -> None:
         parameters = self.GetParameters(context)
+        if self._factor_rate is FactorRate.DIRECTIONAL:
+            state.get_mutable_continuous_state().SetFromVector([parameters.r0])
+            return
         evaluation = self._evaluate(self._estimated_state.Eval(context), context.get_time(),
                                     parameters.r0, parameters)
         state.get_mutable_continuous_state().SetFromVector(
