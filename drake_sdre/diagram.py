@@ -14,6 +14,7 @@ step; the trial loop resamples them onto the table grid.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -108,7 +109,7 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
                            plant_inertia_overrides: Mapping[str, SpatialInertia] | None = None,
                            plant_payload_mass: float | None = None,
                            plant_damping=None, payload_body: str = "payload",
-                           meshcat=None) -> ControlledPlant:
+                           plant_time_step: float = 0.0, meshcat=None) -> ControlledPlant:
     """Builds the diagram of docs/method.md §6 around a plant simulated from ``urdf``.
 
     Args:
@@ -122,6 +123,7 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
         plant_payload_mass: the simulated payload mass (None: the URDF's).
         plant_damping: the simulated D_f (scalar or per joint; None: the URDF's).
         payload_body: the payload's body name.
+        plant_time_step: 0 for a continuous simulated plant, > 0 for a discrete one (s).
         meshcat: a Meshcat instance to visualize in, or None for no visualizer at all.
 
     Returns:
@@ -129,9 +131,11 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
     """
     if (desired_state is None) == (desired_trajectory is None):
         raise ValueError("give exactly one of desired_state and desired_trajectory")
+    if not (math.isfinite(plant_time_step) and plant_time_step >= 0):
+        raise ValueError(f"plant_time_step must be finite and >= 0, got {plant_time_step}")
     size = controller_model.num_coordinates
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=plant_time_step)
     parse_urdf(urdf, plant)
     plant.Finalize()
     plant.set_name("plant")

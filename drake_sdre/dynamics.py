@@ -289,7 +289,11 @@ class ManipulatorModel:
 
     def gravity(self, q) -> np.ndarray:
         """Returns g(q) of [E6], the torque that gravity compensation applies (u = g)."""
-        self._set_positions(q)
+        return self.gravity_unchecked(_validation.as_vector("q", q, self._size))
+
+    def gravity_unchecked(self, q: np.ndarray) -> np.ndarray:
+        """``gravity`` for a q already checked (N floats): GravityCompensation's input."""
+        self._plant.SetPositions(self._context, q)
         return -self._plant.CalcGravityGeneralizedForces(self._context)
 
     def damping(self) -> np.ndarray:

@@ -156,7 +156,7 @@ def _pd_parameters(scenario: Scenario, size: int) -> PDParameters:
 
 def _controller(scenario: Scenario, model: ManipulatorModel):
     size = model.num_coordinates
-    sample_period = scenario.controller.sample_period
+    sample_period = scenario.controller.sample_period or scenario.model.plant_time_step
     if scenario.controller.kind is ControllerKind.SDDRE:
         try:
             return SDDREController(model, sddre_parameters(scenario, size),
@@ -304,7 +304,8 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
         controlled = build_controlled_plant(
             urdf, model, controller, grid, plant_inertia_overrides=overrides,
             plant_payload_mass=scenario.mismatch.plant_payload_mass,
-            plant_damping=scenario.mismatch.plant_damping, meshcat=meshcat, **desired)
+            plant_damping=scenario.mismatch.plant_damping,
+            plant_time_step=scenario.model.plant_time_step, meshcat=meshcat, **desired)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     try:

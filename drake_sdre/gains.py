@@ -120,11 +120,15 @@ def untransformed_gains(K, M, R_inv) -> tuple[np.ndarray, np.ndarray]:
     return R_inv @ np.linalg.solve(M, K12.T), R_inv @ np.linalg.solve(M, K22)
 
 
-def lyapunov_function(e, e_dot, M, K_SP) -> float:
-    """Returns V = (e'^T M e' + e^T K_SP e) / 2 [E18, E27]."""
-    size = _validation.square_size("M", M)
-    e = _validation.as_vector("e", e, size)
-    e_dot = _validation.as_vector("e_dot", e_dot, size)
+def lyapunov_function(e, e_dot, M, K_SP, *, validate: bool = True) -> float:
+    """Returns V = (e'^T M e' + e^T K_SP e) / 2 [E18, E27].
+
+    ``validate`` False skips the shape checks (for vectors and matrices already checked).
+    """
+    if validate:
+        size = _validation.square_size("M", M)
+        e = _validation.as_vector("e", e, size)
+        e_dot = _validation.as_vector("e_dot", e_dot, size)
     return 0.5 * float(e_dot @ M @ e_dot + e @ K_SP @ e)
 
 

@@ -105,11 +105,15 @@ class ModelSettings:
         urdf: a file, or the name of a model shipped in models/.
         literal_inertias: apply the source's inertia table to the 3-DoF arm (§10).
         pendulum_com_distance: r_c of the VP pendulum (m), or None for the URDF's.
+        plant_time_step: the simulated plant's time step (s): 0 a continuous plant, > 0 a
+            discrete one, beside which a continuous controller is sampled at this period
+            (a ``controller.sample_period`` > 0 keeps its own).
     """
 
     urdf: str = "spherical_3dof.urdf"
     literal_inertias: bool = True
     pendulum_com_distance: float | None = None
+    plant_time_step: float = 0.0
 
     def urdf_path(self) -> Path:
         """The URDF: ``urdf`` itself if that file exists, else the shipped model of that name."""
@@ -542,6 +546,7 @@ def _check(scenario: Scenario) -> None:
     if scenario.grid_step > scenario.t_final:
         raise ScenarioError("grid_step must not exceed t_final")
     for key, value in (("controller.sample_period", scenario.controller.sample_period),
+                       ("model.plant_time_step", scenario.model.plant_time_step),
                        ("motion.trajectory_duration", scenario.motion.trajectory_duration)):
         if not (math.isfinite(value) and value >= 0):
             raise ScenarioError(f"{key} must be >= 0, got {value}")

@@ -201,11 +201,11 @@ class TrialRunner:
         torque = controlled.torque_sum.get_output_port().Eval(
             controlled.torque_sum.GetMyContextFromRoot(root_context))
         reason = None
-        if not (np.all(np.isfinite(state)) and np.all(np.isfinite(torque))):
+        if not (np.isfinite(state).all() and np.isfinite(torque).all()):
             reason = "non-finite state or torque"
-        elif np.max(np.abs(state[self.size:])) > self.bounds.max_abs_velocity:
+        elif np.abs(state[self.size:]).max() > self.bounds.max_abs_velocity:
             reason = f"|v| exceeded {self.bounds.max_abs_velocity:g}"
-        elif np.max(np.abs(torque)) > self.bounds.max_abs_torque:
+        elif np.abs(torque).max() > self.bounds.max_abs_torque:
             reason = f"|u| exceeded {self.bounds.max_abs_torque:g}"
         elif "scaling" in controlled.loggers:
             controller = controlled.controller

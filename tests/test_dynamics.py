@@ -314,3 +314,4 @@ def test_unchecked_sdc_terms_are_the_checked_ones(arm, rng):
     for name in ("mass", "mass_inverse", "A", "B"):
         np.testing.assert_array_equal(getattr(unchecked, name), getattr(checked, name))
     np.testing.assert_allclose(checked.mass_inverse @ checked.mass, np.eye(3), atol=1e-12)
+    np.testing.assert_array_equal(arm.gravity_unchecked(q), arm.gravity(q))

@@ -204,6 +204,8 @@ def test_lyapunov_function_against_a_hand_computation():
     M, K_SP = np.diag([2.0, 1.0]), np.diag([3.0, 4.0])
     # (2 * 1 + 1 * 4 + 3 * 1 + 4 * 0.25) / 2 = 5
     assert lyapunov_function([1.0, 0.5], [1.0, 2.0], M, K_SP) == pytest.approx(5.0)
+    assert lyapunov_function(np.array([1.0, 0.5]), np.array([1.0, 2.0]), M, K_SP,
+                             validate=False) == pytest.approx(5.0)
 
 
 @pytest.mark.parametrize(("call", "message"), [

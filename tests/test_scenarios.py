@@ -170,6 +170,22 @@ def test_the_directional_g_rate_reaches_the_filter_result_in_fewer_evaluations()
     assert directional.evaluations <= 0.6 * filtered.evaluations
 
 
+def test_a_discrete_plant_samples_the_controller_and_agrees_with_the_continuous_one():
+    """A 1 ms discrete plant, the controller sampled at 1 ms: one regulation trial ends
+    within 1 % of the continuous plant's final error."""
+    records = {}
+    for step in (0.0, 1e-3):
+        experiment = build_experiment(load_scenario("regulation", {
+            "trials": 1, "plant_time_step": step}))
+        assert experiment.controlled.plant.time_step() == step
+        assert experiment.controlled.controller.sample_period == step
+        table = np.zeros((experiment.runner.size, experiment.runner.grid.size))
+        records[step] = experiment.runner.run_trial(table)[0]
+    assert records[1e-3].status == "ok" and records[1e-3].evaluations == 4000
+    assert records[1e-3].final_ee_error_m == pytest.approx(records[0.0].final_ee_error_m,
+                                                           rel=1e-2)
+
+
 @pytest.mark.parametrize(("overrides", "message"), [
     ({"learning": "pd_type"}, "ilc_gain_P must be 3x3"),
     ({"learning": "pd_type", "ilc_gain_P": [1, 1, 1], "ilc_gain_D": [1, 1, 1],
@@ -180,6 +196,7 @@ def test_the_directional_g_rate_reaches_the_filter_result_in_fewer_evaluations()
     ({"plant_damping": -1.0}, "damping must be finite and >= 0"),
     ({"factor_rate": "directional", "sample_period": 0.01},
      "factor_rate 'directional' is for the continuous controller"),
+    ({"plant_time_step": -1e-3}, "model.plant_time_step must be >= 0"),
 ])
 def test_bad_scenario_settings(overrides, message):
     with pytest.raises(ScenarioError, match=message):

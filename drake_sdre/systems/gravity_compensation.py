@@ -36,4 +36,4 @@ class GravityCompensation(LeafSystem):
     def CalcGeneralizedForce(self, context, output: BasicVector) -> None:
         """Writes g(q) for the q of the ``estimated_state`` input."""
         state = self._state_port.Eval(context)
-        output.SetFromVector(self._model.gravity(state[: self._model.num_coordinates]))
+        output.SetFromVector(self._model.gravity_unchecked(state[: self._model.num_coordinates]))

@@ -173,7 +173,8 @@ class SDDREController(ControllerPorts, LeafSystem):
         r_next = effective_scaling(max(r + self._sample_period * r_rate, parameters.r0),
                                    parameters.r0, parameters.r_law)
         control = -evaluation.position_gain @ e - evaluation.velocity_gain @ e_dot
-        lyapunov = lyapunov_function(e, e_dot, evaluation.mass_matrix, evaluation.position_gain)
+        lyapunov = lyapunov_function(e, e_dot, evaluation.mass_matrix, evaluation.position_gain,
+                                     validate=False)
         discrete_state.get_mutable_vector().SetFromVector(np.concatenate([
             [r_next], evaluation.law_factor.ravel(), control,
             evaluation.position_gain.ravel(), evaluation.velocity_gain.ravel(), [lyapunov],
@@ -287,7 +288,7 @@ class SDDREController(ControllerPorts, LeafSystem):
         evaluation = self._evaluation.Eval(context)
         e, e_dot = self._errors(context)
         output.SetAtIndex(0, lyapunov_function(e, e_dot, evaluation.mass_matrix,
-                                               evaluation.position_gain))
+                                               evaluation.position_gain, validate=False))
 
     # --- dynamics of r and of the G' estimator ---------------------------------------------
 
