@@ -2,12 +2,14 @@
 
     desired_state ─┬──────────────► controller ──control──┐
     plant state ───┼─► estimated_state                    ├─► Adder ─► plant actuation
-                   ├─► GravityCompensation ───────────────┤
+                   ├─► gravity compensation ──────────────┤
                    └   FeedforwardSource ─────────────────┘
 
 The simulated plant is its own MultibodyPlant (+ SceneGraph) loaded from the URDF; the
 controller and the gravity compensation use the controller's ManipulatorModel, a separate
-plant (docs/method.md §1). Log sinks record state, torque, u_S, gains, r and V at every integrator
+plant (docs/method.md §1). The gravity compensation is Drake's InverseDynamics in gravity
+mode on that model's plant and Context (the C++ twin of GravityCompensation, which stays
+the LeafSystem for users' own diagrams). Log sinks record state, torque, u_S, gains, r and V at every integrator
 step; the trial loop resamples them onto the table grid.
 """
 
@@ -21,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import SpatialInertia
+from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import (
     Adder,
@@ -34,7 +37,6 @@ from pydrake.trajectories import Trajectory
 
 from drake_sdre.dynamics import ManipulatorModel, parse_urdf
 from drake_sdre.systems.feedforward_source import FeedforwardSource
-from drake_sdre.systems.gravity_compensation import GravityCompensation
 
 __all__ = [
     "LOGGED_CONTROLLER_PORTS",
@@ -114,7 +116,7 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
 
     Args:
         urdf: the simulated plant's URDF.
-        controller_model: the controller's model (used by GravityCompensation too).
+        controller_model: the controller's model (gravity compensation uses it too).
         controller: a system with ports ``estimated_state``, ``desired_state``, ``control``.
         feedforward_times: the FeedforwardSource's default grid.
         desired_state: a constant [q_d; v_d] (regulation); or
@@ -148,7 +150,11 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
                                              payload_body=payload_body, damping=plant_damping)
 
     builder.AddSystem(controller)
-    gravity = builder.AddNamedSystem("gravity_compensation", GravityCompensation(controller_model))
+    # Drake's C++ gravity compensation, with the controller model's parameters (its
+    # Context holds the inertia and payload settings): the same g(q) as GravityCompensation.
+    gravity = builder.AddNamedSystem("gravity_compensation", InverseDynamics(
+        controller_model.plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation,
+        controller_model.context))
     feedforward = builder.AddNamedSystem("feedforward", FeedforwardSource(size, feedforward_times))
     if desired_trajectory is not None:
         desired_source = builder.AddNamedSystem("desired_state",

@@ -10,6 +10,7 @@ from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_sdre.diagram import build_controlled_plant
+from drake_sdre.dynamics import ManipulatorModel
 from drake_sdre.gains import position_factor
 from drake_sdre.model_files import model_path
 from drake_sdre.riccati import integrate_riccati_ode, sddre_gain
@@ -556,3 +557,29 @@ def test_a_directional_closed_loop_initializes_r_alone_and_runs(literal_arm):
     simulator.AdvanceTo(0.2)
     r = controller.GetOutputPort("scaling").Eval(controller.GetMyContextFromRoot(root))[0]
     assert r > 1.1  # the rho1 term acted on the directional G'
+
+
+def test_the_diagram_compensates_the_controller_models_gravity(rng):
+    """The wired gravity compensation (Drake's, on the model's Context) gives the
+    GravityCompensation LeafSystem's g(q) of the controller's model, whose payload (set in
+    its Context) differs from the URDF's."""
+    path = model_path("spherical_3dof.urdf")
+    model = ManipulatorModel.from_urdf(path, payload_mass=3.0)
+    controlled = build_controlled_plant(path, model, PDController(PDParameters(
+        np.eye(3), np.eye(3))), np.linspace(0, 4, 5), desired_state=np.zeros(6))
+    context = controlled.diagram.CreateDefaultContext()
+    compensation = controlled.diagram.GetSubsystemByName("gravity_compensation")
+    reference = GravityCompensation(model)
+    reference_context = reference.CreateDefaultContext()
+    urdf_arm = ManipulatorModel.from_urdf(path)
+    for _ in range(3):
+        x = rng.uniform(-1.5, 1.5, 6)
+        controlled.plant.SetPositionsAndVelocities(
+            controlled.plant.GetMyMutableContextFromRoot(context), x)
+        ours = compensation.get_output_port_generalized_force().Eval(
+            compensation.GetMyContextFromRoot(context))
+        reference.get_input_port_estimated_state().FixValue(reference_context, x)
+        np.testing.assert_allclose(
+            ours, reference.get_output_port_generalized_force().Eval(reference_context),
+            rtol=1e-12, atol=1e-12)
+        assert np.abs(ours - urdf_arm.gravity(x[:3])).max() > 1e-2
