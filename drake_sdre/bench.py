@@ -5,9 +5,11 @@ Per model (the 1-DoF pendulum, the 3-DoF arm, the 7-DoF arm) and per Riccati for
 per-call time of the numerics and of one whole controller evaluation (the gains output of
 an SDDREController, recomputed: the time is nudged between calls); the controller
 evaluations, wall time and real-time factor of one 4-s regulation trial (median of
-``trial_repeats``); the process's peak RSS. ``--batch N`` also runs N trials on one built
-diagram and reports the RSS growth (the trial data are not kept, so what grows is the
-simulator and the systems). Run with one BLAS thread (the CLI sets it before numpy loads).
+``trial_repeats``), also with the directional G' estimate and on a 1 ms discrete plant
+with the controller sampled at 1 ms; the process's peak RSS. ``--batch N`` also runs N
+trials on one built diagram and reports the RSS growth (the trial data are not kept, so
+what grows is the simulator and the systems). Run with one BLAS thread (the CLI sets it
+before numpy loads).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from drake_sdre.scenario import load_scenario
 __all__ = [
     "BENCH_MODELS",
     "FORMS",
+    "TRIAL_VARIANTS",
     "ModelBench",
     "TrialBench",
     "accuracy_table",
@@ -79,6 +82,12 @@ def peak_megabytes() -> float:
 
 FORMS = (RiccatiForm.EIGENVECTOR, RiccatiForm.ROBUST)
 
+# Further trial variants beside the two forms (each with the default eigenvector form).
+TRIAL_VARIANTS = {
+    "directional G'": {"factor_rate": "directional"},
+    "discrete 1 ms": {"plant_time_step": 1e-3},
+}
+
 
 @dataclasses.dataclass
 class TrialBench:
@@ -92,7 +101,7 @@ class TrialBench:
 @dataclasses.dataclass
 class ModelBench:
     """One column of the table: the per-call times (µs; a form in brackets where both
-    are timed) and a trial under each form."""
+    are timed) and a trial under each form and each of TRIAL_VARIANTS."""
 
     label: str
     coordinates: int
@@ -159,6 +168,10 @@ def bench_model(label: str, scenario_name: str, overrides: dict, repeats: int,
                                                                           q, v)
     calls_us = {name: median_microseconds(call, repeats) for name, call in calls.items()}
     trials = {str(form): _trial(experiments[form], trial_repeats) for form in FORMS}
+    del experiments
+    for variant, changes in TRIAL_VARIANTS.items():
+        trials[variant] = _trial(build_experiment(load_scenario(
+            scenario_name, {"trials": 1, **overrides, **changes})), trial_repeats)
     return ModelBench(label, size, calls_us, trials, peak_megabytes())
 
 
@@ -230,7 +243,7 @@ def run(repeats: int = 2000, trial_repeats: int = 3, batch: int = 0,
 def format_report(data: dict) -> str:
     """The printed table."""
     models = data["models"]
-    width = 34
+    width = 44
     header = f"{'':<{width}}" + "".join(f"{m['label']:>16}" for m in models)
     robust, eigenvector = str(RiccatiForm.ROBUST), str(RiccatiForm.EIGENVECTOR)
 
@@ -245,7 +258,7 @@ def format_report(data: dict) -> str:
             lines.append(row(f"{base}robust / eigenvector",
                              [m["calls_us"][name] / m["calls_us"][f"{base}[{eigenvector}]"]
                               for m in models], "{:>16.2f}"))
-    for form in (eigenvector, robust):
+    for form in (eigenvector, robust, *TRIAL_VARIANTS):
         trials = [m["trials"][form] for m in models]
         lines.append(row(f"evaluations / trial [{form}]", [t["evaluations"] for t in trials],
                          "{:>16d}"))

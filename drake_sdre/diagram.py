@@ -9,8 +9,8 @@ The simulated plant is its own MultibodyPlant (+ SceneGraph) loaded from the URD
 controller and the gravity compensation use the controller's ManipulatorModel, a separate
 plant (docs/method.md §1). The gravity compensation is Drake's InverseDynamics in gravity
 mode on that model's plant and Context (the C++ twin of GravityCompensation, which stays
-the LeafSystem for users' own diagrams). Log sinks record state, torque, u_S, gains, r and V at every integrator
-step; the trial loop resamples them onto the table grid.
+the LeafSystem for users' own diagrams). Log sinks record state, torque, u_S, gains, r and
+V at every integrator step; the trial loop resamples them onto the table grid.
 """
 
 from __future__ import annotations
