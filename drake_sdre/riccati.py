@@ -83,11 +83,6 @@ def _checked_time_to_go(time_to_go: float) -> float:
     return max(float(time_to_go), 0.0)
 
 
-def _end_value(steady_state: np.ndarray, final_weight: np.ndarray, tau: float) -> np.ndarray:
-    """K(0) = F exactly (so F12 = 0 gives G = 0 exactly); K(inf) = K_ss."""
-    return (final_weight if tau == 0.0 else steady_state).copy()
-
-
 def _finite_horizon_gain(steady_state: np.ndarray, transition: np.ndarray,
                          gramian: np.ndarray, final_weight: np.ndarray,
                          tau: float) -> np.ndarray:
@@ -102,8 +97,34 @@ def _finite_horizon_gain(steady_state: np.ndarray, transition: np.ndarray,
     return gain
 
 
+class _FrozenSolution:
+    """K(tau) of [E5] from a solution's Phi(tau) and W(tau) (the forms differ only there)."""
+
+    steady_state: np.ndarray
+
+    def _transition_and_gramian(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+    def gain(self, final_weight: np.ndarray, time_to_go: float) -> np.ndarray:
+        """Returns the SDDRE gain K at ``time_to_go`` [E5], exactly symmetric.
+
+        Args:
+            final_weight: F, assumed already checked (symmetric PSD, right size).
+            time_to_go: tau = t_f - t; negative values are clipped to 0 (where K = F
+                exactly), ``inf`` gives K_ss.
+
+        Returns:
+            K(tau), 2N x 2N.
+        """
+        tau = _checked_time_to_go(time_to_go)
+        if tau == 0.0 or math.isinf(tau):
+            return (final_weight if tau == 0.0 else self.steady_state).copy()
+        transition, gramian = self._transition_and_gramian(tau)
+        return _finite_horizon_gain(self.steady_state, transition, gramian, final_weight, tau)
+
+
 @dataclass(frozen=True)
-class FrozenRiccati:
+class FrozenRiccati(_FrozenSolution):
     """The robust-form Riccati solution for one frozen pair (A, B); K(tau) for any tau.
 
     Attributes:
@@ -119,27 +140,13 @@ class FrozenRiccati:
     lyapunov: np.ndarray
     form = RiccatiForm.ROBUST
 
-    def gain(self, final_weight: np.ndarray, time_to_go: float) -> np.ndarray:
-        """Returns the SDDRE gain K at ``time_to_go`` [E5], exactly symmetric.
-
-        Args:
-            final_weight: F, assumed already checked (symmetric PSD, right size).
-            time_to_go: tau = t_f - t; negative values are clipped to 0 (where K = F
-                exactly), ``inf`` gives K_ss.
-
-        Returns:
-            K(tau), 2N x 2N.
-        """
-        tau = _checked_time_to_go(time_to_go)
-        if tau == 0.0 or math.isinf(tau):
-            return _end_value(self.steady_state, final_weight, tau)
+    def _transition_and_gramian(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         transition = scipy.linalg.expm(self.closed_loop * tau)
-        gramian = transition @ self.lyapunov @ transition.T - self.lyapunov
-        return _finite_horizon_gain(self.steady_state, transition, gramian, final_weight, tau)
+        return transition, transition @ self.lyapunov @ transition.T - self.lyapunov
 
 
 @dataclass(frozen=True)
-class ModalRiccati:
+class ModalRiccati(_FrozenSolution):
     """The eigenvector-form Riccati solution for one frozen pair; K(tau) for any tau.
 
     Attributes:
@@ -159,24 +166,10 @@ class ModalRiccati:
     pair_sums: np.ndarray
     form = RiccatiForm.EIGENVECTOR
 
-    def gain(self, final_weight: np.ndarray, time_to_go: float) -> np.ndarray:
-        """Returns the SDDRE gain K at ``time_to_go`` [E5] from the modal terms.
-
-        Args:
-            final_weight: F, assumed already checked (symmetric PSD, right size).
-            time_to_go: tau = t_f - t; negative values are clipped to 0 (where K = F
-                exactly), ``inf`` gives K_ss.
-
-        Returns:
-            K(tau), 2N x 2N, exactly symmetric.
-        """
-        tau = _checked_time_to_go(time_to_go)
-        if tau == 0.0 or math.isinf(tau):
-            return _end_value(self.steady_state, final_weight, tau)
+    def _transition_and_gramian(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         transition = ((self.modes * np.exp(self.eigenvalues * tau)) @ self.modes_inverse).real
         modal_gramian = self.modal_coupling * (np.expm1(self.pair_sums * tau) / self.pair_sums)
-        gramian = (self.modes @ modal_gramian @ self.modes.conj().T).real
-        return _finite_horizon_gain(self.steady_state, transition, gramian, final_weight, tau)
+        return transition, (self.modes @ modal_gramian @ self.modes.conj().T).real
 
 
 def _check_problem(A, B, Q, R) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
