@@ -9,6 +9,7 @@ import sys
 import pytest
 
 from drake_sdre import __version__
+from drake_sdre.bench import TRIAL_VARIANTS, format_report
 
 
 def run_cli(*arguments: str, cwd=None) -> subprocess.CompletedProcess:
@@ -116,26 +117,30 @@ def test_bad_model_exits_2_with_one_line(tmp_path):
 
 
 def test_bench_prints_its_table():
-    result = run_cli("bench", "--repeats", "5", "--trial-repeats", "1")
+    """One run through the CLI (--json); its table is what the CLI prints without --json."""
+    result = run_cli("bench", "--repeats", "2", "--trial-repeats", "1", "--json")
     assert result.returncode == 0, result.stderr
-    for row in ("mass_matrix", "coriolis_matrix", "pd_type_gains", "peak RSS",
-                "pendulum 1-DoF", "arm 3-DoF", "arm 7-DoF", "F < K_ss"):
-        assert row in result.stdout
-    for timed in ("care", "sddre_gain", "controller evaluation", "evaluations / trial",
-                  "wall time / trial (s)", "real-time factor"):
-        for form in ("eigenvector", "robust"):
-            assert f"{timed} [{form}]" in result.stdout
-    for ratio in ("care robust / eigenvector", "sddre_gain robust / eigenvector",
-                  "controller evaluation robust / eigenvector", "trial robust / eigenvector"):
-        assert ratio in result.stdout
-    as_json = run_cli("bench", "--repeats", "2", "--trial-repeats", "1", "--json")
-    data = json.loads(as_json.stdout)
+    data = json.loads(result.stdout)
     assert [model["coordinates"] for model in data["models"]] == [1, 3, 7]
     for model in data["models"]:
-        assert set(model["trials"]) == {"eigenvector", "robust"}
+        assert set(model["trials"]) == {"eigenvector", "robust", *TRIAL_VARIANTS}
         assert all(trial["evaluations"] > 0 for trial in model["trials"].values())
+        assert model["trials"]["discrete 1 ms"]["evaluations"] == 4000
     for errors in data["sddre_gain_accuracy"].values():
         assert set(errors) == {"eigenvector", "robust"} and max(errors.values()) < 1e-8
+    table = format_report(data)
+    for row in ("mass_matrix", "coriolis_matrix", "pd_type_gains", "peak RSS",
+                "pendulum 1-DoF", "arm 3-DoF", "arm 7-DoF", "F < K_ss"):
+        assert row in table
+    for timed in ("care", "sddre_gain", "controller evaluation"):
+        for form in ("eigenvector", "robust"):
+            assert f"{timed} [{form}]" in table
+    for timed in ("evaluations / trial", "wall time / trial (s)", "real-time factor"):
+        for variant in ("eigenvector", "robust", *TRIAL_VARIANTS):
+            assert f"{timed} [{variant}]" in table
+    for ratio in ("care robust / eigenvector", "sddre_gain robust / eigenvector",
+                  "controller evaluation robust / eigenvector", "trial robust / eigenvector"):
+        assert ratio in table
 
 
 @pytest.mark.parametrize(("edit", "message"), [

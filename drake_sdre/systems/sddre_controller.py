@@ -63,7 +63,8 @@ class SDDREController(ControllerPorts, LeafSystem):
 
     ``gains`` and ``scaling`` do not depend on ``desired_state``; ``scaling`` depends on
     the state alone. All M, C, D_f come from the controller's model. A Riccati failure
-    raises RiccatiError naming the time and the state.
+    raises RiccatiError naming the time and the state. ``evaluation_count`` counts the
+    Riccati solves (two per evaluation with the directional G').
 
     Sampled-data mode (``sample_period`` h > 0): at t_k = k h the controller reads its
     inputs, computes u_k, the gains and V, and holds them (zero-order hold) until t_{k+1};
