@@ -395,11 +395,13 @@ VP_PENDULUM_INERTIA_YY = 9.354e-3
 VP_PENDULUM_DEFAULT_COM_DISTANCE = 0.29
 
 
-def vp_pendulum_inertia(com_distance: float) -> dict[str, SpatialInertia]:
+def vp_pendulum_inertia(com_distance: float,
+                        upright: bool = False) -> dict[str, SpatialInertia]:
     """Returns ``inertia_overrides`` placing the VP pendulum's CoM at ``com_distance``.
 
     Args:
         com_distance: r_c, the distance from the pivot to the centre of mass (m), > 0.
+        upright: the CoM above the pivot (vp_pendulum_inverted.urdf) instead of below it.
 
     Returns:
         {"pendulum": SpatialInertia} with m = 0.870 kg and I_yy = 9.354e-3 kg m^2 about
@@ -407,6 +409,7 @@ def vp_pendulum_inertia(com_distance: float) -> dict[str, SpatialInertia]:
     """
     if not np.isfinite(com_distance) or com_distance <= 0:
         raise ValueError(f"com_distance (r_c) must be > 0, got {com_distance}")
+    height = float(com_distance) if upright else -float(com_distance)
     return {"pendulum": _spatial_inertia(
-        VP_PENDULUM_MASS, (0.0, 0.0, -float(com_distance)),
+        VP_PENDULUM_MASS, (0.0, 0.0, height),
         (VP_PENDULUM_INERTIA_YY, VP_PENDULUM_INERTIA_YY, 1e-4))}

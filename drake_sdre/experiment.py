@@ -6,11 +6,14 @@ import copy
 import dataclasses
 
 import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
 
 from drake_sdre.diagram import ControlledPlant, build_controlled_plant
 from drake_sdre.dynamics import (
     ManipulatorModel,
+    ModelError,
     literal_spherical_arm_inertias,
+    parse_urdf,
     vp_pendulum_inertia,
 )
 from drake_sdre.kinematics import SphericalArmGeometry
@@ -138,10 +141,25 @@ def _inertia_overrides(scenario: Scenario):
         return literal_spherical_arm_inertias()
     if model.pendulum_com_distance is not None:
         try:
-            return vp_pendulum_inertia(model.pendulum_com_distance)
+            return vp_pendulum_inertia(model.pendulum_com_distance,
+                                       upright=_pendulum_is_upright(model.urdf_path()))
         except ValueError as error:
             raise ScenarioError(str(error)) from None
     return None
+
+
+def _pendulum_is_upright(path) -> bool:
+    """Whether the URDF's ``pendulum`` body has its CoM above the pivot (the inverted VP
+    pendulum), so that a changed r_c keeps the CoM on its side."""
+    plant = MultibodyPlant(time_step=0.0)
+    try:
+        parse_urdf(path, plant)
+    except ModelError as error:
+        raise ScenarioError(str(error)) from None
+    plant.Finalize()
+    if not plant.HasBodyNamed("pendulum"):
+        raise ScenarioError("model.pendulum_com_distance needs a body named 'pendulum'")
+    return bool(plant.GetBodyByName("pendulum").default_com()[2] > 0)
 
 
 def _pd_parameters(scenario: Scenario, size: int) -> PDParameters:

@@ -184,6 +184,20 @@ def test_pendulum_gravity_and_mass_match_the_scenario_equation(pendulum):
     np.testing.assert_array_equal(pendulum.damping(), [[0.25]])
 
 
+def test_the_inverted_pendulum_has_the_upright_gravity_term():
+    """vp_pendulum_inverted.urdf: -m g r_c sin(theta), the same M; r_c stays above."""
+    inverted = ManipulatorModel.from_urdf(model_path("vp_pendulum_inverted.urdf"))
+    m, I_yy, g = 0.870, 9.354e-3, 9.81
+    for theta in (-0.6519, 0.0, 0.4, 2.0):
+        np.testing.assert_allclose(inverted.gravity([theta]), [-m * g * 0.29 * np.sin(theta)],
+                                   rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(inverted.mass_matrix([theta]), [[m * 0.29**2 + I_yy]],
+                                   rtol=1e-12)
+    moved = ManipulatorModel.from_urdf(model_path("vp_pendulum_inverted.urdf"),
+                                       inertia_overrides=vp_pendulum_inertia(0.2, upright=True))
+    np.testing.assert_allclose(moved.gravity([0.3]), [-m * g * 0.2 * np.sin(0.3)], rtol=1e-12)
+
+
 def test_pendulum_com_distance_is_a_parameter():
     model = ManipulatorModel.from_urdf(PENDULUM_URDF, inertia_overrides=vp_pendulum_inertia(0.2))
     np.testing.assert_allclose(model.mass_matrix([0.3]), [[0.870 * 0.2**2 + 9.354e-3]],

@@ -116,6 +116,20 @@ def test_friction_mismatch_sets_both_dampings():
     assert dampings == [0.25, 0.25, 0.25]
 
 
+def test_the_inverted_pendulum_is_held_upright_from_the_first_trial():
+    """Unstable at theta = 0 (M theta'' = -g(theta) > 0 at 0.01 rad: it falls away); under
+    the sampled SDDRE with learning every trial ends upright at rest and never swings
+    beyond its start."""
+    experiment = build_experiment(load_scenario("vp_pendulum_inverted", {"trials": 3}))
+    model = experiment.controlled.controller_model
+    assert model.gravity([0.01])[0] < 0
+    history = experiment.run()
+    for record, data in zip(history.records, history.data, strict=True):
+        assert record.status == "ok"
+        assert abs(data.position[0, -1]) < 1e-9 and abs(data.velocity[0, -1]) < 1e-9
+        assert np.abs(data.position[0]).max() <= 0.6519 + 1e-9
+
+
 def run_pendulum(sample_period: float, max_step: float = 0.1):
     scenario = load_scenario("vp_pendulum", {"trials": 1, "sample_period": sample_period})
     experiment = build_experiment(scenario)
@@ -197,6 +211,8 @@ def test_a_discrete_plant_samples_the_controller_and_agrees_with_the_continuous_
     ({"factor_rate": "directional", "sample_period": 0.01},
      "factor_rate 'directional' is for the continuous controller"),
     ({"plant_time_step": -1e-3}, "model.plant_time_step must be >= 0"),
+    ({"literal_inertias": False, "pendulum_com_distance": 0.2},
+     "model.pendulum_com_distance needs a body named 'pendulum'"),
 ])
 def test_bad_scenario_settings(overrides, message):
     with pytest.raises(ScenarioError, match=message):
