@@ -91,7 +91,7 @@ TRIAL_VARIANTS = {
 
 @dataclasses.dataclass
 class TrialBench:
-    """One 4-s regulation trial under one Riccati form."""
+    """One 4-s regulation trial under one Riccati form or one of TRIAL_VARIANTS."""
 
     evaluations: int
     wall_s: float
@@ -158,17 +158,18 @@ def bench_model(label: str, scenario_name: str, overrides: dict, repeats: int,
         "coriolis_matrix": lambda: model.coriolis_matrix(q, v),
         "pd_type_gains": lambda: pd_type_gains(K, M, parameters.R0 / parameters.r0),
     }
-    for form in FORMS:
-        calls[f"care [{form}]"] = functools.partial(care, A, B, parameters.Q, R, form=form)
-    for form in FORMS:
-        calls[f"sddre_gain [{form}]"] = functools.partial(
-            sddre_gain, A, B, parameters.Q, R, parameters.F, 1.0, form=form)
-    for form in FORMS:
-        calls[f"controller evaluation [{form}]"] = _controller_evaluation(experiments[form],
-                                                                          q, v)
+    per_form = {
+        "care": lambda form: functools.partial(care, A, B, parameters.Q, R, form=form),
+        "sddre_gain": lambda form: functools.partial(
+            sddre_gain, A, B, parameters.Q, R, parameters.F, 1.0, form=form),
+        "controller evaluation": lambda form: _controller_evaluation(experiments[form], q, v),
+    }
+    for name, timed in per_form.items():
+        for form in FORMS:
+            calls[f"{name} [{form}]"] = timed(form)
     calls_us = {name: median_microseconds(call, repeats) for name, call in calls.items()}
     trials = {str(form): _trial(experiments[form], trial_repeats) for form in FORMS}
-    del experiments
+    experiments.clear()  # free their diagrams before the variants are built
     for variant, changes in TRIAL_VARIANTS.items():
         trials[variant] = _trial(build_experiment(load_scenario(
             scenario_name, {"trials": 1, **overrides, **changes})), trial_repeats)

@@ -27,6 +27,7 @@ __all__ = [
     "rho1_rate",
     "rho2_rate",
     "riccati_input_weight",
+    "riccati_weight_inverse",
     "saturated_rate",
     "scaling_rate",
     "scaling_rate_terms",
@@ -58,13 +59,19 @@ class RiccatiWeight(enum.StrEnum):
     NOMINAL = "nominal"  # R_nom = (R0 / r0)^-1; r enters only through R^-1 = R0 / r [E15]
 
 
-def riccati_input_weight(R0: np.ndarray, r: float, r0: float,
-                         mode: RiccatiWeight | str = RiccatiWeight.CURRENT) -> np.ndarray:
-    """Returns the input weight R for the Riccati solve: (R0 / r0)^-1 or (R0 / r)^-1."""
+def riccati_weight_inverse(R0: np.ndarray, r: float, r0: float,
+                           mode: RiccatiWeight | str = RiccatiWeight.CURRENT) -> np.ndarray:
+    """Returns R^-1 of the Riccati solve: R0 / r0 (nominal) or R0 / r (current)."""
     scale = r0 if RiccatiWeight(mode) is RiccatiWeight.NOMINAL else r
     if not scale > 0:
         raise ValueError(f"the scaling factor must be > 0, got {scale}")
-    return np.linalg.inv(R0 / scale)
+    return R0 / scale
+
+
+def riccati_input_weight(R0: np.ndarray, r: float, r0: float,
+                         mode: RiccatiWeight | str = RiccatiWeight.CURRENT) -> np.ndarray:
+    """Returns the input weight R for the Riccati solve: (R0 / r0)^-1 or (R0 / r)^-1."""
+    return np.linalg.inv(riccati_weight_inverse(R0, r, r0, mode))
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ import numpy as np
 
 from drake_sdre import _validation
 from drake_sdre.riccati import RiccatiForm
-from drake_sdre.scaling_law import RiccatiWeight, RLawOptions
+from drake_sdre.scaling_law import RiccatiWeight, RLawOptions, riccati_weight_inverse
 
 __all__ = ["FactorRate", "GainMode", "SDDREParameters"]
 
@@ -96,11 +96,7 @@ class SDDREParameters:
         """R^-1 of the Riccati solve at scaling r: R0 / r, or R0 / r0 under the nominal
         weight (docs/method.md §11 a). R itself is its inverse (the robust form computes it
         only when it is used)."""
-        if self.riccati_weight is RiccatiWeight.NOMINAL:
-            return self.R0 / self.r0
-        if not r > 0:
-            raise ValueError(f"the scaling factor must be > 0, got {r}")
-        return self.R0 / r
+        return riccati_weight_inverse(self.R0, r, self.r0, self.riccati_weight)
 
     def replace(self, **changes) -> SDDREParameters:
         """Returns a copy with ``changes`` applied (and checked)."""

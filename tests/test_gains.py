@@ -26,6 +26,7 @@ from drake_sdre.scaling_law import (
     rho1_rate,
     rho2_rate,
     riccati_input_weight,
+    riccati_weight_inverse,
     scaling_rate,
     scaling_terms,
 )
@@ -198,6 +199,12 @@ def test_riccati_input_weight_options():
                                np.eye(2) * 1.5)
     with pytest.raises(ValueError, match="scaling factor must be > 0"):
         riccati_input_weight(np.eye(2), -1.0, 1.5, "current")
+    np.testing.assert_array_equal(riccati_weight_inverse(np.eye(2) * 2, 3.0, 1.5, "nominal"),
+                                  np.eye(2) * 2 / 1.5)
+    np.testing.assert_array_equal(riccati_weight_inverse(np.eye(2) * 2, 3.0, 1.5, "current"),
+                                  np.eye(2) * 2 / 3.0)
+    with pytest.raises(ValueError, match=r"scaling factor must be > 0, got 0\.0"):
+        riccati_weight_inverse(np.eye(2), 0.0, 1.5, "current")
 
 
 def test_lyapunov_function_against_a_hand_computation():

@@ -169,11 +169,11 @@ class SDDREController(ControllerPorts, LeafSystem):
         if previous_factor is None:
             previous_factor = evaluation.law_factor
         factor_rate = (evaluation.law_factor - previous_factor) / self._sample_period
-        r_rate, rate_terms = self._scaling_dynamics(context, parameters, evaluation, r,
-                                                    factor_rate)
+        r_rate, rate_terms = scaling_dynamics(parameters, evaluation, r, factor_rate, e, e_dot,
+                                              self._damping_min, context.get_time())
         r_next = effective_scaling(max(r + self._sample_period * r_rate, parameters.r0),
                                    parameters.r0, parameters.r_law)
-        control = -evaluation.position_gain @ e - evaluation.velocity_gain @ e_dot
+        control = self._feedback(evaluation, e, e_dot)
         lyapunov = lyapunov_function(e, e_dot, evaluation.mass_matrix, evaluation.position_gain,
                                      validate=False)
         discrete_state.get_mutable_vector().SetFromVector(np.concatenate([
@@ -266,13 +266,17 @@ class SDDREController(ControllerPorts, LeafSystem):
         error = self._estimated_state.Eval(context) - self._desired_state.Eval(context)
         return error[: self._size], error[self._size:]
 
+    @staticmethod
+    def _feedback(evaluation: SDDREEvaluation, e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
+        """u_S = -K_SP e - K_SD e' [E15]."""
+        return -evaluation.position_gain @ e - evaluation.velocity_gain @ e_dot
+
     # --- outputs ------------------------------------------------------------------------
 
     def CalcControl(self, context, output: BasicVector) -> None:
         """Writes u_S = -K_SP e - K_SD e' [E15]."""
-        evaluation = self._evaluation.Eval(context)
         e, e_dot = self._errors(context)
-        output.SetFromVector(-evaluation.position_gain @ e - evaluation.velocity_gain @ e_dot)
+        output.SetFromVector(self._feedback(self._evaluation.Eval(context), e, e_dot))
 
     def CalcGains(self, context, output: BasicVector) -> None:
         """Writes [vec K_SP; vec K_SD] (row-major)."""
@@ -309,28 +313,21 @@ class SDDREController(ControllerPorts, LeafSystem):
         parameters = self.GetParameters(context)
         evaluation = self._evaluation.Eval(context)
         r = self._scaling(context, parameters)
+        e, e_dot = self._errors(context)
         if self._factor_rate is FactorRate.FILTER:
             filtered = context.get_continuous_state_vector().CopyToVector()[1:].reshape(
                 self._size, self._size)
             factor_rate = ((evaluation.law_factor - filtered)
                            / parameters.derivative_time_constant)
         else:
-            e, e_dot = self._errors(context)
-            control = -evaluation.position_gain @ e - evaluation.velocity_gain @ e_dot
             self.evaluation_count += 1
             factor_rate = directional_factor_rate(
                 self._model, self._estimated_state.Eval(context), context.get_time(), r,
-                parameters, evaluation, control, self._directional_step)
-        r_rate, rate_terms = self._scaling_dynamics(context, parameters, evaluation, r,
-                                                    factor_rate)
+                parameters, evaluation, self._feedback(evaluation, e, e_dot),
+                self._directional_step)
+        r_rate, rate_terms = scaling_dynamics(parameters, evaluation, r, factor_rate, e, e_dot,
+                                              self._damping_min, context.get_time())
         value.set_value((r_rate, rate_terms, factor_rate))
-
-    def _scaling_dynamics(self, context, parameters: SDDREParameters,
-                          evaluation: SDDREEvaluation, r: float,
-                          factor_rate: np.ndarray) -> tuple[float, np.ndarray]:
-        e, e_dot = self._errors(context)
-        return scaling_dynamics(parameters, evaluation, r, factor_rate, e, e_dot,
-                                self._damping_min, context.get_time())
 
     def CalcScalingRates(self, context, output: BasicVector) -> None:
         """Writes [rho1 term of [E16], rho2 of [E34]] (1/s) at the current state."""
