@@ -5,6 +5,11 @@
                    ├─► gravity compensation ──────────────┤
                    └   FeedforwardSource ─────────────────┘
 
+With BenchEffects (docs/method.md §10, vp_experiment) the plant's state reaches the
+controller and the gravity compensation through an Encoder, the torque sum reaches the
+plant through the rotor (PitchCommand -> PitchServo -> RotorTorque), and CoulombFriction
+acts on the plant's applied generalized force.
+
 The simulated plant is its own MultibodyPlant (+ SceneGraph) loaded from the URDF; the
 controller and the gravity compensation use the controller's ManipulatorModel, a separate
 plant (docs/method.md §1). The gravity compensation is Drake's InverseDynamics in gravity
@@ -36,7 +41,12 @@ from pydrake.systems.primitives import (
 from pydrake.trajectories import Trajectory
 
 from drake_sdre.dynamics import ManipulatorModel, parse_urdf
+from drake_sdre.systems.encoder import Encoder
 from drake_sdre.systems.feedforward_source import FeedforwardSource
+from drake_sdre.systems.pivot_friction import CoulombFriction
+from drake_sdre.systems.rotor_actuator import PitchCommand, PitchServo, RotorTorque
+from drake_sdre.systems.sampling import SampledSystem
+from drake_sdre.vp_hardware import BenchEffects
 
 __all__ = [
     "LOGGED_CONTROLLER_PORTS",
@@ -61,12 +71,16 @@ class ControlledPlant:
         feedforward: the FeedforwardSource.
         torque_sum: the Adder whose output is the plant's total actuation.
         desired_source: the ConstantVectorSource or TrajectorySource of desired_state.
-        loggers: "state", "torque", "desired" and those of LOGGED_CONTROLLER_PORTS that the
+        loggers: "state", "torque", "desired", "sensed" (what the controller reads),
+            "actuator_command" (with the rotor) and those of LOGGED_CONTROLLER_PORTS that the
             controller has -> VectorLogSink.
         plant_inertia_overrides: body -> SpatialInertia set in the simulated plant.
         plant_payload_mass: the simulated payload mass (None: the URDF's).
         plant_damping: the simulated joints' damping D_f per joint (None: the URDF's).
         visualizer: the MeshcatVisualizer, or None.
+        scheduled_systems: the systems whose sample instants a trial sets (a controller
+            and an encoder built with a sample tick).
+        encoder: the Encoder, or None.
     """
 
     diagram: object
@@ -83,6 +97,14 @@ class ControlledPlant:
     payload_body: str = "payload"
     plant_damping: np.ndarray | None = None
     visualizer: object = None
+    scheduled_systems: list = dataclasses.field(default_factory=list)
+    encoder: Encoder | None = None
+
+    def set_sample_instants(self, root_context, instants) -> None:
+        """Sets the sample instants of every scheduled system in ``root_context``."""
+        for system in self.scheduled_systems:
+            system.SetSampleInstants(system.GetMyMutableContextFromRoot(root_context),
+                                     instants)
 
     def apply_plant_settings(self, root_context) -> None:
         """Writes the simulated plant's inertias and payload mass into ``root_context``.
@@ -111,7 +133,9 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
                            plant_inertia_overrides: Mapping[str, SpatialInertia] | None = None,
                            plant_payload_mass: float | None = None,
                            plant_damping=None, payload_body: str = "payload",
-                           plant_time_step: float = 0.0, meshcat=None) -> ControlledPlant:
+                           plant_time_step: float = 0.0, bench: BenchEffects | None = None,
+                           zero_order_hold_feedforward: bool = False,
+                           meshcat=None) -> ControlledPlant:
     """Builds the diagram of docs/method.md §6 around a plant simulated from ``urdf``.
 
     Args:
@@ -126,6 +150,9 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
         plant_damping: the simulated D_f (scalar or per joint; None: the URDF's).
         payload_body: the payload's body name.
         plant_time_step: 0 for a continuous simulated plant, > 0 for a discrete one (s).
+        bench: the simulated bench's imperfections (None: the ideal plant).
+        zero_order_hold_feedforward: hold each table value until the next grid time (a
+            table indexed by sample) instead of interpolating.
         meshcat: a Meshcat instance to visualize in, or None for no visualizer at all.
 
     Returns:
@@ -155,7 +182,8 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
     gravity = builder.AddNamedSystem("gravity_compensation", InverseDynamics(
         controller_model.plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation,
         controller_model.context))
-    feedforward = builder.AddNamedSystem("feedforward", FeedforwardSource(size, feedforward_times))
+    feedforward = builder.AddNamedSystem("feedforward", FeedforwardSource(
+        size, feedforward_times, zero_order_hold=zero_order_hold_feedforward))
     if desired_trajectory is not None:
         desired_source = builder.AddNamedSystem("desired_state",
                                                 TrajectorySource(desired_trajectory))
@@ -167,14 +195,33 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
 
     adder = builder.AddNamedSystem("torque_sum", Adder(3, size))
     state = plant.get_state_output_port()
-    builder.Connect(state, controller.get_input_port_estimated_state())
+    bench = bench or BenchEffects()
+    encoder = _add_encoder(builder, bench, controller, state, size)
+    sensed = state if encoder is None else encoder.get_output_port_measured_state()
+    builder.Connect(sensed, controller.get_input_port_estimated_state())
     builder.Connect(desired_source.get_output_port(), controller.get_input_port_desired_state())
-    builder.Connect(state, gravity.get_input_port_estimated_state())
+    builder.Connect(sensed, gravity.get_input_port_estimated_state())
     builder.Connect(controller.get_output_port_control(), adder.get_input_port(0))
     builder.Connect(gravity.get_output_port_generalized_force(), adder.get_input_port(1))
     builder.Connect(feedforward.get_output_port_feedforward(), adder.get_input_port(2))
+    if bench.friction is not None:
+        friction = builder.AddNamedSystem("pivot_friction", CoulombFriction(size, bench.friction))
+        builder.Connect(state, friction.get_input_port())
+        builder.Connect(friction.get_output_port(),
+                        plant.get_applied_generalized_force_input_port())
     actuation = plant.MakeActuationMatrix()
-    if np.array_equal(actuation, np.eye(size)):
+    pitch_command = None
+    if bench.actuator is not None:
+        if size != 1 or not np.array_equal(actuation, np.eye(1)):
+            raise ValueError("the rotor actuator drives a plant of one actuated joint")
+        pitch_command = builder.AddNamedSystem("pitch_command", PitchCommand(bench.actuator))
+        servo = builder.AddNamedSystem("pitch_servo", PitchServo(bench.actuator))
+        rotor = builder.AddNamedSystem("rotor", RotorTorque(bench.actuator))
+        builder.Connect(adder.get_output_port(), pitch_command.get_input_port())
+        builder.Connect(pitch_command.get_output_port(), servo.get_input_port())
+        builder.Connect(servo.get_output_port(), rotor.get_input_port())
+        builder.Connect(rotor.get_output_port(), plant.get_actuation_input_port())
+    elif np.array_equal(actuation, np.eye(size)):
         builder.Connect(adder.get_output_port(), plant.get_actuation_input_port())
     else:
         to_actuators = builder.AddNamedSystem("to_actuators", MatrixGain(actuation.T))
@@ -185,6 +232,10 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
                "torque": LogVectorOutput(adder.get_output_port(), builder),
                "feedback": LogVectorOutput(controller.get_output_port_control(), builder),
                "desired": LogVectorOutput(desired_source.get_output_port(), builder)}
+    if encoder is not None:
+        loggers["sensed"] = LogVectorOutput(sensed, builder)
+    if pitch_command is not None:
+        loggers["actuator_command"] = LogVectorOutput(pitch_command.get_output_port(), builder)
     for name in LOGGED_CONTROLLER_PORTS:
         if controller.HasOutputPort(name):
             loggers[name] = LogVectorOutput(controller.GetOutputPort(name), builder)
@@ -200,4 +251,20 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
                            feedforward, adder, desired_source, loggers, overrides,
                            plant_payload_mass, payload_body,
                            None if plant_damping is None else plant_model.damping().diagonal(),
-                           visualizer)
+                           visualizer, [system for system in (controller, encoder)
+                                        if isinstance(system, SampledSystem)
+                                        and system.sample_tick > 0], encoder)
+
+
+def _add_encoder(builder: DiagramBuilder, bench: BenchEffects, controller: LeafSystem, state,
+                 size: int) -> Encoder | None:
+    """The Encoder, sampled with the controller (its period and tick), or None."""
+    if bench.encoder_counts is None:
+        return None
+    period = getattr(controller, "sample_period", 0.0)
+    if period == 0:
+        raise ValueError("an encoder needs a sampled controller (sample_period > 0)")
+    encoder = builder.AddNamedSystem("encoder", Encoder(
+        size, bench.encoder_counts, period, getattr(controller, "sample_tick", 0.0)))
+    builder.Connect(state, encoder.get_input_port_state())
+    return encoder

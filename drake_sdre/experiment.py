@@ -117,9 +117,12 @@ def learning_rule(scenario: Scenario, desired_torque: np.ndarray | None = None,
         if settings.rule is LearningKind.NONE:
             return NoLearning()
         if settings.rule is LearningKind.PD_TYPE:
+            # A table indexed by sample has the mean interval for its step.
+            step = (scenario.bench.mean_interval if scenario.bench.irregular_sampling
+                    else scenario.grid_step)
             return PDTypeRule(_matrix(settings, "ilc_gain_P", size),
                               _matrix(settings, "ilc_gain_D", size),
-                              grid_step=scenario.grid_step,
+                              grid_step=step,
                               lookahead=settings.lookahead_samples,
                               cutoff_hz=settings.q_filter_cutoff)
         if desired_torque is None:
@@ -177,9 +180,11 @@ def _controller(scenario: Scenario, model: ManipulatorModel):
     sample_period = scenario.controller.sample_period or scenario.model.plant_time_step
     if scenario.controller.kind is ControllerKind.SDDRE:
         try:
+            tick = scenario.bench.sample_tick if scenario.bench.irregular_sampling else 0.0
             return SDDREController(model, sddre_parameters(scenario, size),
                                    sample_period=sample_period,
-                                   factor_rate=scenario.controller.factor_rate)
+                                   factor_rate=scenario.controller.factor_rate,
+                                   sample_tick=tick)
         except ValueError as error:
             raise ScenarioError(str(error)) from None
     return PDController(_pd_parameters(scenario, size), sample_period=sample_period)
@@ -318,21 +323,27 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
     controller.set_name("controller")
     desired = ({"desired_trajectory": trajectory.state_trajectory()} if trajectory is not None
                else {"desired_state": np.concatenate([target, np.zeros(size)])})
+    timing = scenario.bench.timing()
     try:
         controlled = build_controlled_plant(
             urdf, model, controller, grid, plant_inertia_overrides=overrides,
             plant_payload_mass=scenario.mismatch.plant_payload_mass,
             plant_damping=scenario.mismatch.plant_damping,
-            plant_time_step=scenario.model.plant_time_step, meshcat=meshcat, **desired)
+            plant_time_step=scenario.model.plant_time_step,
+            bench=scenario.bench.effects(), zero_order_hold_feedforward=timing is not None,
+            meshcat=meshcat, **desired)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
+    # Under irregular sampling each trial has its own instants and the table is indexed
+    # by sample (docs/method.md §10).
+    span = {"sample_timing": timing} if timing is not None else {
+        "t_final": scenario.t_final, "grid": grid}
     try:
         runner = TrialRunner(controlled, np.concatenate([initial, np.zeros(size)]),
-                             scenario.t_final, grid,
                              simulator_config=copy.deepcopy(scenario.simulator),
                              bounds=scenario.divergence.bounds(),
                              tracking=trajectory is not None,
-                             scaling_limit=_scaling_limit(scenario))
+                             scaling_limit=_scaling_limit(scenario), **span)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     return Experiment(scenario, controlled, runner, rule, trajectory)

@@ -48,8 +48,9 @@ class RegulationRule:
     """[E30-E31]: H^i = H^{i-1} - beta_R alpha_L (alpha_L H^{i-1} - W^{i-1} / alpha_L).
 
     W^{i-1}(t) = -K_SP^{i-1}(t) e^{i-1}(t_f) - K_SD^{i-1}(t) e'^{i-1}(t_f): the gains
-    logged along trial i-1 times its final errors. With ``position_only`` W keeps only the
-    position term (docs/method.md §11 g).
+    logged along trial i-1 times its final errors, as the controller read them (an
+    encoder's, where the plant has one). With ``position_only`` W keeps only the position
+    term (docs/method.md §11 g).
     """
 
     name = "regulation"
@@ -66,10 +67,11 @@ class RegulationRule:
 
     def correction(self, trial: TrialData) -> np.ndarray:
         """Returns W^{i-1} (N x K)."""
-        correction = -np.einsum("kij,j->ik", trial.position_gain, trial.final_position_error)
+        correction = -np.einsum("kij,j->ik", trial.position_gain,
+                                trial.sensed_position_error[:, -1])
         if not self.position_only:
             correction -= np.einsum("kij,j->ik", trial.velocity_gain,
-                                    trial.final_velocity_error)
+                                    trial.sensed_velocity_error[:, -1])
         return correction
 
     def update(self, table: np.ndarray, trial: TrialData) -> np.ndarray:
@@ -114,7 +116,8 @@ class PDTypeRule:
 
         H^i(t) = Q[ H^{i-1}(t) - Gamma_P e^{i-1}(t + k dt) - Gamma_D e'^{i-1}(t + k dt) ]
 
-    with e = q - q_d (docs/method.md §1), so positive gains oppose the error (the SPEC's
+    with e = q - q_d as the controller read it (docs/method.md §1; an encoder's q^ where
+    the plant has one), so positive gains oppose the error (the SPEC's
     H^i = H^{i-1} + Gamma_P e + Gamma_D e' is written for the error q_d - q). k is the
     look-ahead in grid samples (the error's last value is held beyond the grid's end); Q
     is a Butterworth low-pass applied forwards and backwards (scipy.signal.filtfilt, zero
@@ -172,6 +175,6 @@ class PDTypeRule:
 
     def update(self, table: np.ndarray, trial: TrialData) -> np.ndarray:
         """Returns H^i."""
-        correction = (self.gain_P @ self.shifted(trial.position_error)
-                      + self.gain_D @ self.shifted(trial.velocity_error))
+        correction = (self.gain_P @ self.shifted(trial.sensed_position_error)
+                      + self.gain_D @ self.shifted(trial.sensed_velocity_error))
         return self.q_filter(table - correction)

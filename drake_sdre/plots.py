@@ -14,12 +14,15 @@ from drake_sdre.dynamics import ManipulatorModel
 from drake_sdre.trials import TrialHistory
 
 __all__ = [
+    "angle_error_figure",
     "end_effector_error",
     "end_effector_error_figure",
     "final_error_figure",
     "lyapunov_figure",
     "lyapunov_rate_figure",
+    "sample_interval_figure",
     "scaling_figure",
+    "servo_command_figure",
     "torque_figure",
     "trial_colors",
     "write_trial_plots",
@@ -127,6 +130,46 @@ def torque_figure(history: TrialHistory, title: str):
     return figure
 
 
+def sample_interval_figure(history: TrialHistory, title: str):
+    """The interval that elapsed before each sample, every trial (the source's Fig. 9)."""
+    figure, axis = plt.subplots(figsize=(6, 4))
+    for color, data in zip(trial_colors(len(history.data)), history.data, strict=True):
+        intervals = np.diff(data.times)
+        axis.plot(np.arange(1, intervals.size + 1), 1e3 * intervals, ".", color=color,
+                  markersize=3)
+    means = [np.mean(np.diff(data.times)) for data in history.data]
+    _decorate(axis, "sample k", "interval t_k - t_(k-1) (ms)", _trials_title(
+        f"{title} (mean {1e3 * min(means):.2f}-{1e3 * max(means):.2f} ms)", history))
+    figure.tight_layout()
+    return figure
+
+
+def angle_error_figure(history: TrialHistory, title: str):
+    """The joint-angle error q - q_d over time, every trial (the source's Fig. 10): the
+    whole trial (deg) and its last second magnified (mrad)."""
+    figure, (top, bottom) = plt.subplots(2, 1, figsize=(6, 6))
+    for color, data in zip(trial_colors(len(history.data)), history.data, strict=True):
+        tail = data.times >= data.times[-1] - 1.0
+        for row in data.position_error:
+            top.plot(data.times, np.degrees(row), color=color)
+            bottom.plot(data.times[tail] - data.times[-1], 1e3 * row[tail], color=color)
+    _decorate(top, "time (s)", "angle error (deg)", _trials_title(title, history))
+    _decorate(bottom, "time before the trial's end (s)", "angle error (mrad)")
+    figure.tight_layout()
+    return figure
+
+
+def servo_command_figure(history: TrialHistory, title: str):
+    """The blade-pitch servo command over time, every trial (the source's Fig. 11)."""
+    figure, axis = plt.subplots(figsize=(6, 4))
+    for color, data in zip(trial_colors(len(history.data)), history.data, strict=True):
+        for row in data.actuator_command:
+            axis.step(data.times, np.degrees(row), where="post", color=color)
+    _decorate(axis, "time (s)", "pitch command (deg)", _trials_title(title, history))
+    figure.tight_layout()
+    return figure
+
+
 def write_trial_plots(directory: Path, history: TrialHistory, title: str,
                       model: ManipulatorModel) -> list[Path]:
     """Writes the PNGs of every figure that the history has data for; returns their paths.
@@ -144,6 +187,12 @@ def write_trial_plots(directory: Path, history: TrialHistory, title: str,
     if np.isfinite(history.data[0].lyapunov).any():
         makers["lyapunov.png"] = lyapunov_figure
         makers["lyapunov_rate.png"] = lyapunov_rate_figure
+    if not np.array_equal(history.grid, history.data[0].times):  # indexed by sample
+        makers["sample_intervals.png"] = sample_interval_figure
+    if history.data[0].sensed_position is not None:
+        makers["angle_error.png"] = angle_error_figure
+    if history.data[0].actuator_command is not None:
+        makers["servo_command.png"] = servo_command_figure
     paths = []
     for name, make in makers.items():
         figure = make(history, title)

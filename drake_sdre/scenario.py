@@ -40,13 +40,16 @@ from drake_sdre.kinematics import Elbow
 from drake_sdre.learning import PDTypeRule
 from drake_sdre.model_files import MODELS_DIRECTORY
 from drake_sdre.riccati import RiccatiForm
+from drake_sdre.sample_timing import SampleTiming
 from drake_sdre.scaling_law import NormOption, RiccatiWeight, RLaw, RLawOptions
 from drake_sdre.sddre_parameters import FactorRate, GainMode, SDDREParameters
 from drake_sdre.trials import DivergenceBounds
+from drake_sdre.vp_hardware import BenchEffects, PivotFriction, RotorActuator
 
 __all__ = [
     "MATRIX_SETTINGS",
     "SCENARIO_DIRECTORY",
+    "BenchSettings",
     "ControllerKind",
     "ControllerSettings",
     "DivergenceSettings",
@@ -236,6 +239,68 @@ class MismatchSettings:
     controller_damping: float | None = None
 
 
+_ROTOR = RotorActuator()
+_FRICTION = PivotFriction()
+_TIMING = SampleTiming()
+
+
+@dataclasses.dataclass
+class BenchSettings:
+    """The simulated bench's imperfections (docs/method.md §10, vp_experiment), each off by
+    default; all off is the ideal plant exactly. Only the simulated plant has them.
+
+    ``actuator`` puts the rotor (RotorActuator, the fields from ``lift_constant`` to
+    ``zero_pitch_offset``; angles in rad) between the torque and the plant;
+    ``coulomb_torque`` > 0 adds pivot friction; ``encoder_counts`` > 0 makes the controller
+    read encoders; ``irregular_sampling`` draws each trial's sample instants (SampleTiming:
+    ``samples``, ``mean_interval`` and the rest, on a ``sample_tick`` clock, from ``seed``).
+    """
+
+    actuator: bool = False
+    lift_constant: float = _ROTOR.lift_constant
+    full_power_speed: float = _ROTOR.full_power_speed
+    pwm_fraction: float = _ROTOR.pwm_fraction
+    reference_pitch: float = _ROTOR.reference_pitch
+    lever_arm: float = _ROTOR.lever_arm
+    pitch_limit: float = _ROTOR.pitch_limit
+    servo_time_constant: float = _ROTOR.servo_time_constant
+    servo_rate_limit: float = _ROTOR.servo_rate_limit
+    negative_pitch_ratio: float = _ROTOR.negative_pitch_ratio
+    zero_pitch_offset: float = _ROTOR.zero_pitch_offset
+    coulomb_torque: float = 0.0
+    friction_smoothing_velocity: float = _FRICTION.smoothing_velocity
+    encoder_counts: int = 0
+    irregular_sampling: bool = False
+    samples: int = _TIMING.samples
+    mean_interval: float = _TIMING.mean
+    trial_spread: float = _TIMING.trial_spread
+    step_spread: float = _TIMING.step_spread
+    min_interval: float = _TIMING.min_interval
+    max_interval: float = _TIMING.max_interval
+    sample_tick: float = _TIMING.tick
+    seed: int = _TIMING.seed
+
+    def effects(self) -> BenchEffects:
+        """The library's BenchEffects (checked)."""
+        actuator = None
+        if self.actuator:
+            names = [item.name for item in dataclasses.fields(RotorActuator)]
+            actuator = RotorActuator(**{name: getattr(self, name) for name in names})
+        friction = (PivotFriction(self.coulomb_torque, self.friction_smoothing_velocity)
+                    if self.coulomb_torque != 0 else None)
+        if self.encoder_counts < 0:
+            raise ValueError(f"bench.encoder_counts must be >= 0, got {self.encoder_counts}")
+        return BenchEffects(actuator, friction, self.encoder_counts or None)
+
+    def timing(self) -> SampleTiming | None:
+        """The SampleTiming under ``irregular_sampling`` (checked), else None."""
+        if not self.irregular_sampling:
+            return None
+        return SampleTiming(self.samples, self.mean_interval, self.trial_spread,
+                            self.step_spread, self.min_interval, self.max_interval,
+                            self.sample_tick, self.seed)
+
+
 _BOUNDS = DivergenceBounds()
 
 
@@ -268,6 +333,7 @@ class Scenario:
     r_law: RLawSettings = field(default_factory=RLawSettings, metadata=_TUNABLE)
     learning: LearningSettings = field(default_factory=LearningSettings, metadata=_TUNABLE)
     mismatch: MismatchSettings = field(default_factory=MismatchSettings)
+    bench: BenchSettings = field(default_factory=BenchSettings)
     simulator: SimulatorConfig = field(default_factory=SimulatorConfig)
     divergence: DivergenceSettings = field(default_factory=DivergenceSettings, metadata=_TUNABLE)
 
@@ -552,6 +618,32 @@ def _check(scenario: Scenario) -> None:
             raise ScenarioError(f"{key} must be >= 0, got {value}")
     if scenario.motion.trajectory_duration > scenario.t_final:
         raise ScenarioError("motion.trajectory_duration must not exceed t_final")
+    _check_bench(scenario)
+
+
+def _check_bench(scenario: Scenario) -> None:
+    bench, controller = scenario.bench, scenario.controller
+    try:
+        bench.effects()
+        timing = bench.timing()
+    except ValueError as error:
+        raise ScenarioError(f"bench: {error}") from None
+    if (bench.encoder_counts or timing is not None) and controller.sample_period == 0:
+        raise ScenarioError("bench.encoder_counts and bench.irregular_sampling need a sampled "
+                            "controller (controller.sample_period > 0)")
+    if timing is None:
+        return
+    if controller.kind is not ControllerKind.SDDRE:
+        raise ScenarioError("bench.irregular_sampling needs the SDDRE controller")
+    nominal = timing.samples * controller.sample_period
+    if abs(nominal - scenario.t_final) > 1e-9 * scenario.t_final:
+        raise ScenarioError(f"under bench.irregular_sampling t_final must be samples x "
+                            f"controller.sample_period = {nominal:g} s (the controller's "
+                            f"nominal clock), got {scenario.t_final:g}")
+    ticks = controller.sample_period / timing.tick
+    if abs(ticks - round(ticks)) > 1e-9 * ticks:
+        raise ScenarioError(f"controller.sample_period {controller.sample_period} is not a "
+                            f"whole number of bench.sample_tick {timing.tick}")
 
 
 def series_parameter(name: str) -> tuple[str, list] | None:

@@ -24,6 +24,10 @@ class TrialData:
         scaling: r(t) (K,), NaN where the controller has none.
         lyapunov: V(t) (K,), NaN where the controller has none.
         scaling_rates: the rho1 term of [E16] and rho2 of [E34] (2 x K), NaN likewise.
+        sensed_position, sensed_velocity: what the controller read (an encoder's q^, v^),
+            or None where it read the plant's state.
+        actuator_command: the actuator's command (the rotor's pitch command, rad), or
+            None where the plant takes the torque itself.
     """
 
     times: np.ndarray
@@ -37,6 +41,9 @@ class TrialData:
     scaling: np.ndarray
     lyapunov: np.ndarray
     scaling_rates: np.ndarray
+    sensed_position: np.ndarray | None = None
+    sensed_velocity: np.ndarray | None = None
+    actuator_command: np.ndarray | None = None
 
     @property
     def position_error(self) -> np.ndarray:
@@ -58,10 +65,23 @@ class TrialData:
         """e'(t_f) (N,)."""
         return self.velocity_error[:, -1]
 
+    @property
+    def sensed_position_error(self) -> np.ndarray:
+        """The position error the controller read: q^ - q_d (q - q_d without a sensor)."""
+        sensed = self.position if self.sensed_position is None else self.sensed_position
+        return sensed - self.desired_position
+
+    @property
+    def sensed_velocity_error(self) -> np.ndarray:
+        """The velocity error the controller read: v^ - v_d (v - v_d without a sensor)."""
+        sensed = self.velocity if self.sensed_velocity is None else self.sensed_velocity
+        return sensed - self.desired_velocity
+
     def lyapunov_rate(self) -> np.ndarray:
         """V'(t) by central differences of the logged V (docs/method.md §5)."""
         return np.gradient(self.lyapunov, self.times)
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """Returns the fields as a dict (for saving)."""
-        return dataclasses.asdict(self)
+        """Returns the fields that hold data as a dict (for saving)."""
+        return {name: value for name, value in dataclasses.asdict(self).items()
+                if value is not None}

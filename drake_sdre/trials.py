@@ -8,6 +8,10 @@ of §9 computed, and the learning rule produces the next table. A trial that div
 (non-finite or out-of-bound state, torque or r; a Riccati or integrator failure) ends
 with a recorded reason; the loop stops there and keeps the history and the last good
 table.
+
+With a SampleTiming (docs/method.md §10, vp_experiment) each trial has its own sample
+instants, drawn before it runs and set in the scheduled systems and as the feedforward
+table's grid; its table and data are indexed by sample, and it runs to its last instant.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from pydrake.systems.framework import EventStatus
 
 from drake_sdre.diagram import ControlledPlant
 from drake_sdre.learning import LearningRule
+from drake_sdre.sample_timing import SampleTiming
 from drake_sdre.trial_data import TrialData
 
 __all__ = [
@@ -91,6 +96,12 @@ class TrialRecord:
         return cls(**row)
 
 
+# The logs of signals that change between samples (the rest are held from each sample on).
+_CONTINUOUS_LOGS = ("state", "desired")
+
+# The logs that only some diagrams have: None in TrialData where absent.
+_OPTIONAL_LOGS = ("sensed", "actuator_command")
+
 # The float metrics that are NaN where they do not apply (no r under a PD controller) or
 # could not be measured (a trial that stopped).
 _NAN_METRICS = ("final_ee_error_m", "final_joint_error", "final_velocity_error",
@@ -102,7 +113,8 @@ class TrialHistory:
     """Every trial's record, table and resampled logs.
 
     Attributes:
-        grid: the table grid (K,).
+        grid: the table grid (K,): times (s), or sample numbers 0, 1, ... under a
+            SampleTiming (each trial's instants are then its data's ``times``).
         records: one TrialRecord per trial run.
         tables: the feedforward H (N x K) each trial used.
         data: each trial's TrialData.
@@ -145,41 +157,62 @@ class TrialHistory:
                 prefix = f"trial{index + 1}/"
                 history.tables.append(archive[prefix + "table"])
                 history.data.append(TrialData(**{name: archive[prefix + name]
-                                                 for name in fields}))
+                                                 for name in fields
+                                                 if prefix + name in archive}))
         return history
+
+
+def _held_from(times: np.ndarray, values: np.ndarray, instants: np.ndarray) -> np.ndarray:
+    """A held signal's value from each instant on (sampled at t_k, it changes only there):
+    the first log entry after t_k, or the last entry (x+ at the trial's end) for the end."""
+    indices = np.minimum(np.searchsorted(times, instants, side="right"), times.size - 1)
+    return values[:, indices]
 
 
 class TrialRunner:
     """Runs trials on one built diagram and Simulator (built once, reset per trial)."""
 
-    def __init__(self, controlled: ControlledPlant, initial_state, t_final: float,
-                 grid, *, simulator_config: SimulatorConfig | None = None,
+    def __init__(self, controlled: ControlledPlant, initial_state, t_final: float | None = None,
+                 grid=None, *, simulator_config: SimulatorConfig | None = None,
                  bounds: DivergenceBounds | None = None, tracking: bool = False,
-                 scaling_limit: float | None = None):
+                 scaling_limit: float | None = None,
+                 sample_timing: SampleTiming | None = None):
         """Args:
         controlled: the built diagram.
         initial_state: x(0) = [q; v] of the simulated plant.
-        t_final: t_f (s), > 0.
-        grid: the table grid (s), from 0 to t_f.
+        t_final: t_f (s), > 0 (None under a SampleTiming: each trial ends at its last
+            instant, and the attribute ``t_final`` is None).
+        grid: the table grid (s), from 0 to t_f (None under a SampleTiming).
         simulator_config: the integrator (default: Drake's SimulatorConfig(), error-controlled
             RK3 at accuracy 1e-4 without real-time pacing, docs/method.md §11 e).
         bounds: the divergence bounds.
         tracking: report the RMS and max end-effector error over the trial.
         scaling_limit: r_max of a saturating r law (its first-saturation time is recorded).
+        sample_timing: irregular samples: each trial runs over its own instants, the
+            table indexed by sample (needs scheduled systems in ``controlled`` and a
+            zero-order-hold feedforward).
         """
-        if not (math.isfinite(t_final) and t_final > 0):
-            raise ValueError(f"t_final must be > 0, got {t_final}")
         size = controlled.controller_model.num_coordinates
         self._initial_state = np.asarray(initial_state, dtype=float)
         if self._initial_state.shape != (2 * size,) or not np.all(
                 np.isfinite(self._initial_state)):
             raise ValueError(f"the initial state must be {2 * size} finite numbers, got "
                              f"{self._initial_state}")
-        self._grid = np.asarray(grid, dtype=float)
-        if self._grid[0] != 0.0 or abs(self._grid[-1] - t_final) > 1e-12:
-            raise ValueError("the grid must run from 0 to t_final")
+        self.sample_timing = sample_timing
+        if sample_timing is not None:
+            if t_final is not None or grid is not None:
+                raise ValueError("give t_final and grid, or a sample_timing, not both")
+            if not controlled.scheduled_systems:
+                raise ValueError("a sample_timing needs systems built with a sample tick")
+            self._grid = np.arange(sample_timing.samples + 1, dtype=float)
+        else:
+            if t_final is None or not (math.isfinite(t_final) and t_final > 0):
+                raise ValueError(f"t_final must be > 0, got {t_final}")
+            self._grid = np.asarray(grid, dtype=float)
+            if self._grid[0] != 0.0 or abs(self._grid[-1] - t_final) > 1e-12:
+                raise ValueError("the grid must run from 0 to t_final")
         self.controlled = controlled
-        self.t_final = float(t_final)
+        self.t_final = None if sample_timing is not None else float(t_final)
         self.size = size
         self.simulator_config = simulator_config or SimulatorConfig()
         self.bounds = bounds or DivergenceBounds()
@@ -188,6 +221,7 @@ class TrialRunner:
         self.simulator = Simulator(controlled.diagram)
         self.simulator.set_monitor(self._monitor)
         self._failure: str | None = None
+        self._trial_times = self._grid
 
     @property
     def grid(self) -> np.ndarray:
@@ -218,7 +252,13 @@ class TrialRunner:
         self._failure = f"diverged at t = {root_context.get_time():.4f} s: {reason}"
         return EventStatus.Failed(controlled.diagram, self._failure)
 
-    def _reset(self, table: np.ndarray) -> None:
+    def trial_times(self, number: int) -> np.ndarray:
+        """The times (s) of trial ``number``'s table columns: the grid, or its instants."""
+        if self.sample_timing is None:
+            return self._grid
+        return self.sample_timing.instants(number)
+
+    def _reset(self, table: np.ndarray, number: int) -> None:
         controlled = self.controlled
         ApplySimulatorConfig(self.simulator_config, self.simulator)
         root = self.simulator.get_mutable_context()
@@ -226,24 +266,32 @@ class TrialRunner:
         controlled.apply_plant_settings(root)
         plant_context = controlled.plant.GetMyMutableContextFromRoot(root)
         controlled.plant.SetPositionsAndVelocities(plant_context, self._initial_state)
+        self._trial_times = self.trial_times(number)
+        if self.sample_timing is not None:
+            controlled.set_sample_instants(root, self._trial_times)
         controlled.feedforward.SetTable(
-            controlled.feedforward.GetMyMutableContextFromRoot(root), self._grid, table)
+            controlled.feedforward.GetMyMutableContextFromRoot(root), self._trial_times, table)
         for logger in controlled.loggers.values():
             logger.FindMutableLog(root).Clear()
 
     def _resample(self) -> TrialData:
         root = self.simulator.get_context()
-        size, grid = self.size, self._grid
+        size, grid = self.size, self._trial_times
 
-        def on_grid(name: str, rows: int) -> np.ndarray:
+        def on_grid(name: str, rows: int) -> np.ndarray | None:
             if name not in self.controlled.loggers:
-                return np.full((rows, grid.size), np.nan)
+                return None if name in _OPTIONAL_LOGS else np.full((rows, grid.size), np.nan)
             log = self.controlled.loggers[name].FindLog(root)
             times, values = log.sample_times(), log.data()
+            if self.sample_timing is not None and name not in _CONTINUOUS_LOGS:
+                return _held_from(times, values, grid)
             resampled = np.array([np.interp(grid, times, row, right=np.nan) for row in values])
             return resampled
 
         state, desired = on_grid("state", 2 * size), on_grid("desired", 2 * size)
+        sensed = on_grid("sensed", 2 * size)
+        sensed_position, sensed_velocity = ((None, None) if sensed is None
+                                            else (sensed[:size], sensed[size:]))
         gains = on_grid("gains", 2 * size * size)
         gains = gains.T.reshape(grid.size, 2, size, size)
         return TrialData(times=grid.copy(), position=state[:size], velocity=state[size:],
@@ -251,7 +299,9 @@ class TrialRunner:
                          torque=on_grid("torque", size), position_gain=gains[:, 0],
                          velocity_gain=gains[:, 1], scaling=on_grid("scaling", 1)[0],
                          lyapunov=on_grid("lyapunov", 1)[0],
-                         scaling_rates=on_grid("scaling_rates", 2))
+                         scaling_rates=on_grid("scaling_rates", 2),
+                         sensed_position=sensed_position, sensed_velocity=sensed_velocity,
+                         actuator_command=on_grid("actuator_command", size))
 
     def _record(self, number: int, status: str, data: TrialData, wall_time: float,
                 evaluations: int | None) -> TrialRecord:
@@ -287,7 +337,7 @@ class TrialRunner:
         Returns:
             The record (status "ok" or the reason it stopped) and the resampled data.
         """
-        self._reset(table)
+        self._reset(table, number)
         self._failure = None
         controller = self.controlled.controller
         if hasattr(controller, "evaluation_count"):
@@ -296,7 +346,9 @@ class TrialRunner:
         start = time.perf_counter()
         try:
             self.simulator.Initialize()
-            self.simulator.AdvanceTo(self.t_final)
+            self.simulator.AdvanceTo(self._trial_times[-1])
+            if self.sample_timing is not None:  # the reading at t_f, the final error's
+                self.simulator.AdvancePendingEvents()
         except (RuntimeError, ArithmeticError, ValueError) as error:
             status = self._failure or f"failed: {str(error).splitlines()[0]}"
         wall_time = time.perf_counter() - start

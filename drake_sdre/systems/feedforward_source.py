@@ -8,7 +8,7 @@ from pydrake.systems.framework import AbstractParameterIndex, BasicVector, LeafS
 from pydrake.trajectories import PiecewisePolynomial
 
 
-def _first_order_hold(times, values, size: int) -> PiecewisePolynomial:
+def _table(times, values, size: int, zero_order_hold: bool) -> PiecewisePolynomial:
     times = np.asarray(times, dtype=float)
     values = np.asarray(values, dtype=float)
     if times.ndim != 1 or times.size < 2:
@@ -21,32 +21,38 @@ def _first_order_hold(times, values, size: int) -> PiecewisePolynomial:
             f"{values.shape}")
     if not (np.all(np.isfinite(times)) and np.all(np.isfinite(values))):
         raise ValueError("the table has a non-finite entry")
+    if zero_order_hold:
+        return PiecewisePolynomial.ZeroOrderHold(times, values)
     return PiecewisePolynomial.FirstOrderHold(times, values)
 
 
 class FeedforwardSource(LeafSystem):
     """Outputs the learned feedforward H(t), linearly interpolated over a time grid.
 
-    Before the grid's start and after its end the first and last values are held. The
+    Before the grid's start and after its end the first and last values are held. With
+    ``zero_order_hold`` H(t) = H_k on [t_k, t_{k+1}) instead (a table indexed by sample,
+    its grid the sample instants; the last column is never output). The
     table is an abstract parameter of the Context, so one built diagram serves every trial
     (replace it with ``SetTable``) and each Context holds its own table.
 
     Ports: output ``feedforward`` (H(t), N); no inputs.
     """
 
-    def __init__(self, size: int, times, values=None):
+    def __init__(self, size: int, times, values=None, zero_order_hold: bool = False):
         """Args:
         size: N, the number of generalized coordinates.
         times: the default table's time grid (s), strictly increasing, >= 2 points.
         values: N x len(times) default values (zeros if None).
+        zero_order_hold: hold each value until the next time instead of interpolating.
         """
         super().__init__()
         if size < 1:
             raise ValueError(f"size must be >= 1, got {size}")
         self._size = size
+        self._zero_order_hold = bool(zero_order_hold)
         values = np.zeros((size, len(times))) if values is None else values
-        self._table_index = AbstractParameterIndex(
-            self.DeclareAbstractParameter(Value(_first_order_hold(times, values, size))))
+        self._table_index = AbstractParameterIndex(self.DeclareAbstractParameter(
+            Value(_table(times, values, size, self._zero_order_hold))))
         self._feedforward_port = self.DeclareVectorOutputPort(
             "feedforward", size, self.CalcFeedforward,
             prerequisites_of_calc={self.time_ticket(),
@@ -64,7 +70,7 @@ class FeedforwardSource(LeafSystem):
             times: the time grid (s), strictly increasing.
             values: N x len(times).
         """
-        table = _first_order_hold(times, values, self._size)
+        table = _table(times, values, self._size, self._zero_order_hold)
         context.get_mutable_abstract_parameter(self._table_index).set_value(table)
 
     def GetTable(self, context) -> tuple[np.ndarray, np.ndarray]:

@@ -48,11 +48,12 @@ from drake_sdre.sddre_evaluation import (
 )
 from drake_sdre.sddre_parameters import FactorRate, GainMode, SDDREParameters
 from drake_sdre.systems.controller_ports import ControllerPorts
+from drake_sdre.systems.sampling import SampledSystem
 
 __all__ = ["FactorRate", "GainMode", "SDDREController", "SDDREEvaluation", "SDDREParameters"]
 
 
-class SDDREController(ControllerPorts, LeafSystem):
+class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
     """The PD-type SDDRE (or SDRE) controller u_S = -K_SP e - K_SD e' [E15], [E16].
 
     Ports:
@@ -71,16 +72,23 @@ class SDDREController(ControllerPorts, LeafSystem):
     r advances in discrete time, r_{k+1} = r_k + h r'_k (floored at r0, which the
     continuous law never goes below, and clipped by the SATURATION law), with
     G'_k = (G_k - G_{k-1}) / h, the backward difference (G'_0 = 0). The discrete state is
-    [r, vec G_{k-1}, u, gains, V]; no output depends on an input (no direct feedthrough).
+    [r, vec G_{k-1}, t_{k-1}, u, gains, V, rates]; no output depends on an input (no direct
+    feedthrough). With a ``sample_tick`` the samples fall at the instants the Context holds
+    (``SetSampleInstants``; every h by default) and h is the interval that elapsed,
+    h_k = t_k - t_{k-1}, while the gains' time-to-go counts samples: the controller's clock
+    reads k h at the k-th sample, as the software of a loop that expects a sample every h
+    would (its t_f is the nominal one, its table indexed by k).
     """
 
     def __init__(self, model: ManipulatorModel, parameters: SDDREParameters,
                  sample_period: float = 0.0, factor_rate: FactorRate = FactorRate.FILTER,
-                 directional_step: float = 1e-5):
+                 directional_step: float = 1e-5, sample_tick: float = 0.0):
         """Args:
         model: the controller's model.
         parameters: the default tunables (each Context may hold others).
         sample_period: h (s); 0 for the continuous controller.
+        sample_tick: 0 for samples every h; > 0 the clock's resolution (s) of scheduled
+            samples (sampled controller only).
         factor_rate: the G' estimate of the continuous controller (docs/method.md §11 c).
         directional_step: the difference step (s) of the directional estimate.
         """
@@ -96,6 +104,8 @@ class SDDREController(ControllerPorts, LeafSystem):
         if not (math.isfinite(directional_step) and directional_step > 0):
             raise ValueError(f"directional_step must be finite and > 0, got {directional_step}")
         self._directional_step = float(directional_step)
+        if sample_tick != 0 and sample_period == 0:
+            raise ValueError("sample_tick needs a sampled controller (sample_period > 0)")
         self._model = model
         self._size = size
         self._sample_period = float(sample_period)
@@ -106,7 +116,7 @@ class SDDREController(ControllerPorts, LeafSystem):
         self._estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * size)
         self._desired_state = self.DeclareVectorInputPort("desired_state", 2 * size)
         if self._sample_period > 0:
-            self._declare_sampled()
+            self._declare_sampled(sample_tick)
         else:
             self._declare_continuous()
 
@@ -134,13 +144,13 @@ class SDDREController(ControllerPorts, LeafSystem):
         """The ``scaling_rates`` output [rho1 term, rho2] (1/s, 2)."""
         return self.GetOutputPort("scaling_rates")
 
-    def _declare_sampled(self) -> None:
+    def _declare_sampled(self, tick: float) -> None:
         size = self._size
         self._slices = {}
         start = 0
         for name, length in (("scaling", 1), ("previous_factor", size * size),
-                             ("control", size), ("gains", 2 * size * size), ("lyapunov", 1),
-                             ("scaling_rates", 2)):
+                             ("previous_time", 1), ("control", size),
+                             ("gains", 2 * size * size), ("lyapunov", 1), ("scaling_rates", 2)):
             self._slices[name] = slice(start, start + length)
             start += length
         self.DeclareDiscreteState(start)
@@ -149,9 +159,7 @@ class SDDREController(ControllerPorts, LeafSystem):
             length = self._slices[name].stop - self._slices[name].start
             self.DeclareVectorOutputPort(name, length, self._held_output(name),
                                          prerequisites_of_calc=held)
-        self.DeclareInitializationDiscreteUpdateEvent(self._InitializeSample)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._sample_period, self._sample_period,
-                                                self._Sample)
+        self._declare_sampling(self._sample_period, tick, self._Sample, self._InitializeSample)
 
     def _held_output(self, name: str):
         part = self._slices[name]
@@ -161,34 +169,39 @@ class SDDREController(ControllerPorts, LeafSystem):
 
         return calc
 
-    def _sample(self, context, discrete_state, r: float, previous_factor) -> None:
+    def _sample(self, context, discrete_state, r: float, previous_factor,
+                interval: float) -> None:
         parameters = self.GetParameters(context)
-        evaluation = self._evaluate(self._estimated_state.Eval(context), context.get_time(),
-                                    r, parameters)
+        clock = (context.get_time() if self.sample_tick == 0
+                 else self._sample_number(context) * self._sample_period)
+        evaluation = self._evaluate(self._estimated_state.Eval(context), clock, r, parameters)
         e, e_dot = self._errors(context)
         if previous_factor is None:
             previous_factor = evaluation.law_factor
-        factor_rate = (evaluation.law_factor - previous_factor) / self._sample_period
+        factor_rate = (evaluation.law_factor - previous_factor) / interval
         r_rate, rate_terms = scaling_dynamics(parameters, evaluation, r, factor_rate, e, e_dot,
-                                              self._damping_min, context.get_time())
-        r_next = effective_scaling(max(r + self._sample_period * r_rate, parameters.r0),
+                                              self._damping_min, clock)
+        r_next = effective_scaling(max(r + interval * r_rate, parameters.r0),
                                    parameters.r0, parameters.r_law)
         control = self._feedback(evaluation, e, e_dot)
         lyapunov = lyapunov_function(e, e_dot, evaluation.mass_matrix, evaluation.position_gain,
                                      validate=False)
         discrete_state.get_mutable_vector().SetFromVector(np.concatenate([
-            [r_next], evaluation.law_factor.ravel(), control,
+            [r_next], evaluation.law_factor.ravel(), [context.get_time()], control,
             evaluation.position_gain.ravel(), evaluation.velocity_gain.ravel(), [lyapunov],
             rate_terms]))
 
     def _InitializeSample(self, context, discrete_state) -> None:
-        self._sample(context, discrete_state, self.GetParameters(context).r0, None)
+        self._sample(context, discrete_state, self.GetParameters(context).r0, None,
+                     self._sample_period)
 
     def _Sample(self, context, discrete_state) -> None:
         held = context.get_discrete_state_vector().value()
         size = self._size
+        interval = (self._sample_period if self.sample_tick == 0
+                    else context.get_time() - held[self._slices["previous_time"]][0])
         self._sample(context, discrete_state, held[0],
-                     held[self._slices["previous_factor"]].reshape(size, size))
+                     held[self._slices["previous_factor"]].reshape(size, size), interval)
 
     def _declare_continuous(self) -> None:
         size = self._size
