@@ -26,6 +26,7 @@ from drake_sdre.systems import (
     PitchServo,
     RotorTorque,
 )
+from drake_sdre.trials import TrialHistory
 from drake_sdre.vp_hardware import PivotFriction, RotorActuator, quantize_angle
 
 ROTOR = RotorActuator()
@@ -371,3 +372,14 @@ def test_the_inverted_pendulum_on_the_bench_ends_every_trial_upright():
 def test_bad_bench_settings_are_refused(name, overrides, message):
     with pytest.raises(ScenarioError, match=message):
         build_experiment(load_scenario(name, {"trials": 1, **overrides}))
+
+
+def test_running_vp_experiment_writes_the_sources_three_figures(tmp_path):
+    from drake_sdre.study import run_named
+
+    run_named("vp_experiment", {"trials": 2}, tmp_path, quiet=True)
+    for name in ("sample_intervals.png", "angle_error.png", "servo_command.png"):
+        assert (tmp_path / name).stat().st_size > 10_000, name
+    history = TrialHistory.load(tmp_path / "history.npz")
+    assert history.data[1].sensed_position.shape == (1, 251)
+    assert np.array_equal(history.grid, np.arange(251.0))

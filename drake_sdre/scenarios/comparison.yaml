@@ -19,3 +19,7 @@ variants:
   - {label: "friction_mismatch: PD-type ILC", base: friction_mismatch, set: {learning.rule: pd_type, learning.ilc_gain_P: [50, 50, 50], learning.ilc_gain_D: [5, 5, 5], learning.q_filter_cutoff: 20.0}}
   - {label: "vp_pendulum: sampled 27/1024 s, [E31]", base: vp_pendulum}
   - {label: "vp_pendulum: continuous, [E31]", base: vp_pendulum, set: {controller.sample_period: 0.0}}
+  - {label: "vp_experiment: bench, [E31]", base: vp_experiment}
+  - {label: "vp_experiment: bench, PD-type ILC", base: vp_experiment, set: {learning.rule: pd_type, learning.ilc_gain_P: [8.0], learning.ilc_gain_D: [0.0], learning.lookahead_samples: 1}}
+  - {label: "vp_pendulum_inverted: ideal, [E31]", base: vp_pendulum_inverted}
+  - {label: "vp_experiment_inverted: bench, [E31]", base: vp_experiment_inverted}
