@@ -233,6 +233,9 @@ def check_scenario(scenario: Scenario) -> None:
         _pd_parameters(scenario, size)
     if scenario.learning.rule is not LearningKind.TRACKING:
         learning_rule(scenario, None, size)
+    if scenario.bench.actuator and size != 1:
+        raise ScenarioError("bench.actuator: the rotor actuator drives a plant of one "
+                            "actuated joint")
 
 
 @dataclasses.dataclass
@@ -285,6 +288,7 @@ class Experiment:
             controller.SetParameters(context, _pd_parameters(scenario, size))
         self.runner.scaling_limit = _scaling_limit(scenario)
         self.runner.bounds = scenario.divergence.bounds()
+        self.runner.sample_timing = scenario.bench.timing()
         self.rule = rule
         self.scenario = scenario
 

@@ -254,6 +254,8 @@ class BenchSettings:
     ``coulomb_torque`` > 0 adds pivot friction; ``encoder_counts`` > 0 makes the controller
     read encoders; ``irregular_sampling`` draws each trial's sample instants (SampleTiming:
     ``samples``, ``mean_interval`` and the rest, on a ``sample_tick`` clock, from ``seed``).
+    The distribution and the seed are tunable (a batch over seeds reuses one diagram);
+    ``samples`` and the clock are not.
     """
 
     actuator: bool = False
@@ -272,13 +274,13 @@ class BenchSettings:
     encoder_counts: int = 0
     irregular_sampling: bool = False
     samples: int = _TIMING.samples
-    mean_interval: float = _TIMING.mean
-    trial_spread: float = _TIMING.trial_spread
-    step_spread: float = _TIMING.step_spread
-    min_interval: float = _TIMING.min_interval
-    max_interval: float = _TIMING.max_interval
+    mean_interval: float = field(default=_TIMING.mean, metadata=_TUNABLE)
+    trial_spread: float = field(default=_TIMING.trial_spread, metadata=_TUNABLE)
+    step_spread: float = field(default=_TIMING.step_spread, metadata=_TUNABLE)
+    min_interval: float = field(default=_TIMING.min_interval, metadata=_TUNABLE)
+    max_interval: float = field(default=_TIMING.max_interval, metadata=_TUNABLE)
     sample_tick: float = _TIMING.tick
-    seed: int = _TIMING.seed
+    seed: int = field(default=_TIMING.seed, metadata=_TUNABLE)
 
     def effects(self) -> BenchEffects:
         """The library's BenchEffects (checked)."""

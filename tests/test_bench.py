@@ -383,3 +383,24 @@ def test_running_vp_experiment_writes_the_sources_three_figures(tmp_path):
     history = TrialHistory.load(tmp_path / "history.npz")
     assert history.data[1].sensed_position.shape == (1, 251)
     assert np.array_equal(history.grid, np.arange(251.0))
+
+
+def test_a_batch_over_seeds_retunes_one_diagram_to_the_fresh_result():
+    experiment = build_experiment(load_scenario("vp_experiment", {"trials": 1}))
+    experiment.run()
+    reseeded = load_scenario("vp_experiment", {"trials": 1, "bench.seed": 7})
+    assert experiment.can_retune(reseeded)
+    experiment.retune(reseeded)
+    retuned = experiment.run()
+    _, fresh = run("vp_experiment", trials=1, **{"bench.seed": 7})
+    assert np.array_equal(retuned.data[0].times, fresh.data[0].times)
+    assert np.array_equal(retuned.data[0].position, fresh.data[0].position)
+    assert not experiment.can_retune(load_scenario("vp_experiment", {"bench.samples": 200,
+                                                                     "t_final": 200 * 27 / 1024}))
+
+
+def test_check_scenario_refuses_the_rotor_on_the_arm():
+    from drake_sdre.experiment import check_scenario
+
+    with pytest.raises(ScenarioError, match="one actuated joint"):
+        check_scenario(load_scenario("regulation", {"bench.actuator": True}))

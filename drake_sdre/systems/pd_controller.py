@@ -60,6 +60,7 @@ class PDController(ControllerPorts, LeafSystem):
             raise ValueError(f"sample_period must be finite and >= 0, got {sample_period}")
         size = parameters.size
         self._size = size
+        self._sample_period = float(sample_period)
         self._parameters_index = AbstractParameterIndex(
             self.DeclareAbstractParameter(Value(parameters)))
         parameter_ticket = self.abstract_parameter_ticket(self._parameters_index)
@@ -78,6 +79,11 @@ class PDController(ControllerPorts, LeafSystem):
                                        self._desired_state.ticket()})
         self.DeclareVectorOutputPort("gains", 2 * size * size, self.CalcGains,
                                      prerequisites_of_calc={parameter_ticket})
+
+    @property
+    def sample_period(self) -> float:
+        """h (s), 0 for the continuous controller."""
+        return self._sample_period
 
     def GetParameters(self, context) -> PDParameters:
         """Returns the gains held in ``context``."""
