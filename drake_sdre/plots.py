@@ -34,6 +34,11 @@ def trial_colors(count: int):
     return plt.cm.viridis(np.linspace(0.0, 1.0, max(count, 2)))[:count]
 
 
+def _colored_trials(history: TrialHistory):
+    """(color, TrialData) of every trial, in order."""
+    return zip(trial_colors(len(history.data)), history.data, strict=True)
+
+
 def _decorate(axis, xlabel: str, ylabel: str, title: str | None = None) -> None:
     """Axis labels (with units), an optional title and a light grid."""
     axis.set_xlabel(xlabel)
@@ -70,7 +75,7 @@ def end_effector_error(data, model: ManipulatorModel, stride: int = 10):
 def end_effector_error_figure(history: TrialHistory, model: ManipulatorModel, title: str):
     """End-effector error over time, every trial (the source's Figs. 3 and 7)."""
     figure, axis = plt.subplots(figsize=(6, 4))
-    for color, data in zip(trial_colors(len(history.data)), history.data, strict=True):
+    for color, data in _colored_trials(history):
         times, errors = end_effector_error(data, model)
         axis.semilogy(times, 1e3 * np.maximum(errors, 1e-9), color=color)
     _decorate(axis, "time (s)", "end-effector error (mm)", _trials_title(title, history))
@@ -81,7 +86,7 @@ def end_effector_error_figure(history: TrialHistory, model: ManipulatorModel, ti
 def scaling_figure(history: TrialHistory, title: str):
     """r(t) and rho2(t) of every trial (the source's Figs. 4a and 5a)."""
     figure, (top, bottom) = plt.subplots(2, 1, figsize=(6, 6), sharex=True)
-    for color, data in zip(trial_colors(len(history.data)), history.data, strict=True):
+    for color, data in _colored_trials(history):
         top.plot(data.times, data.scaling, color=color)
         bottom.plot(data.times, data.scaling_rates[1], color=color)
     _decorate(top, "", "scaling factor r (-)", _trials_title(title, history))
@@ -93,7 +98,7 @@ def scaling_figure(history: TrialHistory, title: str):
 def lyapunov_rate_figure(history: TrialHistory, title: str):
     """V'(t) of every trial (the source's Figs. 4b and 5b)."""
     figure, axis = plt.subplots(figsize=(6, 4))
-    for color, data in zip(trial_colors(len(history.data)), history.data, strict=True):
+    for color, data in _colored_trials(history):
         axis.plot(data.times, data.lyapunov_rate(), color=color)
     _decorate(axis, "time (s)", "dV/dt (W)", _trials_title(title, history))
     figure.tight_layout()
@@ -133,7 +138,7 @@ def torque_figure(history: TrialHistory, title: str):
 def sample_interval_figure(history: TrialHistory, title: str):
     """The interval that elapsed before each sample, every trial (the source's Fig. 9)."""
     figure, axis = plt.subplots(figsize=(6, 4))
-    for color, data in zip(trial_colors(len(history.data)), history.data, strict=True):
+    for color, data in _colored_trials(history):
         intervals = np.diff(data.times)
         axis.plot(np.arange(1, intervals.size + 1), 1e3 * intervals, ".", color=color,
                   markersize=3)
@@ -148,7 +153,7 @@ def angle_error_figure(history: TrialHistory, title: str):
     """The joint-angle error q - q_d over time, every trial (the source's Fig. 10): the
     whole trial (deg) and its last second magnified (mrad)."""
     figure, (top, bottom) = plt.subplots(2, 1, figsize=(6, 6))
-    for color, data in zip(trial_colors(len(history.data)), history.data, strict=True):
+    for color, data in _colored_trials(history):
         tail = data.times >= data.times[-1] - 1.0
         for row in data.position_error:
             top.plot(data.times, np.degrees(row), color=color)
@@ -162,7 +167,7 @@ def angle_error_figure(history: TrialHistory, title: str):
 def servo_command_figure(history: TrialHistory, title: str):
     """The blade-pitch servo command over time, every trial (the source's Fig. 11)."""
     figure, axis = plt.subplots(figsize=(6, 4))
-    for color, data in zip(trial_colors(len(history.data)), history.data, strict=True):
+    for color, data in _colored_trials(history):
         for row in data.actuator_command:
             axis.step(data.times, np.degrees(row), where="post", color=color)
     _decorate(axis, "time (s)", "pitch command (deg)", _trials_title(title, history))

@@ -14,7 +14,20 @@ from drake_sdre.vp_hardware import RotorActuator
 __all__ = ["PitchCommand", "PitchServo", "RotorTorque"]
 
 
-class PitchCommand(LeafSystem):
+class _ScalarMap(LeafSystem):
+    """A stateless map of one input to one output (direct feedthrough)."""
+
+    def __init__(self, input_name: str, output_name: str, function):
+        super().__init__()
+        self._function = function
+        self._input = self.DeclareVectorInputPort(input_name, 1)
+        self.DeclareVectorOutputPort(output_name, 1, self._Calc)
+
+    def _Calc(self, context, output: BasicVector) -> None:
+        output.SetAtIndex(0, self._function(self._input.Eval(context)[0]))
+
+
+class PitchCommand(_ScalarMap):
     """The controller software's inverse map beta_cmd = tau / (lever s) (ideal rotor).
 
     Ports: input ``torque`` (1); output ``pitch_command`` (rad, 1).
@@ -24,14 +37,7 @@ class PitchCommand(LeafSystem):
         """Args:
         actuator: the rotor whose ideal map is inverted.
         """
-        super().__init__()
-        self._actuator = actuator
-        self._torque = self.DeclareVectorInputPort("torque", 1)
-        self.DeclareVectorOutputPort("pitch_command", 1, self.CalcPitchCommand)
-
-    def CalcPitchCommand(self, context, output: BasicVector) -> None:
-        """Writes beta_cmd."""
-        output.SetAtIndex(0, self._actuator.pitch_command(self._torque.Eval(context)[0]))
+        super().__init__("torque", "pitch_command", actuator.pitch_command)
 
 
 class PitchServo(LeafSystem):
@@ -69,7 +75,7 @@ class PitchServo(LeafSystem):
             0, self._actuator.servo_rate(pitch, self._command.Eval(context)[0]))
 
 
-class RotorTorque(LeafSystem):
+class RotorTorque(_ScalarMap):
     """The torque about the pivot from the blade pitch (asymmetric, with the zero offset).
 
     Ports: input ``pitch`` (rad, 1); output ``torque`` (N m, 1).
@@ -79,11 +85,4 @@ class RotorTorque(LeafSystem):
         """Args:
         actuator: the rotor.
         """
-        super().__init__()
-        self._actuator = actuator
-        self._pitch = self.DeclareVectorInputPort("pitch", 1)
-        self.DeclareVectorOutputPort("torque", 1, self.CalcTorque)
-
-    def CalcTorque(self, context, output: BasicVector) -> None:
-        """Writes the torque."""
-        output.SetAtIndex(0, self._actuator.torque(self._pitch.Eval(context)[0]))
+        super().__init__("pitch", "torque", actuator.torque)
