@@ -134,12 +134,17 @@ def test_defaults_are_the_librarys():
 
 
 def test_tunables_are_derived_from_the_schema():
-    """The former list, and the Riccati form added with the eigenvector form."""
-    expected = {resolve_setting(name) for name in FORMER_TUNABLES} | {"controller.riccati_form"}
+    """The former list, the Riccati form added with the eigenvector form, and the bench's
+    sampling draws (a Monte Carlo over seeds on one diagram)."""
+    sampling = {f"bench.{name}" for name in ("mean_interval", "trial_spread", "step_spread",
+                                             "min_interval", "max_interval", "seed")}
+    expected = ({resolve_setting(name) for name in FORMER_TUNABLES}
+                | {"controller.riccati_form"} | sampling)
     assert expected == tunable_settings()
     for structural in ("controller.kind", "controller.sample_period",
                        "controller.factor_rate", "model.urdf",
-                       "simulator.accuracy", "t_final", "motion.target"):
+                       "simulator.accuracy", "t_final", "motion.target",
+                       "bench.samples", "bench.sample_tick", "bench.actuator"):
         assert structural not in tunable_settings()
 
 
