@@ -19,7 +19,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_sdre.dynamics import ManipulatorModel, parse_urdf
+from drake_sdre.dynamics import ManipulatorModel, parse_model_file
 from drake_sdre.trials import TrialHistory
 
 __all__ = [
@@ -55,15 +55,15 @@ def _viridis(fraction: float) -> Rgba:
 class TrialAnimator:
     """Replays trials of one model in a Meshcat (built once; reusable for many pages)."""
 
-    def __init__(self, urdf: str | Path, meshcat: Meshcat | None = None):
+    def __init__(self, model_file: str | Path, meshcat: Meshcat | None = None):
         """Args:
-        urdf: the model to draw (its geometry and kinematics; inertias play no part).
+        model_file: the model to draw (its geometry and kinematics; inertias play no part).
         meshcat: the Meshcat to draw in (the process's shared one if None).
         """
         self.meshcat = meshcat or shared_meshcat()
         builder = DiagramBuilder()
         self.plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-        parse_urdf(urdf, self.plant)
+        parse_model_file(model_file, self.plant)
         self.plant.Finalize()
         params = MeshcatVisualizerParams()
         params.publish_period = 1.0 / FRAME_RATE
@@ -71,7 +71,7 @@ class TrialAnimator:
                                                          params)
         self.diagram = builder.Build()
         self.context = self.diagram.CreateDefaultContext()
-        self.model = ManipulatorModel.from_urdf(urdf)
+        self.model = ManipulatorModel.from_file(model_file)
 
     def draw_paths(self, history: TrialHistory) -> None:
         """Draws every trial's end-effector path, colored by trial, and the target (the

@@ -198,7 +198,7 @@ def accuracy_table() -> list[tuple[str, dict[str, float]]]:
     """
     from drake_sdre.dynamics import ManipulatorModel
 
-    arm = ManipulatorModel.from_urdf(model_path("spherical_3dof.urdf"))
+    arm = ManipulatorModel.from_file(model_path("spherical_3dof.urdf"))
     Q = 10.0 * np.diag([1, 1, 1, 2, 2, 2])
     R = 1.1 * np.eye(3)
     states = [(np.zeros(3), np.zeros(3)),

@@ -50,8 +50,9 @@ def _build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--out", type=Path, required=True, help="the results store")
     sweep.add_argument("--quiet", action="store_true", help="no progress lines")
     model = commands.add_parser("model", help="print a model summary (bodies, masses, M(q))")
-    model.add_argument("urdf", nargs="?", default="spherical_3dof.urdf",
-                       help="a URDF path, or the name of a model in models/")
+    model.add_argument("model_file", nargs="?", default="spherical_3dof.urdf",
+                       help="a model file (URDF, SDFormat, MJCF), a package:// URL, or the "
+                            "name of a shipped model")
     model.add_argument("--literal-inertias", action="store_true",
                        help="apply the source's literal inertia table (the 3-DoF arm)")
     bench = commands.add_parser("bench", help="print the performance table")
@@ -64,13 +65,11 @@ def _build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _print_model(urdf: str, literal_inertias: bool) -> None:
+def _print_model(model_file: str, literal_inertias: bool) -> None:
     from drake_sdre.dynamics import ManipulatorModel, literal_spherical_arm_inertias
-    from drake_sdre.model_files import MODELS_DIRECTORY
 
-    path = Path(urdf) if Path(urdf).exists() else MODELS_DIRECTORY / urdf
     overrides = literal_spherical_arm_inertias() if literal_inertias else None
-    print(ManipulatorModel.from_urdf(path, inertia_overrides=overrides).summary())
+    print(ManipulatorModel.from_file(model_file, inertia_overrides=overrides).summary())
 
 
 def _list() -> None:
@@ -149,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
         elif arguments.command == "bench":
             _bench(arguments)
         else:
-            _print_model(arguments.urdf, arguments.literal_inertias)
+            _print_model(arguments.model_file, arguments.literal_inertias)
     except (ScenarioError, ModelError) as error:
         print(f"drake-sdre: {error}".splitlines()[0], file=sys.stderr)
         return 2

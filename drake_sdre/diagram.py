@@ -10,7 +10,7 @@ controller and the gravity compensation through an Encoder, the torque sum reach
 plant through the rotor (PitchCommand -> PitchServo -> RotorTorque), and CoulombFriction
 acts on the plant's applied generalized force.
 
-The simulated plant is its own MultibodyPlant (+ SceneGraph) loaded from the URDF; the
+The simulated plant is its own MultibodyPlant (+ SceneGraph) loaded from the model file; the
 controller and the gravity compensation use the controller's ManipulatorModel, a separate
 plant (docs/method.md §1). The gravity compensation is Drake's InverseDynamics in gravity
 mode on that model's plant and Context (the C++ twin of GravityCompensation, which stays
@@ -40,7 +40,7 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import Trajectory
 
-from drake_sdre.dynamics import ManipulatorModel, parse_urdf
+from drake_sdre.dynamics import ManipulatorModel, parse_model_file
 from drake_sdre.systems.encoder import Encoder
 from drake_sdre.systems.feedforward_source import FeedforwardSource
 from drake_sdre.systems.pivot_friction import CoulombFriction
@@ -75,8 +75,8 @@ class ControlledPlant:
             "actuator_command" (with the rotor) and those of LOGGED_CONTROLLER_PORTS that the
             controller has -> VectorLogSink.
         plant_inertia_overrides: body -> SpatialInertia set in the simulated plant.
-        plant_payload_mass: the simulated payload mass (None: the URDF's).
-        plant_damping: the simulated joints' damping D_f per joint (None: the URDF's).
+        plant_payload_mass: the simulated payload mass (None: the model file's).
+        plant_damping: the simulated joints' damping D_f per joint (None: the model file's).
         visualizer: the MeshcatVisualizer, or None.
         scheduled_systems: the systems whose sample instants a trial sets (a controller
             and an encoder built with a sample tick).
@@ -109,7 +109,7 @@ class ControlledPlant:
     def apply_plant_settings(self, root_context) -> None:
         """Writes the simulated plant's inertias and payload mass into ``root_context``.
 
-        (Full context resets restore the URDF's values; call this after any.)
+        (Full context resets restore the model file's values; call this after any.)
         """
         plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
         for body_name, inertia in self.plant_inertia_overrides.items():
@@ -127,7 +127,7 @@ class ControlledPlant:
                         start:start + joint.num_velocities()])
 
 
-def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
+def build_controlled_plant(model_file: str | Path, controller_model: ManipulatorModel,
                            controller: LeafSystem, feedforward_times, *,
                            desired_state=None, desired_trajectory: Trajectory | None = None,
                            plant_inertia_overrides: Mapping[str, SpatialInertia] | None = None,
@@ -136,17 +136,18 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
                            plant_time_step: float = 0.0, bench: BenchEffects | None = None,
                            zero_order_hold_feedforward: bool = False,
                            meshcat=None) -> ControlledPlant:
-    """Builds the diagram of docs/method.md §6 around a plant simulated from ``urdf``.
+    """Builds the diagram of docs/method.md §6 around a plant simulated from ``model_file``.
 
     Args:
-        urdf: the simulated plant's URDF.
+        model_file: the simulated plant's model file (URDF, SDFormat, MJCF; a path, a
+            ``package://`` URL or a shipped model's name).
         controller_model: the controller's model (gravity compensation uses it too).
         controller: a system with ports ``estimated_state``, ``desired_state``, ``control``.
         feedforward_times: the FeedforwardSource's default grid.
         desired_state: a constant [q_d; v_d] (regulation); or
         desired_trajectory: a trajectory of [q_d; v_d] (tracking).
         plant_inertia_overrides: body -> SpatialInertia for the simulated plant.
-        plant_payload_mass: the simulated payload mass (None: the URDF's).
+        plant_payload_mass: the simulated payload mass (None: the model file's).
         plant_damping: the simulated D_f (scalar or per joint; None: the URDF's).
         payload_body: the payload's body name.
         plant_time_step: 0 for a continuous simulated plant, > 0 for a discrete one (s).
@@ -165,14 +166,14 @@ def build_controlled_plant(urdf: str | Path, controller_model: ManipulatorModel,
     size = controller_model.num_coordinates
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=plant_time_step)
-    parse_urdf(urdf, plant)
+    parse_model_file(model_file, plant)
     plant.Finalize()
     plant.set_name("plant")
     if plant.num_velocities() != size:
         raise ValueError(f"the simulated plant has {plant.num_velocities()} coordinates, the "
                          f"controller's model {size}")
     overrides = dict(plant_inertia_overrides or {})
-    plant_model = ManipulatorModel.from_urdf(urdf, plant_payload_mass,
+    plant_model = ManipulatorModel.from_file(model_file, plant_payload_mass,
                                              inertia_overrides=overrides,
                                              payload_body=payload_body, damping=plant_damping)
 

@@ -24,6 +24,7 @@ from pydrake.multibody.tree import BodyIndex, SpatialInertia, UnitInertia
 
 from drake_sdre import _lapack, _validation
 from drake_sdre.errors import ModelError
+from drake_sdre.model_files import add_model_package, resolve_model_file
 
 __all__ = [
     "SPHERICAL_ARM_LITERAL_TABLE",
@@ -34,7 +35,7 @@ __all__ = [
     "ModelError",
     "SdcTerms",
     "literal_spherical_arm_inertias",
-    "parse_urdf",
+    "parse_model_file",
     "vp_pendulum_inertia",
 ]
 
@@ -52,29 +53,35 @@ class SdcTerms:
     B: np.ndarray
 
 
-def parse_urdf(path: str | Path, plant: MultibodyPlant) -> None:
-    """Adds the URDF at ``path`` to ``plant`` with Drake's strict parsing.
+def parse_model_file(path: str | Path, plant: MultibodyPlant) -> list:
+    """Adds the model file at ``path`` (URDF, SDFormat or MJCF) to ``plant`` with Drake's
+    strict parsing, the package ``drake_sdre`` registered (``package://drake_sdre/...``).
 
     Strict parsing turns Drake's warnings into errors; in particular a non-physical
     inertia (one that breaks the triangle inequality), which the lenient parser silently
     replaces by a different one, is refused here.
 
     Args:
-        path: the URDF file.
+        path: the model file, or a ``package://`` URL.
         plant: an unfinalized MultibodyPlant.
+
+    Returns:
+        The model instances added.
 
     Raises:
         ModelError: the file is missing or does not parse.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise ModelError(f"URDF not found: {path}")
+    try:
+        path = resolve_model_file(path)
+    except FileNotFoundError as error:
+        raise ModelError(str(error)) from None
     parser = Parser(plant)
+    add_model_package(parser.package_map())
     parser.SetStrictParsing()
     try:
-        parser.AddModels(str(path))
+        return parser.AddModels(str(path))
     except RuntimeError as error:
-        raise ModelError(f"URDF {path} does not parse: {error}") from None
+        raise ModelError(f"model file {path} does not parse: {error}") from None
 
 
 def _check_fully_actuated(plant: MultibodyPlant, source: str) -> np.ndarray:
@@ -199,32 +206,33 @@ class ManipulatorModel:
         self._identity = np.eye(self._size)
 
     @classmethod
-    def from_urdf(cls, path: str | Path, payload_mass: float | None = None, *,
+    def from_file(cls, path: str | Path, payload_mass: float | None = None, *,
                   end_effector: str | None = None,
                   inertia_overrides: Mapping[str, SpatialInertia] | None = None,
                   payload_body: str = "payload", damping=None) -> ManipulatorModel:
-        """Loads a URDF (strict parsing) into a new continuous plant and wraps it.
+        """Loads a model file (URDF, SDFormat or MJCF; strict parsing) into a new continuous
+        plant and wraps it.
 
         Args:
-            path: the URDF file.
-            payload_mass: the payload's mass in kg (None keeps the URDF's).
+            path: the model file, a ``package://`` URL or a shipped model's name.
+            payload_mass: the payload's mass in kg (None keeps the file's).
             end_effector: body whose origin is the end effector (default: last body).
             inertia_overrides: body name -> SpatialInertia set in the Context.
             payload_body: the body whose mass ``payload_mass`` sets.
-            damping: D_f override (scalar or per joint); None keeps the URDF's.
+            damping: D_f override (scalar or per joint); None keeps the file's.
 
         Returns:
             The ManipulatorModel.
 
         Raises:
-            ModelError: the URDF is missing or does not parse, or the model is unusable.
+            ModelError: the file is missing or does not parse, or the model is unusable.
         """
         plant = MultibodyPlant(time_step=0.0)
-        parse_urdf(path, plant)
+        parse_model_file(path, plant)
         plant.Finalize()
         return cls(plant, end_effector=end_effector, inertia_overrides=inertia_overrides,
                    payload_body=payload_body, payload_mass=payload_mass, damping=damping,
-                   source=f"URDF {path}")
+                   source=f"model file {path}")
 
     @property
     def plant(self) -> MultibodyPlant:

@@ -13,7 +13,7 @@ from drake_sdre.dynamics import (
     ManipulatorModel,
     ModelError,
     literal_spherical_arm_inertias,
-    parse_urdf,
+    parse_model_file,
     vp_pendulum_inertia,
 )
 from drake_sdre.kinematics import SphericalArmGeometry
@@ -145,18 +145,18 @@ def _inertia_overrides(scenario: Scenario):
     if model.pendulum_com_distance is not None:
         try:
             return vp_pendulum_inertia(model.pendulum_com_distance,
-                                       upright=_pendulum_is_upright(model.urdf_path()))
+                                       upright=_pendulum_is_upright(model.path()))
         except ValueError as error:
             raise ScenarioError(str(error)) from None
     return None
 
 
 def _pendulum_is_upright(path) -> bool:
-    """Whether the URDF's ``pendulum`` body has its CoM above the pivot (the inverted VP
+    """Whether the model file's ``pendulum`` body has its CoM above the pivot (the inverted VP
     pendulum), so that a changed r_c keeps the CoM on its side."""
     plant = MultibodyPlant(time_step=0.0)
     try:
-        parse_urdf(path, plant)
+        parse_model_file(path, plant)
     except ModelError as error:
         raise ScenarioError(str(error)) from None
     plant.Finalize()
@@ -193,7 +193,7 @@ def _controller(scenario: Scenario, model: ManipulatorModel):
 def _controller_model(scenario: Scenario) -> ManipulatorModel:
     """The controller's model: its own plant, payload and damping (docs/method.md §1)."""
     try:
-        return ManipulatorModel.from_urdf(scenario.model.urdf_path(),
+        return ManipulatorModel.from_file(scenario.model.path(),
                                           scenario.mismatch.controller_payload_mass,
                                           inertia_overrides=_inertia_overrides(scenario),
                                           damping=scenario.mismatch.controller_damping)
@@ -297,13 +297,13 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
     """Builds everything a scenario needs; every bad setting raises ScenarioError first.
 
     The controller's model and the simulated plant are separate plants from the same
-    URDF, each with its own payload mass and damping (docs/method.md §1).
+    model file, each with its own payload mass and damping (docs/method.md §1).
 
     Args:
         scenario: the settings.
         meshcat: a Meshcat instance, or None (no visualizer).
     """
-    urdf = scenario.model.urdf_path()
+    model_file = scenario.model.path()
     overrides = _inertia_overrides(scenario)
     model = _controller_model(scenario)
     size = model.num_coordinates
@@ -330,7 +330,7 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
     timing = scenario.bench.timing()
     try:
         controlled = build_controlled_plant(
-            urdf, model, controller, grid, plant_inertia_overrides=overrides,
+            model_file, model, controller, grid, plant_inertia_overrides=overrides,
             plant_payload_mass=scenario.mismatch.plant_payload_mass,
             plant_damping=scenario.mismatch.plant_damping,
             plant_time_step=scenario.model.plant_time_step,

@@ -94,12 +94,12 @@ def write_results(directory: str | Path, scenario: Scenario, history: TrialHisto
     buffer = io.BytesIO()
     history.save(buffer)
     store_run(directory, summary(scenario, history), buffer.getvalue())
-    model = ManipulatorModel.from_urdf(scenario.model.urdf_path())
+    model = ManipulatorModel.from_file(scenario.model.path())
     plots.write_trial_plots(directory, history, scenario.name, model)
     if html:
         from drake_sdre.animation import TrialAnimator
 
-        TrialAnimator(scenario.model.urdf_path()).write_html(directory / "animation.html", history)
+        TrialAnimator(scenario.model.path()).write_html(directory / "animation.html", history)
     return directory
 
 

@@ -38,7 +38,7 @@ from drake_sdre import _validation
 from drake_sdre.errors import ScenarioError
 from drake_sdre.kinematics import Elbow
 from drake_sdre.learning import PDTypeRule
-from drake_sdre.model_files import MODELS_DIRECTORY
+from drake_sdre.model_files import resolve_model_file
 from drake_sdre.riccati import RiccatiForm
 from drake_sdre.sample_timing import SampleTiming
 from drake_sdre.scaling_law import NormOption, RiccatiWeight, RLaw, RLawOptions
@@ -102,10 +102,11 @@ _SDDRE = {item.name: item.default for item in dataclasses.fields(SDDREParameters
 
 @dataclasses.dataclass
 class ModelSettings:
-    """The URDF that both the controller's model and the simulated plant load.
+    """The model file that both the controller's model and the simulated plant load.
 
     Attributes:
-        urdf: a file, or the name of a model shipped in models/.
+        file: a model file (URDF, SDFormat or MJCF), a ``package://`` URL, or the name of a
+            model shipped in drake_sdre/models (``drake_sdre.model_files``).
         literal_inertias: apply the source's inertia table to the 3-DoF arm (§10).
         pendulum_com_distance: r_c of the VP pendulum (m), or None for the URDF's.
         plant_time_step: the simulated plant's time step (s): 0 a continuous plant, > 0 a
@@ -113,15 +114,21 @@ class ModelSettings:
             (a ``controller.sample_period`` > 0 keeps its own).
     """
 
-    urdf: str = "spherical_3dof.urdf"
+    file: str = "package://drake_sdre/spherical_3dof.urdf"
     literal_inertias: bool = True
     pendulum_com_distance: float | None = None
     plant_time_step: float = 0.0
 
-    def urdf_path(self) -> Path:
-        """The URDF: ``urdf`` itself if that file exists, else the shipped model of that name."""
-        path = Path(self.urdf)
-        return path if path.is_file() else MODELS_DIRECTORY / self.urdf
+    def path(self) -> Path:
+        """The model file ``file`` names (``resolve_model_file``).
+
+        Raises:
+            ScenarioError: no such file.
+        """
+        try:
+            return resolve_model_file(self.file)
+        except FileNotFoundError as error:
+            raise ScenarioError(str(error)) from None
 
 
 @dataclasses.dataclass
@@ -608,9 +615,7 @@ def _check(scenario: Scenario) -> None:
         raise ScenarioError(f"simulator.integration_scheme must be one of "
                             f"{', '.join(GetIntegrationSchemes())}; got "
                             f"{scenario.simulator.integration_scheme!r}")
-    if not scenario.model.urdf_path().is_file():
-        raise ScenarioError(f"URDF not found: {scenario.model.urdf} (neither a file nor a "
-                            f"model in {MODELS_DIRECTORY})")
+    scenario.model.path()
     if scenario.grid_step > scenario.t_final:
         raise ScenarioError("grid_step must not exceed t_final")
     for key, value in (("controller.sample_period", scenario.controller.sample_period),

@@ -15,19 +15,19 @@ PENDULUM_URDF = model_path("vp_pendulum.urdf")
 @pytest.fixture(scope="session")
 def arm() -> ManipulatorModel:
     """The 3-DoF arm with the URDF's (physically valid) inertias."""
-    return ManipulatorModel.from_urdf(ARM_URDF)
+    return ManipulatorModel.from_file(ARM_URDF)
 
 
 @pytest.fixture(scope="session")
 def literal_arm() -> ManipulatorModel:
     """The 3-DoF arm with the source's literal inertia table applied in the Context."""
-    return ManipulatorModel.from_urdf(ARM_URDF, inertia_overrides=literal_spherical_arm_inertias())
+    return ManipulatorModel.from_file(ARM_URDF, inertia_overrides=literal_spherical_arm_inertias())
 
 
 @pytest.fixture(scope="session")
 def pendulum() -> ManipulatorModel:
     """The 1-DoF variable-pitch rotor pendulum."""
-    return ManipulatorModel.from_urdf(PENDULUM_URDF)
+    return ManipulatorModel.from_file(PENDULUM_URDF)
 
 
 @pytest.fixture

@@ -65,7 +65,7 @@ def test_run_writes_the_results_folder(tmp_path):
      "simulator.integration_scheme must be one of"),
     (["run", "regulation", "--set", "beta_R=1.5"], "beta_R must lie in (0, 1)"),
     (["run", "regulation", "--set", "target=[2,0,0.6]"], "out of reach"),
-    (["run", "regulation", "--set", "urdf=absent.urdf"], "URDF not found"),
+    (["run", "regulation", "--set", "file=absent.urdf"], "model file not found"),
     (["run", "regulation", "--set", "rho1=[1]"], "Expected a <class 'float'> value"),
     (["frobnicate"], "invalid choice"),
     (["run", "regulation", "--set", "Q=[1,2"], "bad YAML value for Q"),
@@ -113,7 +113,7 @@ def test_bad_model_exits_2_with_one_line(tmp_path):
         assert result.returncode == 2
         assert "Traceback" not in result.stderr
         assert len(result.stderr.strip().splitlines()) == 1
-        assert result.stderr.startswith("drake-sdre: URDF")
+        assert result.stderr.startswith("drake-sdre: model file")
 
 
 def test_bench_prints_its_table():
@@ -158,7 +158,7 @@ def test_bad_urdfs_exit_2_with_one_line(tmp_path, edit, message):
 
     urdf = tmp_path / "edited.urdf"
     urdf.write_text(edit(model_path("spherical_3dof.urdf").read_text()))
-    result = run_cli("run", "regulation", "--trials", "1", "--set", f"urdf={urdf}",
+    result = run_cli("run", "regulation", "--trials", "1", "--set", f"file={urdf}",
                      "--out", str(tmp_path / "out"))
     assert result.returncode == 2, result.stderr
     lines = [line for line in result.stderr.splitlines() if "non-physical" not in line]

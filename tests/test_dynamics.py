@@ -15,7 +15,7 @@ from drake_sdre.dynamics import (
     ManipulatorModel,
     ModelError,
     literal_spherical_arm_inertias,
-    parse_urdf,
+    parse_model_file,
     vp_pendulum_inertia,
 )
 from drake_sdre.kinematics import SphericalArmGeometry
@@ -62,7 +62,7 @@ def random_states(rng, count=5, size=3):
 def simulated_plant(urdf):
     """A second, independent plant from the same URDF (as the simulator would hold)."""
     plant = MultibodyPlant(time_step=0.0)
-    parse_urdf(urdf, plant)
+    parse_model_file(urdf, plant)
     plant.Finalize()
     return plant, plant.CreateDefaultContext()
 
@@ -78,7 +78,7 @@ def plant_state_derivative(plant, context, q, v, actuation):
 
 @pytest.mark.parametrize("payload_mass", [None, 0.0, 1.5])
 def test_mass_matrix_matches_closed_form_with_urdf_inertias(payload_mass, rng):
-    model = ManipulatorModel.from_urdf(ARM_URDF, payload_mass=payload_mass)
+    model = ManipulatorModel.from_file(ARM_URDF, payload_mass=payload_mass)
     expected_payload = 0.25 if payload_mass is None else payload_mass
     for q, _ in random_states(rng):
         np.testing.assert_allclose(model.mass_matrix(q),
@@ -105,7 +105,7 @@ def test_literal_table_is_warned_once(monkeypatch, caplog):
     monkeypatch.setattr(dynamics, "_WARNED_NONPHYSICAL", set())
     with caplog.at_level(logging.WARNING, logger="drake_sdre.dynamics"):
         for _ in range(2):
-            ManipulatorModel.from_urdf(ARM_URDF, inertia_overrides=literal_spherical_arm_inertias())
+            ManipulatorModel.from_file(ARM_URDF, inertia_overrides=literal_spherical_arm_inertias())
     warnings = [r for r in caplog.records if "non-physical" in r.getMessage()]
     assert len(warnings) == 1
     assert "link1, link2, link3" in warnings[0].getMessage()
@@ -119,7 +119,7 @@ def test_literal_table_in_a_urdf_is_refused_not_replaced(tmp_path):
     path = tmp_path / "literal.urdf"
     path.write_text(text)
     with pytest.raises(ModelError, match="triangle inequality"):
-        ManipulatorModel.from_urdf(path)
+        ManipulatorModel.from_file(path)
 
 
 def test_mass_matrix_is_symmetric_positive_definite(arm, literal_arm, rng):
@@ -186,20 +186,20 @@ def test_pendulum_gravity_and_mass_match_the_scenario_equation(pendulum):
 
 def test_the_inverted_pendulum_has_the_upright_gravity_term():
     """vp_pendulum_inverted.urdf: -m g r_c sin(theta), the same M; r_c stays above."""
-    inverted = ManipulatorModel.from_urdf(model_path("vp_pendulum_inverted.urdf"))
+    inverted = ManipulatorModel.from_file(model_path("vp_pendulum_inverted.urdf"))
     m, I_yy, g = 0.870, 9.354e-3, 9.81
     for theta in (-0.6519, 0.0, 0.4, 2.0):
         np.testing.assert_allclose(inverted.gravity([theta]), [-m * g * 0.29 * np.sin(theta)],
                                    rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(inverted.mass_matrix([theta]), [[m * 0.29**2 + I_yy]],
                                    rtol=1e-12)
-    moved = ManipulatorModel.from_urdf(model_path("vp_pendulum_inverted.urdf"),
+    moved = ManipulatorModel.from_file(model_path("vp_pendulum_inverted.urdf"),
                                        inertia_overrides=vp_pendulum_inertia(0.2, upright=True))
     np.testing.assert_allclose(moved.gravity([0.3]), [-m * g * 0.2 * np.sin(0.3)], rtol=1e-12)
 
 
 def test_pendulum_com_distance_is_a_parameter():
-    model = ManipulatorModel.from_urdf(PENDULUM_URDF, inertia_overrides=vp_pendulum_inertia(0.2))
+    model = ManipulatorModel.from_file(PENDULUM_URDF, inertia_overrides=vp_pendulum_inertia(0.2))
     np.testing.assert_allclose(model.mass_matrix([0.3]), [[0.870 * 0.2**2 + 9.354e-3]],
                                rtol=1e-12)
     np.testing.assert_allclose(model.gravity([0.3]), [0.870 * 9.81 * 0.2 * np.sin(0.3)],
@@ -213,13 +213,13 @@ def test_damping_is_read_from_the_urdf(arm):
 
 
 def test_damping_override_and_actuation_matrix():
-    model = ManipulatorModel.from_urdf(ARM_URDF, damping=[0.1, 0.2, 0.3])
+    model = ManipulatorModel.from_file(ARM_URDF, damping=[0.1, 0.2, 0.3])
     np.testing.assert_array_equal(model.damping(), np.diag([0.1, 0.2, 0.3]))
-    np.testing.assert_array_equal(ManipulatorModel.from_urdf(ARM_URDF, damping=0.5).damping(),
+    np.testing.assert_array_equal(ManipulatorModel.from_file(ARM_URDF, damping=0.5).damping(),
                                   0.5 * np.eye(3))
     np.testing.assert_array_equal(model.actuation_matrix, np.eye(3))
     with pytest.raises(ModelError, match="damping must be finite and >= 0"):
-        ManipulatorModel.from_urdf(ARM_URDF, damping=[0.1, -0.2, 0.3])
+        ManipulatorModel.from_file(ARM_URDF, damping=[0.1, -0.2, 0.3])
 
 
 def test_sdc_form_reproduces_the_plant_dynamics(arm, rng):
@@ -259,14 +259,14 @@ def _write(tmp_path, text, name="model.urdf"):
 
 
 def test_missing_urdf(tmp_path):
-    with pytest.raises(ModelError, match="URDF not found"):
-        ManipulatorModel.from_urdf(tmp_path / "absent.urdf")
+    with pytest.raises(ModelError, match="model file not found"):
+        ManipulatorModel.from_file(tmp_path / "absent.urdf")
 
 
 def test_urdf_that_does_not_parse(tmp_path):
     path = _write(tmp_path, "<robot name='x'><link name='a'></robot>")
     with pytest.raises(ModelError, match="does not parse"):
-        ManipulatorModel.from_urdf(path)
+        ManipulatorModel.from_file(path)
 
 
 def test_floating_base(tmp_path):
@@ -274,7 +274,7 @@ def test_floating_base(tmp_path):
     start, end = text.index('<joint name="world_to_base"'), text.index("</joint>") + len("</joint>")
     path = _write(tmp_path, text[:start] + text[end:])
     with pytest.raises(ModelError, match="floating base"):
-        ManipulatorModel.from_urdf(path)
+        ManipulatorModel.from_file(path)
 
 
 def test_unactuated_joint(tmp_path):
@@ -283,7 +283,7 @@ def test_unactuated_joint(tmp_path):
     end = text.index("</transmission>", start) + len("</transmission>")
     path = _write(tmp_path, text[:start] + text[end:])
     with pytest.raises(ModelError, match=r"joint\(s\) \['joint2'\] have no actuator"):
-        ManipulatorModel.from_urdf(path)
+        ManipulatorModel.from_file(path)
 
 
 @pytest.mark.parametrize(("call", "message"), [
@@ -300,23 +300,23 @@ def test_wrong_size_or_non_finite_state(arm, call, message):
 
 def test_bad_model_options():
     with pytest.raises(ModelError, match="payload_mass must be finite and >= 0"):
-        ManipulatorModel.from_urdf(ARM_URDF, payload_mass=-0.1)
+        ManipulatorModel.from_file(ARM_URDF, payload_mass=-0.1)
     with pytest.raises(ModelError, match="no payload body named 'tool'"):
-        ManipulatorModel.from_urdf(ARM_URDF, payload_mass=0.1, payload_body="tool")
+        ManipulatorModel.from_file(ARM_URDF, payload_mass=0.1, payload_body="tool")
     with pytest.raises(ModelError, match="no body named 'hand'"):
-        ManipulatorModel.from_urdf(ARM_URDF, end_effector="hand")
+        ManipulatorModel.from_file(ARM_URDF, end_effector="hand")
     with pytest.raises(ModelError, match="no body named 'link9'"):
-        ManipulatorModel.from_urdf(ARM_URDF, inertia_overrides={
+        ManipulatorModel.from_file(ARM_URDF, inertia_overrides={
             "link9": literal_spherical_arm_inertias()["link1"]})
 
 
 def test_discrete_or_unfinalized_plant_is_refused():
     plant = MultibodyPlant(time_step=0.0)
-    parse_urdf(ARM_URDF, plant)
+    parse_model_file(ARM_URDF, plant)
     with pytest.raises(ModelError, match="must be finalized"):
         ManipulatorModel(plant)
     discrete = MultibodyPlant(time_step=1e-3)
-    parse_urdf(ARM_URDF, discrete)
+    parse_model_file(ARM_URDF, discrete)
     discrete.Finalize()
     with pytest.raises(ModelError, match="continuous plant"):
         ManipulatorModel(discrete)

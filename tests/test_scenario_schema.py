@@ -38,7 +38,7 @@ from drake_sdre.trials import DivergenceBounds
 # each must keep naming the same setting.
 FLAT_NAMES = {
     "name": "name", "description": "description", "trials": "trials", "t_final": "t_final",
-    "grid_step": "grid_step", "urdf": "model.urdf", "literal_inertias": "model.literal_inertias",
+    "grid_step": "grid_step", "file": "model.file", "literal_inertias": "model.literal_inertias",
     "pendulum_com_distance": "model.pendulum_com_distance", "start": "motion.start",
     "target": "motion.target", "initial_position": "motion.initial_position",
     "target_position": "motion.target_position", "elbow": "motion.elbow",
@@ -142,7 +142,7 @@ def test_tunables_are_derived_from_the_schema():
                 | {"controller.riccati_form"} | sampling)
     assert expected == tunable_settings()
     for structural in ("controller.kind", "controller.sample_period",
-                       "controller.factor_rate", "model.urdf",
+                       "controller.factor_rate", "model.file",
                        "simulator.accuracy", "t_final", "motion.target",
                        "bench.samples", "bench.sample_tick", "bench.actuator"):
         assert structural not in tunable_settings()

@@ -79,7 +79,7 @@ def test_sweep_resumes_and_records_divergence(tmp_path):
 
 
 def test_a_bad_point_is_refused_before_anything_runs(tmp_path):
-    params = [("urdf", ["vp_pendulum.urdf", str(floating_pendulum(tmp_path))])]
+    params = [("file", ["vp_pendulum.urdf", str(floating_pendulum(tmp_path))])]
     with pytest.raises(ScenarioError, match="floating base"):
         run_sweep("vp_pendulum", params, {"trials": 1}, tmp_path / "store", quiet=True)
     assert not (tmp_path / "store").exists()
@@ -90,7 +90,7 @@ def test_a_point_that_raises_is_retried_then_recorded_as_failed(tmp_path, where)
     """The store's failure path, driven past the up-front checks (a point that raises
     while it runs: here the model fails to load in the worker)."""
     out = tmp_path / "store"
-    points = [SweepPoint("bad", {"urdf": str(floating_pendulum(tmp_path))}),
+    points = [SweepPoint("bad", {"file": str(floating_pendulum(tmp_path))}),
               SweepPoint("good", {"trials": 1})]
     reports = []
 

@@ -564,14 +564,14 @@ def test_the_diagram_compensates_the_controller_models_gravity(rng):
     GravityCompensation LeafSystem's g(q) of the controller's model, whose payload (set in
     its Context) differs from the URDF's."""
     path = model_path("spherical_3dof.urdf")
-    model = ManipulatorModel.from_urdf(path, payload_mass=3.0)
+    model = ManipulatorModel.from_file(path, payload_mass=3.0)
     controlled = build_controlled_plant(path, model, PDController(PDParameters(
         np.eye(3), np.eye(3))), np.linspace(0, 4, 5), desired_state=np.zeros(6))
     context = controlled.diagram.CreateDefaultContext()
     compensation = controlled.diagram.GetSubsystemByName("gravity_compensation")
     reference = GravityCompensation(model)
     reference_context = reference.CreateDefaultContext()
-    urdf_arm = ManipulatorModel.from_urdf(path)
+    urdf_arm = ManipulatorModel.from_file(path)
     for _ in range(3):
         x = rng.uniform(-1.5, 1.5, 6)
         controlled.plant.SetPositionsAndVelocities(

@@ -3,7 +3,7 @@ description: "SDDRE + ILC regulation of the 3-DoF arm from A = (0.7, 0, 0.7) m t
 trials: 30
 t_final: 4.0
 model:
-  urdf: spherical_3dof.urdf
+  file: package://drake_sdre/spherical_3dof.urdf
   literal_inertias: true
 motion:
   start: [0.7, 0.0, 0.7]

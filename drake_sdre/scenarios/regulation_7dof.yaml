@@ -4,7 +4,7 @@ description: "SDDRE + ILC regulation of the 7-DoF arm between two joint-space po
 trials: 30
 t_final: 4.0
 model:
-  urdf: arm_7dof.urdf
+  file: package://drake_sdre/arm_7dof.urdf
   literal_inertias: false
 motion:
   initial_position: [0.0, 0.5, 0.0, -1.0, 0.0, 0.6, 0.0]

@@ -3,4 +3,4 @@
 description: "Inverted VP rotor pendulum on the bench as it ran: rotor and servo, friction, encoder, irregular sampling; SDDRE + ILC"
 base: vp_experiment
 model:
-  urdf: vp_pendulum_inverted.urdf
+  file: package://drake_sdre/vp_pendulum_inverted.urdf

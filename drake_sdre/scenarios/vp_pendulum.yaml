@@ -5,7 +5,7 @@ trials: 10
 t_final: 6.591796875
 grid_step: 0.0009765625
 model:
-  urdf: vp_pendulum.urdf
+  file: package://drake_sdre/vp_pendulum.urdf
   literal_inertias: false
   pendulum_com_distance: 0.29
 motion:

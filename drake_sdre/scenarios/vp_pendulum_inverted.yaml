@@ -5,4 +5,4 @@
 description: "Inverted VP rotor pendulum from theta = -0.6519 rad to upright at rest, SDDRE sampled at 27/1024 s + ILC"
 base: vp_pendulum
 model:
-  urdf: vp_pendulum_inverted.urdf
+  file: package://drake_sdre/vp_pendulum_inverted.urdf
