@@ -22,6 +22,9 @@ class _ArgumentParser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
+_LOGS = ("all", "first_last", "none")  # drake_sdre.trials.KeptLogs
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = _ArgumentParser(prog="drake-sdre", description=__doc__)
     parser.add_argument("--version", action="version", version=f"drake-sdre {__version__}")
@@ -37,6 +40,9 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--html", action="store_true",
                      help="also write animation.html (Meshcat, plays offline)")
+    run.add_argument("--logs", choices=_LOGS, default="all",
+                     help="whose logs history.npz keeps: every trial's (default), the first "
+                          "and the last trial's, or none (the records alone)")
     sweep = commands.add_parser("sweep", help="run the cartesian product of settings")
     sweep.add_argument("scenario")
     sweep.add_argument("--param", action="append", default=[], metavar="KEY=V1,V2,...",
@@ -49,6 +55,8 @@ def _build_parser() -> argparse.ArgumentParser:
     where.add_argument("--scheduler", help="the address of an existing Dask scheduler")
     sweep.add_argument("--out", type=Path, required=True, help="the results store")
     sweep.add_argument("--quiet", action="store_true", help="no progress lines")
+    sweep.add_argument("--logs", choices=_LOGS, default="all",
+                       help="whose logs each point's history.npz keeps (as for run)")
     model = commands.add_parser("model", help="print a model summary (bodies, masses, M(q))")
     model.add_argument("model_file", nargs="?", default="spherical_3dof.urdf",
                        help="a model file (URDF, SDFormat, MJCF), a package:// URL, or the "
@@ -95,7 +103,7 @@ def _run(arguments) -> None:
         overrides["trials"] = arguments.trials
     out = arguments.out or Path("results") / arguments.scenario
     table = study.run_named(arguments.scenario, overrides, out, quiet=arguments.quiet,
-                            html=arguments.html)
+                            html=arguments.html, kept=arguments.logs)
     if table is not None:
         print(table)
     print(f"results written to {out.resolve()}")
@@ -110,7 +118,7 @@ def _sweep(arguments) -> None:
     try:
         table = sweep.run_sweep(arguments.scenario, params, base, arguments.out,
                                 workers=arguments.workers, scheduler=arguments.scheduler,
-                                quiet=arguments.quiet)
+                                quiet=arguments.quiet, kept=arguments.logs)
     except KeyboardInterrupt:
         print("drake-sdre: interrupted; finished points are kept, rerun to resume",
               file=sys.stderr)

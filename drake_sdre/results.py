@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import TextIO
 
 from drake_sdre.scenario import Scenario
-from drake_sdre.trials import TrialHistory, TrialRecord
+from drake_sdre.trials import KeptLogs, TrialHistory, TrialRecord
 
 __all__ = [
     "TABLE_TRIALS",
@@ -79,8 +79,11 @@ def store_failure(folder: Path, reason: str) -> None:
 
 
 def write_results(directory: str | Path, scenario: Scenario, history: TrialHistory,
-                  html: bool = False) -> Path:
+                  html: bool = False, kept: KeptLogs = KeptLogs.ALL) -> Path:
     """Stores a run (``store_run``) with its plots and (``html``) animation.html.
+
+    ``kept`` chooses whose logs history.npz keeps (``TrialHistory.save``); the plots and
+    the animation are made from the whole history first.
 
     Returns:
         ``directory``.
@@ -92,7 +95,7 @@ def write_results(directory: str | Path, scenario: Scenario, history: TrialHisto
 
     directory = Path(directory)
     buffer = io.BytesIO()
-    history.save(buffer)
+    history.save(buffer, kept)
     store_run(directory, summary(scenario, history), buffer.getvalue())
     model = ManipulatorModel.from_file(scenario.model.path())
     plots.write_trial_plots(directory, history, scenario.name, model)

@@ -8,6 +8,7 @@ from pathlib import Path
 from drake_sdre.experiment import build_experiment
 from drake_sdre.results import ProgressBar, folder_name, markdown_table, table_row, write_results
 from drake_sdre.scenario import load_scenario, load_series, load_series_layout, series_parameter
+from drake_sdre.trials import KeptLogs
 
 __all__ = [
     "run_named",
@@ -15,13 +16,14 @@ __all__ = [
 
 
 def run_named(name: str, overrides: dict, out: Path, quiet: bool = False,
-              html: bool = False) -> str | None:
+              html: bool = False, kept: KeptLogs = KeptLogs.ALL) -> str | None:
     """Runs scenario or series ``name`` with ``overrides`` and writes into ``out``.
 
     Every variant of a series is loaded (and so checked) before the first one runs. A
     one-parameter series (``rho2_sweep``, ``final_time_series``) runs as a sweep in this
     process, into the resumable store of ``drake_sdre.sweep``. ``html`` also writes each
-    run's Meshcat animation (animation.html; not for sweeps).
+    run's Meshcat animation (animation.html; not for sweeps); ``kept`` chooses whose logs
+    each history.npz keeps.
 
     Returns:
         The series' table (also written to OUT/table.md), None for a single scenario.
@@ -31,12 +33,12 @@ def run_named(name: str, overrides: dict, out: Path, quiet: bool = False,
     if swept is not None:  # a one-parameter series is a sweep (resumable, in OUT's store)
         from drake_sdre.sweep import run_sweep
 
-        return run_sweep(series[0], [swept], overrides, out, quiet=quiet)
+        return run_sweep(series[0], [swept], overrides, out, quiet=quiet, kept=kept)
     if series is None:
         scenario = load_scenario(name, overrides)
         experiment = build_experiment(scenario)
         write_results(out, scenario, experiment.run(None if quiet else ProgressBar(name)),
-                      html)
+                      html, kept)
         return None
     base, variants = series
     scenarios = [(variant.label, load_scenario(variant.base,
@@ -46,7 +48,7 @@ def run_named(name: str, overrides: dict, out: Path, quiet: bool = False,
     for label, scenario in scenarios:
         experiment = build_experiment(scenario)
         history = experiment.run(None if quiet else ProgressBar(f"{name} {label}"))
-        write_results(out / folder_name(label), scenario, history, html)
+        write_results(out / folder_name(label), scenario, history, html, kept)
         rows.append(table_row(label, history))
     table = markdown_table(rows, load_series_layout(name))
     (out / "table.md").write_text(table + "\n")

@@ -21,6 +21,7 @@ import dataclasses
 import io
 import itertools
 import json
+import logging
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -38,6 +39,7 @@ from drake_sdre.results import (
     table_row,
 )
 from drake_sdre.scenario import ScenarioError, load_scenario, parse_override
+from drake_sdre.trials import KeptLogs
 
 __all__ = [
     "SweepPoint",
@@ -100,11 +102,17 @@ def plan(params: list[tuple[str, list]]) -> list[SweepPoint]:
     return points
 
 
-def run_point(scenario_name: str, overrides: dict) -> tuple[dict, bytes]:
-    """Runs one point (in a worker or here); returns its summary and its history.npz.
+def run_point(scenario_name: str, overrides: dict, kept: KeptLogs = KeptLogs.ALL,
+              model_warnings: bool = True) -> tuple[dict, bytes]:
+    """Runs one point (in a worker or here); returns its summary and its history.npz
+    (with the logs ``kept`` says).
 
-    The worker keeps one built experiment per structure and retunes it.
+    The worker keeps one built experiment per structure and retunes it. A worker process
+    runs with ``model_warnings`` False: the command checked every point's model before
+    submitting it and has said what there was to say (the literal-inertia warning) once.
     """
+    if not model_warnings:
+        logging.getLogger("drake_sdre.dynamics").setLevel(logging.ERROR)
     from drake_sdre.experiment import build_experiment
 
     scenario = load_scenario(scenario_name, overrides)
@@ -118,7 +126,7 @@ def run_point(scenario_name: str, overrides: dict) -> tuple[dict, bytes]:
         experiment.retune(scenario)
     history = experiment.run()
     buffer = io.BytesIO()
-    history.save(buffer)
+    history.save(buffer, kept)
     return summary(scenario, history), buffer.getvalue()
 
 
@@ -143,11 +151,12 @@ def _one_line(error: BaseException) -> str:
 
 
 def _run_local(scenario_name: str, points: list[SweepPoint], base: dict, out: Path,
-               report: Callable[[SweepPoint, str], None]) -> None:
+               report: Callable[[SweepPoint, str], None], kept: KeptLogs) -> None:
     for point in points:
         for attempt in (1, 2):
             try:
-                document, history = run_point(scenario_name, {**base, **point.overrides})
+                document, history = run_point(scenario_name, {**base, **point.overrides},
+                                              kept)
             except Exception as error:  # a point's failure is recorded
                 if attempt == 2:
                     store_failure(out / point.point_id, _one_line(error))
@@ -160,7 +169,7 @@ def _run_local(scenario_name: str, points: list[SweepPoint], base: dict, out: Pa
 
 def _run_dask(scenario_name: str, points: list[SweepPoint], base: dict, out: Path,
               report: Callable[[SweepPoint, str], None], workers: int,
-              scheduler: str | None) -> None:
+              scheduler: str | None, kept: KeptLogs) -> None:
     import dask
     from distributed import Client, LocalCluster, as_completed
 
@@ -178,7 +187,7 @@ def _run_dask(scenario_name: str, points: list[SweepPoint], base: dict, out: Pat
             futures = {}
             for point in points:
                 future = client.submit(run_point, scenario_name, {**base, **point.overrides},
-                                       pure=False)
+                                       kept, False, pure=False)
                 futures[future] = point
                 attempts[point.point_id] = 1
             completed = as_completed(futures)
@@ -191,7 +200,8 @@ def _run_dask(scenario_name: str, points: list[SweepPoint], base: dict, out: Pat
                     if attempts[point.point_id] == 1 and not killed:
                         attempts[point.point_id] = 2
                         retry = client.submit(run_point, scenario_name,
-                                              {**base, **point.overrides}, pure=False)
+                                              {**base, **point.overrides}, kept, False,
+                                              pure=False)
                         futures[retry] = point
                         completed.add(retry)
                         continue
@@ -249,8 +259,11 @@ def _plot(out: Path, rows: list[dict], key: str) -> None:
 
 
 def run_sweep(scenario_name: str, params: list[tuple[str, list]], base: dict, out: Path, *,
-              workers: int = 1, scheduler: str | None = None, quiet: bool = False) -> str:
+              workers: int = 1, scheduler: str | None = None, quiet: bool = False,
+              kept: KeptLogs = KeptLogs.ALL) -> str:
     """Runs (or resumes) a sweep; returns its table (also written to OUT/table.md).
+
+    ``kept`` chooses whose logs each point's history.npz keeps.
 
     Every point's scenario is loaded and checked before anything runs.
     """
@@ -276,9 +289,9 @@ def run_sweep(scenario_name: str, params: list[tuple[str, list]], base: dict, ou
 
     if pending:
         if workers == 1 and scheduler is None:
-            _run_local(scenario_name, pending, base, out, report)
+            _run_local(scenario_name, pending, base, out, report, kept)
         else:
-            _run_dask(scenario_name, pending, base, out, report, workers, scheduler)
+            _run_dask(scenario_name, pending, base, out, report, workers, scheduler, kept)
     rows = _rows(out, points)
     table = markdown_table(rows, "first_last", keys=[key for key, _ in params])
     (out / "table.md").write_text(table + "\n")

@@ -17,11 +17,13 @@ table's grid; its table and data are indexed by sample, and it runs to its last 
 from __future__ import annotations
 
 import dataclasses
+import enum
 import json
 import math
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
@@ -34,6 +36,7 @@ from drake_sdre.trial_data import TrialData
 
 __all__ = [
     "DivergenceBounds",
+    "KeptLogs",
     "TrialHistory",
     "TrialRecord",
     "TrialRunner",
@@ -108,6 +111,14 @@ _NAN_METRICS = ("final_ee_error_m", "final_joint_error", "final_velocity_error",
                 "max_scaling")
 
 
+class KeptLogs(enum.StrEnum):
+    """Which trials' logs and tables a saved history keeps (every record is kept)."""
+
+    ALL = "all"
+    FIRST_LAST = "first_last"
+    NONE = "none"  # the records and the last good table only
+
+
 @dataclasses.dataclass
 class TrialHistory:
     """Every trial's record, table and resampled logs.
@@ -119,6 +130,8 @@ class TrialHistory:
         tables: the feedforward H (N x K) each trial used.
         data: each trial's TrialData.
         last_good_table: the table learned from the last trial that completed.
+        logged_trials: the numbers of the trials that ``tables`` and ``data`` hold, in
+            order (every trial, unless loaded from a history saved with fewer).
     """
 
     grid: np.ndarray
@@ -126,21 +139,43 @@ class TrialHistory:
     tables: list[np.ndarray] = dataclasses.field(default_factory=list)
     data: list[TrialData] = dataclasses.field(default_factory=list)
     last_good_table: np.ndarray | None = None
+    logged_trials: list[int] | None = None
+
+    def trials_with_logs(self) -> list[int]:
+        """The trial numbers whose tables and data this history holds."""
+        if self.logged_trials is not None:
+            return list(self.logged_trials)
+        return [record.trial for record in self.records[: len(self.data)]]
 
     def final_errors(self) -> np.ndarray:
         """The final end-effector error (m) per trial."""
         return np.array([record.final_ee_error_m for record in self.records])
 
-    def save(self, path: str | Path) -> None:
-        """Writes the history to ``path`` (a compressed .npz)."""
+    def save(self, path: str | Path | BinaryIO, kept: KeptLogs = KeptLogs.ALL) -> None:
+        """Writes the history to ``path`` (a file or a binary stream; a compressed .npz).
+
+        Args:
+            path: where to write.
+            kept: whose logs to keep: every trial's, the first and the last trial's, or
+                none (the records and the last good table alone).
+        """
+        kept = KeptLogs(kept)
+        numbers = self.trials_with_logs()
+        if kept is KeptLogs.FIRST_LAST:
+            chosen = sorted({numbers[0], numbers[-1]}) if numbers else []
+        else:
+            chosen = numbers if kept is KeptLogs.ALL else []
         arrays = {"grid": self.grid,
                   "records": np.array(json.dumps([r.as_summary() for r in self.records])),
                   "last_good_table": (self.last_good_table if self.last_good_table is not None
-                                      else np.zeros((0, 0)))}
-        for index, (table, data) in enumerate(zip(self.tables, self.data, strict=True)):
-            arrays[f"trial{index + 1}/table"] = table
+                                      else np.zeros((0, 0))),
+                  "logged_trials": np.array(chosen, dtype=np.int64)}
+        for number, table, data in zip(numbers, self.tables, self.data, strict=True):
+            if number not in chosen:
+                continue
+            arrays[f"trial{number}/table"] = table
             for name, value in data.arrays().items():
-                arrays[f"trial{index + 1}/{name}"] = value
+                arrays[f"trial{number}/{name}"] = value
         np.savez_compressed(path, **arrays)
 
     @classmethod
@@ -153,8 +188,11 @@ class TrialHistory:
             last = archive["last_good_table"]
             history.last_good_table = last if last.size else None
             fields = [field.name for field in dataclasses.fields(TrialData)]
-            for index in range(len(records)):
-                prefix = f"trial{index + 1}/"
+            numbers = (archive["logged_trials"].tolist() if "logged_trials" in archive
+                       else [record.trial for record in records])
+            history.logged_trials = numbers
+            for number in numbers:
+                prefix = f"trial{number}/"
                 history.tables.append(archive[prefix + "table"])
                 history.data.append(TrialData(**{name: archive[prefix + name]
                                                  for name in fields

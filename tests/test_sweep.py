@@ -21,6 +21,7 @@ from drake_sdre.experiment import build_experiment
 from drake_sdre.model_files import model_path
 from drake_sdre.scenario import ScenarioError, load_scenario
 from drake_sdre.sweep import SweepPoint, parse_param, plan, run_sweep
+from drake_sdre.trials import KeptLogs, TrialHistory
 
 
 def test_parse_param_and_plan():
@@ -98,9 +99,10 @@ def test_a_point_that_raises_is_retried_then_recorded_as_failed(tmp_path, where)
         reports.append((point.point_id, status))
 
     if where == "local":
-        sweep._run_local("vp_pendulum", points, {"trials": 1}, out, report)
+        sweep._run_local("vp_pendulum", points, {"trials": 1}, out, report, KeptLogs.ALL)
     else:
-        sweep._run_dask("vp_pendulum", points, {"trials": 1}, out, report, 1, None)
+        sweep._run_dask("vp_pendulum", points, {"trials": 1}, out, report, 1, None,
+                        KeptLogs.ALL)
     statuses = dict(reports)
     assert statuses["good"] == "ok" and statuses["bad"].startswith("failed: ScenarioError")
     assert "floating base" in json.loads((out / "bad" / "failed.json").read_text())["reason"]
@@ -186,3 +188,17 @@ def test_a_sweep_on_an_existing_dask_cluster(tmp_path):
                           tmp_path / "store", scheduler=cluster.scheduler_address, quiet=True)
     assert table.count("| ok |") == 2
     assert finished_points(tmp_path / "store") == ["rho1=0.0", "rho1=1.5"]
+
+
+def test_a_dask_sweep_warns_of_the_literal_inertias_once_and_keeps_no_logs(tmp_path):
+    out = tmp_path / "store"
+    result = subprocess.run(
+        [sys.executable, "-m", "drake_sdre.cli", "sweep", "regulation", "--param",
+         "rho1=1,2", "--set", "trials=2", "--set", "t_final=1", "--workers", "2",
+         "--logs", "none", "--quiet", "--out", str(out)],
+        capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert result.stderr.count("non-physical spatial inertias") == 1
+    for point in finished_points(out):
+        history = TrialHistory.load(out / point / "history.npz")
+        assert len(history.records) == 2 and history.trials_with_logs() == []

@@ -14,7 +14,7 @@ from drake_sdre.experiment import build_experiment
 from drake_sdre.kinematics import SphericalArmGeometry
 from drake_sdre.results import markdown_table, summary, table_row, write_results
 from drake_sdre.scenario import load_scenario
-from drake_sdre.trials import DivergenceBounds, TrialHistory, TrialRunner
+from drake_sdre.trials import DivergenceBounds, KeptLogs, TrialHistory, TrialRunner
 
 
 @pytest.fixture(scope="module")
@@ -63,6 +63,24 @@ def test_history_round_trips_through_disk(regulation_runs, tmp_path):
     np.testing.assert_array_equal(loaded.grid, history.grid)
     np.testing.assert_array_equal(loaded.last_good_table, history.last_good_table)
     assert loaded.last_good_table.shape == (3, 4001)
+
+
+@pytest.mark.parametrize("kept, logged", [("first_last", [1, 3]), ("none", []),
+                                          ("all", [1, 2, 3])])
+def test_a_history_keeps_the_logs_asked_for_and_every_record(regulation_runs, tmp_path,
+                                                             kept, logged):
+    _, history, _ = regulation_runs
+    history.save(tmp_path / "history.npz", KeptLogs(kept))
+    loaded = TrialHistory.load(tmp_path / "history.npz")
+    assert loaded.records == history.records
+    assert loaded.trials_with_logs() == logged
+    for number, data, table in zip(logged, loaded.data, loaded.tables, strict=True):
+        np.testing.assert_array_equal(data.position, history.data[number - 1].position)
+        np.testing.assert_array_equal(table, history.tables[number - 1])
+    np.testing.assert_array_equal(loaded.last_good_table, history.last_good_table)
+    # a history read back with fewer logs saves what it holds
+    loaded.save(tmp_path / "again.npz")
+    assert TrialHistory.load(tmp_path / "again.npz").trials_with_logs() == logged
 
 
 def test_a_history_without_a_last_good_table_round_trips(regulation_runs, tmp_path):
