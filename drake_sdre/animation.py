@@ -4,8 +4,10 @@ The animation replays the logged joint positions of chosen trials through a sepa
 plant + SceneGraph + MeshcatVisualizer (no simulation: the trials' numbers are never
 touched), one trial after another on the animation's time axis. Every trial's
 end-effector path is drawn as a line colored by trial number (viridis, as in the plots)
-and the target is marked by a red sphere. ``meshcat.StaticHtml()`` makes the page, which
-plays offline from a file URL.
+and the target is marked by a red sphere. The camera frames what the page shows: it
+looks from CAMERA_DIRECTION at the centre of the bodies' and the paths' points, from the
+distance at which the sphere around them fills the view (``framing_camera``).
+``meshcat.StaticHtml()`` makes the page, which plays offline from a file URL.
 """
 
 from __future__ import annotations
@@ -17,22 +19,47 @@ import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Rgba, Sphere
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_sdre.dynamics import ManipulatorModel, parse_model_file
 from drake_sdre.trials import TrialHistory
 
 __all__ = [
-    "CAMERA_POSITION",
-    "CAMERA_TARGET",
+    "CAMERA_DIRECTION",
+    "FIELD_OF_VIEW",
     "FRAME_RATE",
     "TrialAnimator",
+    "framing_camera",
     "shared_meshcat",
 ]
 
 FRAME_RATE = 32.0
-CAMERA_POSITION = np.array([1.5, -1.5, 1.3])
-CAMERA_TARGET = np.array([0.0, 0.0, 0.5])
+CAMERA_DIRECTION = np.array([1.5, -1.5, 1.3])  # from the target towards the camera
+FIELD_OF_VIEW = np.radians(75.0)  # Meshcat's default vertical field of view
+
+
+def framing_camera(points: np.ndarray, direction=CAMERA_DIRECTION,
+                   field_of_view: float = FIELD_OF_VIEW,
+                   margin: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """(camera position, target) from which the sphere around ``points`` fills the view.
+
+    The target is the centre of the points' bounding box; the camera looks at it from
+    ``direction``, at the distance where the sphere through the farthest point, enlarged
+    by ``margin``, touches the edges of the vertical field of view.
+
+    Args:
+        points: 3 x P points (m) in the world.
+        direction: the direction from the target to the camera.
+        field_of_view: the camera's vertical field of view (rad).
+        margin: > 1 leaves room around the sphere (which already bounds the points loosely).
+    """
+    points = np.asarray(points, dtype=float).reshape(3, -1)
+    target = 0.5 * (points.min(axis=1) + points.max(axis=1))
+    radius = max(float(np.max(np.linalg.norm(points - target[:, None], axis=0))), 0.05)
+    distance = margin * radius / np.sin(field_of_view / 2)
+    unit = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
+    return target + distance * unit, target
 
 
 _SHARED: list[Meshcat] = []
@@ -72,20 +99,41 @@ class TrialAnimator:
         self.diagram = builder.Build()
         self.context = self.diagram.CreateDefaultContext()
         self.model = ManipulatorModel.from_file(model_file)
+        self.camera: tuple[np.ndarray, np.ndarray] | None = None  # of the last page written
 
-    def draw_paths(self, history: TrialHistory) -> None:
+    def _body_origins(self, plant_context) -> np.ndarray:
+        """3 x B: every body's origin in the world at the plant context's positions."""
+        return np.array([self.plant.EvalBodyPoseInWorld(
+            plant_context, self.plant.get_body(BodyIndex(index))).translation()
+            for index in range(self.plant.num_bodies())]).T
+
+    def draw_paths(self, history: TrialHistory) -> np.ndarray:
         """Draws every trial's end-effector path, colored by trial, and the target (the
-        end effector at the last trial's final desired position)."""
+        end effector at the last trial's final desired position).
+
+        Returns:
+            3 x P points that the page shows: the paths, the target and every body's
+            origin along the paths (for ``framing_camera``).
+        """
         count = len(history.data)
+        shown = []
+        plant_context = self.plant.GetMyMutableContextFromRoot(self.context)
         for index, data in enumerate(history.data):
             valid = np.flatnonzero(np.all(np.isfinite(data.position), axis=0))
+            samples = valid[:: max(1, valid.size // 400)]
             points = np.array([self.model.end_effector_position(data.position[:, k])
-                               for k in valid[:: max(1, valid.size // 400)]]).T
+                               for k in samples]).T
             color = _viridis(index / max(count - 1, 1))
             self.meshcat.SetLine(f"/drake_sdre/paths/trial_{index + 1:03d}", points, 2.0, color)
+            shown.append(points)
+            for k in samples[:: max(1, samples.size // 20)]:
+                self.plant.SetPositions(plant_context, data.position[:, k])
+                shown.append(self._body_origins(plant_context))
         target = self.model.end_effector_position(history.data[-1].desired_position[:, -1])
         self.meshcat.SetObject("/drake_sdre/target", Sphere(0.02), Rgba(0.9, 0.1, 0.1, 1.0))
         self.meshcat.SetTransform("/drake_sdre/target", RigidTransform(target))
+        shown.append(target[:, None])
+        return np.concatenate(shown, axis=1)
 
     def record(self, history: TrialHistory, trials: Sequence[int]) -> None:
         """Records the chosen trials (1-based) one after another and publishes them."""
@@ -122,8 +170,8 @@ class TrialAnimator:
         if trials is None:
             trials = sorted({1, len(history.data)})
         self.meshcat.Delete("/drake_sdre")
-        self.meshcat.SetCameraPose(CAMERA_POSITION, CAMERA_TARGET)
-        self.draw_paths(history)
+        self.camera = framing_camera(self.draw_paths(history))
+        self.meshcat.SetCameraPose(*self.camera)
         self.record(history, trials)
         path = Path(path)
         path.write_text(self.meshcat.StaticHtml())

@@ -1,7 +1,8 @@
 """The page written by ``run --html``, opened in headless Chromium from a file URL.
 
-The test takes a screenshot of it and of an empty Meshcat page seen from the same camera,
-and requires a visible difference where the arm stands. The screenshots are kept in
+The test takes a screenshot of it and of an empty Meshcat page seen from the same camera
+(the page's framing camera, recomputed from the stored history), and requires the arm and
+its paths to cover a stated share of the view. The screenshots are kept in
 test-artifacts/ (git-ignored). Chromium comes from Debian's package (``.ci/run`` installs
 it); without it the test skips, except under CI, where it fails.
 """
@@ -20,6 +21,7 @@ import pytest
 
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
 WIDTH, HEIGHT = 800, 600
+SHARE = 0.012  # measured 1.77 % on this page; the fixed camera gave 0.52 %
 
 
 def chromium() -> str:
@@ -59,20 +61,25 @@ def test_animation_page_draws_the_robot(tmp_path):
 
     from pydrake.geometry import Meshcat
 
-    from drake_sdre.animation import CAMERA_POSITION, CAMERA_TARGET
+    from drake_sdre.animation import TrialAnimator, framing_camera
+    from drake_sdre.model_files import model_path
+    from drake_sdre.trials import TrialHistory
 
     empty = Meshcat()
-    empty.SetCameraPose(CAMERA_POSITION, CAMERA_TARGET)
+    history = TrialHistory.load(out / "history.npz")
+    animator = TrialAnimator(model_path("spherical_3dof.urdf"), Meshcat())
+    empty.SetCameraPose(*framing_camera(animator.draw_paths(history)))
     empty_page = tmp_path / "empty.html"
     empty_page.write_text(empty.StaticHtml())
 
     robot = screenshot(browser, page, ARTIFACTS / "animation.png")
     background = screenshot(browser, empty_page, ARTIFACTS / "empty_meshcat.png")
     assert robot.shape == background.shape == (HEIGHT, WIDTH, 3)
-    # The arm stands at the middle of the view (the camera looks at (0, 0, 0.5) m).
+    # The camera frames the arm and its paths: they cover a share of the whole view
+    # (SHARE: below the 1.77 % measured, above the fixed camera's 0.52 %).
+    changed = np.abs(robot - background).max(axis=-1) > 0.15
+    assert changed.mean() > SHARE, f"the arm covers {changed.mean():.2%} of the view"
     middle = (slice(HEIGHT // 4, 3 * HEIGHT // 4), slice(WIDTH // 4, 3 * WIDTH // 4))
-    changed = np.abs(robot[middle] - background[middle]).max(axis=-1) > 0.15
-    assert changed.sum() > 800, f"only {changed.sum()} pixels differ where the arm stands"
     # ... and the robot's colors are there: its blue links, beyond the axis triad's blue.
     def blue_pixels(image):
         return int(((image[..., 2] > 0.5) & (image[..., 0] < 0.35))[middle].sum())
