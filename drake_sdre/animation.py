@@ -22,7 +22,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_sdre.dynamics import ManipulatorModel, parse_model_file
+from drake_sdre.dynamics import ManipulatorModel, parse_model_file, robot_instance
 from drake_sdre.trials import TrialHistory
 
 __all__ = [
@@ -82,10 +82,13 @@ def _viridis(fraction: float) -> Rgba:
 class TrialAnimator:
     """Replays trials of one model in a Meshcat (built once; reusable for many pages)."""
 
-    def __init__(self, model_file: str | Path, meshcat: Meshcat | None = None):
+    def __init__(self, model_file: str | Path, meshcat: Meshcat | None = None,
+                 robot: str | None = None):
         """Args:
         model_file: the model to draw (its geometry and kinematics; inertias play no part).
         meshcat: the Meshcat to draw in (the process's shared one if None).
+        robot: the robot's model instance when the file holds other models too (they are
+            drawn at their default poses).
         """
         self.meshcat = meshcat or shared_meshcat()
         builder = DiagramBuilder()
@@ -98,7 +101,8 @@ class TrialAnimator:
                                                          params)
         self.diagram = builder.Build()
         self.context = self.diagram.CreateDefaultContext()
-        self.model = ManipulatorModel.from_file(model_file)
+        self.model = ManipulatorModel.from_file(model_file, robot=robot)
+        self._scope = () if robot is None else (robot_instance(self.plant, robot),)
         self.camera: tuple[np.ndarray, np.ndarray] | None = None  # of the last page written
 
     def _body_origins(self, plant_context) -> np.ndarray:
@@ -127,7 +131,7 @@ class TrialAnimator:
             self.meshcat.SetLine(f"/drake_sdre/paths/trial_{index + 1:03d}", points, 2.0, color)
             shown.append(points)
             for k in samples[:: max(1, samples.size // 20)]:
-                self.plant.SetPositions(plant_context, data.position[:, k])
+                self.plant.SetPositions(plant_context, *self._scope, data.position[:, k])
                 shown.append(self._body_origins(plant_context))
         target = self.model.end_effector_position(history.data[-1].desired_position[:, -1])
         self.meshcat.SetObject("/drake_sdre/target", Sphere(0.02), Rgba(0.9, 0.1, 0.1, 1.0))
@@ -149,7 +153,7 @@ class TrialAnimator:
                 if not np.all(np.isfinite(q)):
                     break
                 self.context.SetTime(offset + time)
-                self.plant.SetPositions(plant_context, q)
+                self.plant.SetPositions(plant_context, *self._scope, q)
                 self.diagram.ForcedPublish(self.context)
             offset += times[-1] + 1.0 / FRAME_RATE
         self.visualizer.StopRecording()

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-from pydrake.multibody.tree import SpatialInertia
+from pydrake.multibody.tree import ModelInstanceIndex, SpatialInertia
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import (
@@ -40,9 +40,10 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import Trajectory
 
-from drake_sdre.dynamics import ManipulatorModel, parse_model_file
+from drake_sdre.dynamics import ManipulatorModel, parse_model_file, robot_instance
 from drake_sdre.systems.encoder import Encoder
 from drake_sdre.systems.feedforward_source import FeedforwardSource
+from drake_sdre.systems.gravity_compensation import GravityCompensation
 from drake_sdre.systems.pivot_friction import CoulombFriction
 from drake_sdre.systems.rotor_actuator import PitchCommand, PitchServo, RotorTorque
 from drake_sdre.systems.sampling import SampledSystem
@@ -81,6 +82,8 @@ class ControlledPlant:
         scheduled_systems: the systems whose sample instants a trial sets (a controller
             and an encoder built with a sample tick).
         encoder: the Encoder, or None.
+        robot_instance: the robot's model instance in a plant that holds other models
+            too (its state and actuation ports are the diagram's), or None.
     """
 
     diagram: object
@@ -99,6 +102,19 @@ class ControlledPlant:
     visualizer: object = None
     scheduled_systems: list = dataclasses.field(default_factory=list)
     encoder: Encoder | None = None
+    robot_instance: ModelInstanceIndex | None = None
+
+    def _scope(self) -> tuple:
+        return () if self.robot_instance is None else (self.robot_instance,)
+
+    def robot_state(self, plant_context) -> np.ndarray:
+        """The robot's [q; v] in the simulated plant's Context."""
+        return self.plant.GetPositionsAndVelocities(plant_context, *self._scope())
+
+    def reset_plant_state(self, plant_context, robot_state) -> None:
+        """Puts every model at its default state, then the robot at ``robot_state``."""
+        self.plant.SetDefaultState(plant_context, plant_context.get_mutable_state())
+        self.plant.SetPositionsAndVelocities(plant_context, *self._scope(), robot_state)
 
     def set_sample_instants(self, root_context, instants) -> None:
         """Sets the sample instants of every scheduled system in ``root_context``."""
@@ -112,19 +128,23 @@ class ControlledPlant:
         (Full context resets restore the model file's values; call this after any.)
         """
         plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
+        scope = self._scope()
         for body_name, inertia in self.plant_inertia_overrides.items():
-            self.plant.GetBodyByName(body_name).SetSpatialInertiaInBodyFrame(
+            self.plant.GetBodyByName(body_name, *scope).SetSpatialInertiaInBodyFrame(
                 plant_context, inertia)
         if self.plant_payload_mass is not None:
-            self.plant.GetBodyByName(self.payload_body).SetMass(
+            self.plant.GetBodyByName(self.payload_body, *scope).SetMass(
                 plant_context, self.plant_payload_mass)
         if self.plant_damping is not None:
-            for index in self.plant.GetJointIndices():
-                joint = self.plant.get_joint(index)
-                if joint.num_velocities() > 0:
-                    start = joint.velocity_start()
-                    joint.SetDampingVector(plant_context, self.plant_damping[
-                        start:start + joint.num_velocities()])
+            joints = sorted((self.plant.get_joint(index)
+                             for index in self.plant.GetJointIndices(*scope)
+                             if self.plant.get_joint(index).num_velocities() > 0),
+                            key=lambda joint: joint.velocity_start())
+            start = 0  # the robot's velocities in order, whatever else the plant holds
+            for joint in joints:
+                count = joint.num_velocities()
+                joint.SetDampingVector(plant_context, self.plant_damping[start:start + count])
+                start += count
 
 
 def build_controlled_plant(model_file: str | Path, controller_model: ManipulatorModel,
@@ -134,7 +154,7 @@ def build_controlled_plant(model_file: str | Path, controller_model: Manipulator
                            plant_payload_mass: float | None = None,
                            plant_damping=None, payload_body: str = "payload",
                            plant_time_step: float = 0.0, bench: BenchEffects | None = None,
-                           zero_order_hold_feedforward: bool = False,
+                           zero_order_hold_feedforward: bool = False, robot: str | None = None,
                            meshcat=None) -> ControlledPlant:
     """Builds the diagram of docs/method.md §6 around a plant simulated from ``model_file``.
 
@@ -154,6 +174,9 @@ def build_controlled_plant(model_file: str | Path, controller_model: Manipulator
         bench: the simulated bench's imperfections (None: the ideal plant).
         zero_order_hold_feedforward: hold each table value until the next grid time (a
             table indexed by sample) instead of interpolating.
+        robot: the robot's model instance name when ``model_file`` holds other models too
+            (a world: Drake's controller-plant pattern, the controller's model being the
+            robot alone); the diagram then uses that instance's state and actuation ports.
         meshcat: a Meshcat instance to visualize in, or None for no visualizer at all.
 
     Returns:
@@ -169,20 +192,28 @@ def build_controlled_plant(model_file: str | Path, controller_model: Manipulator
     parse_model_file(model_file, plant)
     plant.Finalize()
     plant.set_name("plant")
-    if plant.num_velocities() != size:
-        raise ValueError(f"the simulated plant has {plant.num_velocities()} coordinates, the "
-                         f"controller's model {size}")
+    instance = None if robot is None else robot_instance(plant, robot)
+    scope = () if instance is None else (instance,)
+    if plant.num_velocities(*scope) != size:
+        raise ValueError(f"the simulated robot has {plant.num_velocities(*scope)} coordinates, "
+                         f"the controller's model {size}")
     overrides = dict(plant_inertia_overrides or {})
     plant_model = ManipulatorModel.from_file(model_file, plant_payload_mass,
                                              inertia_overrides=overrides,
-                                             payload_body=payload_body, damping=plant_damping)
+                                             payload_body=payload_body, damping=plant_damping,
+                                             robot=robot)
+    bench = bench or BenchEffects()
+    if instance is not None and bench != BenchEffects():
+        raise ValueError("the bench's effects need a plant that holds the robot alone")
 
     builder.AddSystem(controller)
     # Drake's C++ gravity compensation, with the controller model's parameters (its
     # Context holds the inertia and payload settings): the same g(q) as GravityCompensation.
+    # (A controller's model that is one instance of a larger plant takes the LeafSystem.)
     gravity = builder.AddNamedSystem("gravity_compensation", InverseDynamics(
         controller_model.plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation,
-        controller_model.context))
+        controller_model.context) if controller_model.model_instance is None
+        else GravityCompensation(controller_model))
     feedforward = builder.AddNamedSystem("feedforward", FeedforwardSource(
         size, feedforward_times, zero_order_hold=zero_order_hold_feedforward))
     if desired_trajectory is not None:
@@ -195,8 +226,7 @@ def build_controlled_plant(model_file: str | Path, controller_model: Manipulator
         desired_source = builder.AddNamedSystem("desired_state", ConstantVectorSource(desired))
 
     adder = builder.AddNamedSystem("torque_sum", Adder(3, size))
-    state = plant.get_state_output_port()
-    bench = bench or BenchEffects()
+    state = plant.get_state_output_port(*scope)
     encoder = _add_encoder(builder, bench, controller, state, size)
     sensed = state if encoder is None else encoder.get_output_port_measured_state()
     builder.Connect(sensed, controller.get_input_port_estimated_state())
@@ -210,7 +240,8 @@ def build_controlled_plant(model_file: str | Path, controller_model: Manipulator
         builder.Connect(state, friction.get_input_port())
         builder.Connect(friction.get_output_port(),
                         plant.get_applied_generalized_force_input_port())
-    actuation = plant.MakeActuationMatrix()
+    actuation = plant_model.actuation_matrix
+    actuation_port = plant.get_actuation_input_port(*scope)
     pitch_command = None
     if bench.actuator is not None:
         if size != 1 or not np.array_equal(actuation, np.eye(1)):
@@ -221,13 +252,13 @@ def build_controlled_plant(model_file: str | Path, controller_model: Manipulator
         builder.Connect(adder.get_output_port(), pitch_command.get_input_port())
         builder.Connect(pitch_command.get_output_port(), servo.get_input_port())
         builder.Connect(servo.get_output_port(), rotor.get_input_port())
-        builder.Connect(rotor.get_output_port(), plant.get_actuation_input_port())
+        builder.Connect(rotor.get_output_port(), actuation_port)
     elif np.array_equal(actuation, np.eye(size)):
-        builder.Connect(adder.get_output_port(), plant.get_actuation_input_port())
+        builder.Connect(adder.get_output_port(), actuation_port)
     else:
         to_actuators = builder.AddNamedSystem("to_actuators", MatrixGain(actuation.T))
         builder.Connect(adder.get_output_port(), to_actuators.get_input_port())
-        builder.Connect(to_actuators.get_output_port(), plant.get_actuation_input_port())
+        builder.Connect(to_actuators.get_output_port(), actuation_port)
 
     loggers = {"state": LogVectorOutput(state, builder),
                "torque": LogVectorOutput(adder.get_output_port(), builder),
@@ -254,7 +285,7 @@ def build_controlled_plant(model_file: str | Path, controller_model: Manipulator
                            None if plant_damping is None else plant_model.damping().diagonal(),
                            visualizer, [system for system in (controller, encoder)
                                         if isinstance(system, SampledSystem)
-                                        and system.sample_tick > 0], encoder)
+                                        and system.sample_tick > 0], encoder, instance)
 
 
 def _add_encoder(builder: DiagramBuilder, bench: BenchEffects, controller: LeafSystem, state,

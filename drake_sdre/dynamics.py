@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import BodyIndex, SpatialInertia, UnitInertia
+from pydrake.multibody.tree import BodyIndex, ModelInstanceIndex, SpatialInertia, UnitInertia
 
 from drake_sdre import _lapack, _validation
 from drake_sdre.errors import ModelError
@@ -36,6 +36,7 @@ __all__ = [
     "SdcTerms",
     "literal_spherical_arm_inertias",
     "parse_model_file",
+    "robot_instance",
     "vp_pendulum_inertia",
 ]
 
@@ -84,32 +85,37 @@ def parse_model_file(path: str | Path, plant: MultibodyPlant) -> list:
         raise ModelError(f"model file {path} does not parse: {error}") from None
 
 
-def _check_fully_actuated(plant: MultibodyPlant, source: str) -> np.ndarray:
-    """Checks every degree of freedom has its own actuator; returns the actuation matrix."""
-    floating = sorted(plant.get_body(index).name() for index in plant.GetFloatingBaseBodies())
+def _check_fully_actuated(plant: MultibodyPlant, source: str,
+                          instance: ModelInstanceIndex | None,
+                          velocities: np.ndarray) -> np.ndarray:
+    """Checks every degree of freedom (of ``instance``, or of the plant) has its own
+    actuator; returns the actuation matrix (its velocities x its actuators)."""
+    scope = () if instance is None else (instance,)
+    floating = sorted(plant.get_body(index).name() for index in plant.GetFloatingBaseBodies()
+                      if instance is None or plant.get_body(index).model_instance() == instance)
     if floating:
         raise ModelError(
             f"{source} has a floating base (bodies {floating}); weld its root link to "
             "'world' with a fixed joint"
         )
-    if plant.num_positions() != plant.num_velocities():
+    if plant.num_positions(*scope) != plant.num_velocities(*scope):
         raise ModelError(
             f"{source} has joints with more positions than velocities (e.g. ball or "
             "quaternion joints); only revolute and prismatic joints are supported"
         )
-    if plant.num_velocities() == 0:
+    if plant.num_velocities(*scope) == 0:
         raise ModelError(f"{source} has no degrees of freedom")
-    actuated = {plant.get_joint_actuator(index).joint().name()
-                for index in plant.GetJointActuatorIndices()}
-    unactuated = [plant.get_joint(index).name() for index in plant.GetJointIndices()
-                  if plant.get_joint(index).num_velocities() > 0
-                  and plant.get_joint(index).name() not in actuated]
+    actuators = plant.GetJointActuatorIndices(*scope)
+    actuated = {plant.get_joint_actuator(index).joint().index() for index in actuators}
+    unactuated = [plant.get_joint(index).name() for index in plant.GetJointIndices(*scope)
+                  if plant.get_joint(index).num_velocities() > 0 and index not in actuated]
     if unactuated:
         raise ModelError(
             f"{source}: joint(s) {unactuated} have no actuator; every joint must be "
             "actuated (add a <transmission> per joint)"
         )
-    actuation = plant.MakeActuationMatrix()
+    inputs = [plant.get_joint_actuator(index).input_start() for index in actuators]
+    actuation = plant.MakeActuationMatrix()[np.ix_(velocities, inputs)]
     is_permutation = (actuation.shape[0] == actuation.shape[1]
                       and np.array_equal(np.sort(actuation, axis=None),
                                          np.sort(np.eye(actuation.shape[0]), axis=None))
@@ -121,12 +127,13 @@ def _check_fully_actuated(plant: MultibodyPlant, source: str) -> np.ndarray:
 
 
 def _apply_inertias(plant: MultibodyPlant, context, overrides: Mapping[str, SpatialInertia],
-                    source: str) -> None:
+                    source: str, instance: ModelInstanceIndex | None = None) -> None:
+    scope = () if instance is None else (instance,)
     nonphysical = []
     for body_name, inertia in overrides.items():
-        if not plant.HasBodyNamed(body_name):
+        if not plant.HasBodyNamed(body_name, *scope):
             raise ModelError(f"{source} has no body named {body_name!r} (inertia override)")
-        plant.GetBodyByName(body_name).SetSpatialInertiaInBodyFrame(context, inertia)
+        plant.GetBodyByName(body_name, *scope).SetSpatialInertiaInBodyFrame(context, inertia)
         if not inertia.IsPhysicallyValid():
             nonphysical.append(body_name)
     key = tuple(sorted(nonphysical))
@@ -149,11 +156,13 @@ class ManipulatorModel:
     def __init__(self, plant: MultibodyPlant, *, end_effector: str | None = None,
                  inertia_overrides: Mapping[str, SpatialInertia] | None = None,
                  payload_body: str = "payload", payload_mass: float | None = None,
-                 damping=None, source: str = "plant"):
-        """Wraps a finalized continuous plant.
+                 damping=None, source: str = "plant",
+                 model_instance: ModelInstanceIndex | None = None):
+        """Wraps a finalized plant, continuous or discrete (M, the bias term and g are the
+        same functions on both).
 
         Args:
-            plant: a finalized MultibodyPlant with time_step 0, every joint actuated.
+            plant: a finalized MultibodyPlant, every joint (of ``model_instance``) actuated.
             end_effector: name of the body whose origin is the end effector; by default
                 the last body added (the tip link of a URDF that lists it last).
             inertia_overrides: body name -> SpatialInertia about the body origin, in the
@@ -163,6 +172,9 @@ class ManipulatorModel:
             damping: D_f of this model: a scalar for every joint or one value per joint
                 (N m s/rad); None keeps the URDF's.
             source: how to name the model in error messages.
+            model_instance: the robot within a larger plant (its coordinates are the
+                model's; the other models' stay at their default state in the model's
+                Context), or None for the whole plant.
 
         Raises:
             ModelError: a floating base, an unactuated joint, an unknown body name, a
@@ -170,32 +182,41 @@ class ManipulatorModel:
         """
         if not plant.is_finalized():
             raise ModelError(f"{source}: the plant must be finalized")
-        if plant.time_step() != 0.0:
-            raise ModelError(f"{source}: the controller's model must be a continuous plant")
-        self._actuation = _check_fully_actuated(plant, source)
+        self._instance = model_instance
+        self._velocity_indices = _velocity_indices(plant, model_instance)
+        # The selection of the instance's rows and columns; None for the whole plant.
+        self._subset = (None if model_instance is None
+                        else np.ix_(self._velocity_indices, self._velocity_indices))
+        self._actuation = _check_fully_actuated(plant, source, model_instance,
+                                                self._velocity_indices)
         self._plant = plant
         self._context = plant.CreateDefaultContext()
-        self._size = plant.num_velocities()
+        self._size = self._velocity_indices.size
         self._source = source
-        _apply_inertias(plant, self._context, inertia_overrides or {}, source)
+        _apply_inertias(plant, self._context, inertia_overrides or {}, source, model_instance)
+        scope = () if model_instance is None else (model_instance,)
         if payload_mass is not None:
-            if not plant.HasBodyNamed(payload_body):
+            if not plant.HasBodyNamed(payload_body, *scope):
                 raise ModelError(f"{source} has no payload body named {payload_body!r}")
             if not np.isfinite(payload_mass) or payload_mass < 0:
                 raise ModelError(f"payload_mass must be finite and >= 0, got {payload_mass}")
-            plant.GetBodyByName(payload_body).SetMass(self._context, float(payload_mass))
+            plant.GetBodyByName(payload_body, *scope).SetMass(self._context, float(payload_mass))
         if end_effector is None:
-            body = plant.get_body(BodyIndex(plant.num_bodies() - 1))
+            bodies = (range(plant.num_bodies()) if model_instance is None
+                      else plant.GetBodyIndices(model_instance))
+            body = plant.get_body(BodyIndex(int(bodies[-1])))
         else:
-            if not plant.HasBodyNamed(end_effector):
+            if not plant.HasBodyNamed(end_effector, *scope):
                 raise ModelError(f"{source} has no body named {end_effector!r} (end effector)")
-            body = plant.GetBodyByName(end_effector)
+            body = plant.GetBodyByName(end_effector, *scope)
         self._end_effector = body.body_frame()
         self._damping = np.zeros(self._size)
-        for index in plant.GetJointIndices():
+        for index in plant.GetJointIndices(*(() if model_instance is None
+                                             else (model_instance,))):
             joint = plant.get_joint(index)
             if joint.num_velocities() > 0:
-                self._damping[joint.velocity_start()] = joint.default_damping()
+                where = np.searchsorted(self._velocity_indices, joint.velocity_start())
+                self._damping[where] = joint.default_damping()
         if damping is not None:
             values = np.broadcast_to(np.asarray(damping, dtype=float), (self._size,)).copy() \
                 if np.ndim(damping) == 0 else _validation.as_vector("damping", damping, self._size)
@@ -209,9 +230,10 @@ class ManipulatorModel:
     def from_file(cls, path: str | Path, payload_mass: float | None = None, *,
                   end_effector: str | None = None,
                   inertia_overrides: Mapping[str, SpatialInertia] | None = None,
-                  payload_body: str = "payload", damping=None) -> ManipulatorModel:
-        """Loads a model file (URDF, SDFormat or MJCF; strict parsing) into a new continuous
-        plant and wraps it.
+                  payload_body: str = "payload", damping=None,
+                  robot: str | None = None) -> ManipulatorModel:
+        """Loads a model file (URDF, SDFormat, MJCF or model directives; strict parsing)
+        into a new continuous plant and wraps it (or its ``robot`` instance).
 
         Args:
             path: the model file, a ``package://`` URL or a shipped model's name.
@@ -220,6 +242,8 @@ class ManipulatorModel:
             inertia_overrides: body name -> SpatialInertia set in the Context.
             payload_body: the body whose mass ``payload_mass`` sets.
             damping: D_f override (scalar or per joint); None keeps the file's.
+            robot: the name of the robot's model instance, for a file that holds several
+                models (a world); None for a file that holds the robot alone.
 
         Returns:
             The ManipulatorModel.
@@ -232,7 +256,8 @@ class ManipulatorModel:
         plant.Finalize()
         return cls(plant, end_effector=end_effector, inertia_overrides=inertia_overrides,
                    payload_body=payload_body, payload_mass=payload_mass, damping=damping,
-                   source=f"model file {path}")
+                   source=f"model file {path}",
+                   model_instance=None if robot is None else robot_instance(plant, robot))
 
     @property
     def plant(self) -> MultibodyPlant:
@@ -259,22 +284,47 @@ class ManipulatorModel:
         """The frame whose origin is the end effector."""
         return self._end_effector
 
+    @property
+    def model_instance(self) -> ModelInstanceIndex | None:
+        """The robot's model instance within its plant, or None for the whole plant."""
+        return self._instance
+
+    def _write_positions(self, q: np.ndarray) -> None:
+        if self._instance is None:
+            self._plant.SetPositions(self._context, q)
+        else:
+            self._plant.SetPositions(self._context, self._instance, q)
+
+    def _write_velocities(self, v: np.ndarray) -> None:
+        if self._instance is None:
+            self._plant.SetVelocities(self._context, v)
+        else:
+            self._plant.SetVelocities(self._context, self._instance, v)
+
+    def _vector(self, full: np.ndarray) -> np.ndarray:
+        """The model's entries of a vector over the plant's velocities."""
+        return full if self._subset is None else full[self._velocity_indices]
+
+    def _matrix(self, full: np.ndarray) -> np.ndarray:
+        """The model's block of a matrix over the plant's velocities."""
+        return full if self._subset is None else full[self._subset]
+
     def _set_positions(self, q) -> None:
-        self._plant.SetPositions(self._context, _validation.as_vector("q", q, self._size))
+        self._write_positions(_validation.as_vector("q", q, self._size))
 
     def _set_state(self, q, v) -> None:
         self._set_positions(q)
-        self._plant.SetVelocities(self._context, _validation.as_vector("v", v, self._size))
+        self._write_velocities(_validation.as_vector("v", v, self._size))
 
     def mass_matrix(self, q) -> np.ndarray:
         """Returns M(q), N x N symmetric positive definite [E6]."""
         self._set_positions(q)
-        return self._plant.CalcMassMatrix(self._context)
+        return self._matrix(self._plant.CalcMassMatrix(self._context))
 
     def bias(self, q, v) -> np.ndarray:
         """Returns c(q, v) = C(q, v) v (Coriolis, centripetal; no gravity or damping)."""
         self._set_state(q, v)
-        return self._plant.CalcBiasTerm(self._context)
+        return self._vector(self._plant.CalcBiasTerm(self._context))
 
     def coriolis_matrix(self, q, v) -> np.ndarray:
         """Returns the Christoffel Coriolis matrix C(q, v), so that M' - 2C is skew [E6].
@@ -287,11 +337,11 @@ class ManipulatorModel:
     def _coriolis_at_context(self) -> np.ndarray:
         """C at the q, v already in the model's context (the velocities are left changed)."""
         plant, context = self._plant, self._context
-        v = plant.GetVelocities(context)
+        v = self._vector(plant.GetVelocities(context))
         bias = []
         for velocity in np.concatenate([v + self._identity, v - self._identity]):
-            plant.SetVelocities(context, velocity)
-            bias.append(plant.CalcBiasTerm(context))
+            self._write_velocities(velocity)
+            bias.append(self._vector(plant.CalcBiasTerm(context)))
         bias = np.array(bias)
         return 0.25 * (bias[: self._size] - bias[self._size:]).T
 
@@ -301,8 +351,8 @@ class ManipulatorModel:
 
     def gravity_unchecked(self, q: np.ndarray) -> np.ndarray:
         """``gravity`` for a q already checked (N floats): GravityCompensation's input."""
-        self._plant.SetPositions(self._context, q)
-        return -self._plant.CalcGravityGeneralizedForces(self._context)
+        self._write_positions(q)
+        return -self._vector(self._plant.CalcGravityGeneralizedForces(self._context))
 
     def damping(self) -> np.ndarray:
         """Returns D_f, the N x N diagonal viscous friction from the URDF's damping."""
@@ -326,9 +376,9 @@ class ManipulatorModel:
         """``sdc_terms`` for q, v already checked (N finite floats each): the controller's
         hot path, which checks its state once per evaluation."""
         size = self._size
-        self._plant.SetPositions(self._context, q)
-        self._plant.SetVelocities(self._context, v)
-        mass = self._plant.CalcMassMatrix(self._context)
+        self._write_positions(q)
+        self._write_velocities(v)
+        mass = self._matrix(self._plant.CalcMassMatrix(self._context))
         coriolis = self._coriolis_at_context()
         mass_inverse = _lapack.inverse(mass)
         mass_inverse = 0.5 * (mass_inverse + mass_inverse.T)
@@ -367,6 +417,29 @@ class ManipulatorModel:
             lines.append(f"end effector at {self.end_effector_position(q)} m")
         return "\n".join(lines)
 
+
+
+def robot_instance(plant: MultibodyPlant, robot: str) -> ModelInstanceIndex:
+    """The model instance named ``robot`` in ``plant``.
+
+    Raises:
+        ModelError: no such instance; the message lists the plant's.
+    """
+    if not plant.HasModelInstanceNamed(robot):
+        names = [plant.GetModelInstanceName(ModelInstanceIndex(index))
+                 for index in range(2, plant.num_model_instances())]
+        raise ModelError(f"no model instance named {robot!r}; the file holds {names}")
+    return plant.GetModelInstanceByName(robot)
+
+
+def _velocity_indices(plant: MultibodyPlant,
+                      instance: ModelInstanceIndex | None) -> np.ndarray:
+    """The indices of ``instance``'s velocities among the plant's (all of them for None)."""
+    if instance is None:
+        return np.arange(plant.num_velocities())
+    marker = np.zeros(plant.num_velocities())
+    plant.SetVelocitiesInArray(instance, np.ones(plant.num_velocities(instance)), marker)
+    return np.flatnonzero(marker)
 
 
 def _spatial_inertia(mass: float, center_of_mass, central_moments) -> SpatialInertia:

@@ -193,10 +193,11 @@ def _controller(scenario: Scenario, model: ManipulatorModel):
 def _controller_model(scenario: Scenario) -> ManipulatorModel:
     """The controller's model: its own plant, payload and damping (docs/method.md §1)."""
     try:
-        return ManipulatorModel.from_file(scenario.model.path(),
+        return ManipulatorModel.from_file(scenario.model.controller_path(),
                                           scenario.mismatch.controller_payload_mass,
                                           inertia_overrides=_inertia_overrides(scenario),
-                                          damping=scenario.mismatch.controller_damping)
+                                          damping=scenario.mismatch.controller_damping,
+                                          robot=scenario.model.controller_robot())
     except ValueError as error:
         raise ScenarioError(str(error)) from None
 
@@ -335,7 +336,7 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
             plant_damping=scenario.mismatch.plant_damping,
             plant_time_step=scenario.model.plant_time_step,
             bench=scenario.bench.effects(), zero_order_hold_feedforward=timing is not None,
-            meshcat=meshcat, **desired)
+            robot=scenario.model.robot, meshcat=meshcat, **desired)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     # Under irregular sampling each trial has its own instants and the table is indexed

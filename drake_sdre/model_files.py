@@ -25,7 +25,7 @@ __all__ = [
 
 PACKAGE_NAME = "drake_sdre"
 MODELS_DIRECTORY = Path(str(resources.files("drake_sdre") / "models"))
-MODEL_SUFFIXES = (".urdf", ".sdf", ".xml")
+MODEL_SUFFIXES = (".urdf", ".sdf", ".xml", ".yaml")  # .dmd.yaml: model directives
 
 
 def add_model_package(package_map: PackageMap) -> None:

@@ -97,12 +97,13 @@ def write_results(directory: str | Path, scenario: Scenario, history: TrialHisto
     buffer = io.BytesIO()
     history.save(buffer, kept)
     store_run(directory, summary(scenario, history), buffer.getvalue())
-    model = ManipulatorModel.from_file(scenario.model.path())
+    model = ManipulatorModel.from_file(scenario.model.path(), robot=scenario.model.robot)
     plots.write_trial_plots(directory, history, scenario.name, model)
     if html:
         from drake_sdre.animation import TrialAnimator
 
-        TrialAnimator(scenario.model.path()).write_html(directory / "animation.html", history)
+        TrialAnimator(scenario.model.path(), robot=scenario.model.robot).write_html(
+            directory / "animation.html", history)
     return directory
 
 

@@ -105,8 +105,13 @@ class ModelSettings:
     """The model file that both the controller's model and the simulated plant load.
 
     Attributes:
-        file: a model file (URDF, SDFormat or MJCF), a ``package://`` URL, or the name of a
-            model shipped in drake_sdre/models (``drake_sdre.model_files``).
+        file: the simulated plant's model file (URDF, SDFormat, MJCF or model directives),
+            a ``package://`` URL, or the name of a model shipped in drake_sdre/models
+            (``drake_sdre.model_files``).
+        robot: the robot's model instance in ``file`` when it holds other models too (a
+            world), or None.
+        controller_file: the controller's model file, the robot alone (Drake's
+            controller-plant pattern); None: the robot in ``file``.
         literal_inertias: apply the source's inertia table to the 3-DoF arm (§10).
         pendulum_com_distance: r_c of the VP pendulum (m), or None for the URDF's.
         plant_time_step: the simulated plant's time step (s): 0 a continuous plant, > 0 a
@@ -115,6 +120,8 @@ class ModelSettings:
     """
 
     file: str = "package://drake_sdre/spherical_3dof.urdf"
+    robot: str | None = None
+    controller_file: str | None = None
     literal_inertias: bool = True
     pendulum_com_distance: float | None = None
     plant_time_step: float = 0.0
@@ -125,10 +132,23 @@ class ModelSettings:
         Raises:
             ScenarioError: no such file.
         """
-        try:
-            return resolve_model_file(self.file)
-        except FileNotFoundError as error:
-            raise ScenarioError(str(error)) from None
+        return _model_file(self.file)
+
+    def controller_path(self) -> Path:
+        """The controller's model file: ``controller_file``, else ``file``."""
+        return _model_file(self.controller_file or self.file)
+
+    def controller_robot(self) -> str | None:
+        """The robot's instance in the controller's model file (None: the file is the
+        robot alone)."""
+        return None if self.controller_file else self.robot
+
+
+def _model_file(reference: str) -> Path:
+    try:
+        return resolve_model_file(reference)
+    except FileNotFoundError as error:
+        raise ScenarioError(str(error)) from None
 
 
 @dataclasses.dataclass
@@ -616,6 +636,7 @@ def _check(scenario: Scenario) -> None:
                             f"{', '.join(GetIntegrationSchemes())}; got "
                             f"{scenario.simulator.integration_scheme!r}")
     scenario.model.path()
+    scenario.model.controller_path()
     if scenario.grid_step > scenario.t_final:
         raise ScenarioError("grid_step must not exceed t_final")
     for key, value in (("controller.sample_period", scenario.controller.sample_period),

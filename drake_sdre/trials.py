@@ -269,7 +269,7 @@ class TrialRunner:
     def _monitor(self, root_context):
         controlled = self.controlled
         plant_context = controlled.plant.GetMyContextFromRoot(root_context)
-        state = controlled.plant.GetPositionsAndVelocities(plant_context)
+        state = controlled.robot_state(plant_context)
         torque = controlled.torque_sum.get_output_port().Eval(
             controlled.torque_sum.GetMyContextFromRoot(root_context))
         reason = None
@@ -302,8 +302,8 @@ class TrialRunner:
         root = self.simulator.get_mutable_context()
         root.SetTime(0.0)
         controlled.apply_plant_settings(root)
-        plant_context = controlled.plant.GetMyMutableContextFromRoot(root)
-        controlled.plant.SetPositionsAndVelocities(plant_context, self._initial_state)
+        controlled.reset_plant_state(controlled.plant.GetMyMutableContextFromRoot(root),
+                                     self._initial_state)
         self._trial_times = self.trial_times(number)
         if self.sample_timing is not None:
             controlled.set_sample_instants(root, self._trial_times)

@@ -310,16 +310,64 @@ def test_bad_model_options():
             "link9": literal_spherical_arm_inertias()["link1"]})
 
 
-def test_discrete_or_unfinalized_plant_is_refused():
+def test_an_unfinalized_plant_is_refused():
     plant = MultibodyPlant(time_step=0.0)
     parse_model_file(ARM_URDF, plant)
     with pytest.raises(ModelError, match="must be finalized"):
         ManipulatorModel(plant)
+
+
+def world_plant(time_step: float) -> MultibodyPlant:
+    """The arm on a table beside a free box (arm_on_table.dmd.yaml), finalized."""
+    plant = MultibodyPlant(time_step=time_step)
+    parse_model_file("package://drake_sdre/arm_on_table.dmd.yaml", plant)
+    plant.Finalize()
+    return plant
+
+
+def assert_same_dynamics(model, reference, rng):
+    np.testing.assert_array_equal(model.damping(), reference.damping())
+    np.testing.assert_array_equal(model.actuation_matrix, reference.actuation_matrix)
+    for _ in range(4):
+        q, v = rng.uniform(-2, 2, 3), rng.uniform(-1, 1, 3)
+        np.testing.assert_allclose(model.mass_matrix(q), reference.mass_matrix(q),
+                                   rtol=1e-14, atol=1e-15)
+        np.testing.assert_allclose(model.coriolis_matrix(q, v), reference.coriolis_matrix(q, v),
+                                   rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(model.gravity(q), reference.gravity(q), rtol=1e-14,
+                                   atol=1e-14)
+        np.testing.assert_allclose(model.end_effector_position(q),
+                                   reference.end_effector_position(q), rtol=0, atol=1e-15)
+        for left, right in zip(model.sdc(q, v), reference.sdc(q, v), strict=True):
+            np.testing.assert_allclose(left, right, rtol=1e-12, atol=1e-13)
+
+
+def test_a_discrete_plant_has_the_continuous_dynamics(arm, rng):
     discrete = MultibodyPlant(time_step=1e-3)
     parse_model_file(ARM_URDF, discrete)
     discrete.Finalize()
-    with pytest.raises(ModelError, match="continuous plant"):
-        ManipulatorModel(discrete)
+    assert_same_dynamics(ManipulatorModel(discrete), arm, rng)
+
+
+@pytest.mark.parametrize("time_step", [0.0, 1e-3])
+def test_the_arm_instance_of_a_world_is_the_arm_alone(arm, rng, time_step):
+    plant = world_plant(time_step)
+    assert plant.num_velocities() == 3 + 6  # the arm and the free box
+    model = ManipulatorModel(plant, model_instance=plant.GetModelInstanceByName("spherical_3dof"))
+    assert model.num_coordinates == 3
+    assert_same_dynamics(model, arm, rng)
+    assert model.end_effector_frame.body().name() == "payload"
+    by_name = ManipulatorModel.from_file("arm_on_table.dmd.yaml", robot="spherical_3dof")
+    assert_same_dynamics(by_name, arm, rng)
+
+
+def test_a_world_without_a_robot_named_or_with_a_free_one_is_refused():
+    with pytest.raises(ModelError, match=r"floating base .*box"):
+        ManipulatorModel.from_file("arm_on_table.dmd.yaml")
+    with pytest.raises(ModelError, match=r"no model instance named 'iiwa'.*'spherical_3dof'"):
+        ManipulatorModel.from_file("arm_on_table.dmd.yaml", robot="iiwa")
+    with pytest.raises(ModelError, match="floating base"):
+        ManipulatorModel.from_file("arm_on_table.dmd.yaml", robot="box")
 
 
 def test_unchecked_sdc_terms_are_the_checked_ones(arm, rng):

@@ -252,3 +252,22 @@ def test_a_multi_variant_series_runs_every_variant(tmp_path):
                 stored = stored[part]
             assert stored == value, (variant.label, key)
         assert summary["config"]["t_final"] == 0.2 and row["trials_run"] == 1
+
+
+def test_the_arm_on_a_table_in_a_discrete_world_moves_as_the_arm_alone():
+    """regulation_on_table: the world (arm, table, free box) on a 1 ms discrete plant,
+    the controller's model the arm alone; against the arm alone on the same plant step."""
+    world = build_experiment(load_scenario("regulation_on_table", {"trials": 2}))
+    alone = build_experiment(load_scenario("regulation", {"trials": 1,
+                                                          "plant_time_step": 1e-3}))
+    history = world.run()
+    reference = alone.run().records[0]
+    assert [record.status for record in history.records] == ["ok", "ok"]
+    assert history.records[0].final_ee_error_m == pytest.approx(reference.final_ee_error_m,
+                                                                rel=1e-6)
+    plant = world.controlled.plant
+    context = plant.GetMyContextFromRoot(world.runner.simulator.get_context())
+    box = plant.GetBodyByName("box")
+    height = plant.EvalBodyPoseInWorld(context, box).translation()[2]
+    assert height == pytest.approx(0.05, abs=2e-3)  # it rests on the table top at z = 0
+    assert world.controlled.plant.num_velocities() == 9
