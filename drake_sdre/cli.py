@@ -61,6 +61,8 @@ def _build_parser() -> argparse.ArgumentParser:
     model.add_argument("model_file", nargs="?", default="spherical_3dof.urdf",
                        help="a model file (URDF, SDFormat, MJCF), a package:// URL, or the "
                             "name of a shipped model")
+    model.add_argument("--robot", help="the robot's model instance, for a file that holds "
+                                       "several models (a world)")
     model.add_argument("--literal-inertias", action="store_true",
                        help="apply the source's literal inertia table (the 3-DoF arm)")
     bench = commands.add_parser("bench", help="print the performance table")
@@ -73,11 +75,12 @@ def _build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _print_model(model_file: str, literal_inertias: bool) -> None:
+def _print_model(model_file: str, literal_inertias: bool, robot: str | None) -> None:
     from drake_sdre.dynamics import ManipulatorModel, literal_spherical_arm_inertias
 
     overrides = literal_spherical_arm_inertias() if literal_inertias else None
-    print(ManipulatorModel.from_file(model_file, inertia_overrides=overrides).summary())
+    print(ManipulatorModel.from_file(model_file, inertia_overrides=overrides,
+                                     robot=robot).summary())
 
 
 def _list() -> None:
@@ -156,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
         elif arguments.command == "bench":
             _bench(arguments)
         else:
-            _print_model(arguments.model_file, arguments.literal_inertias)
+            _print_model(arguments.model_file, arguments.literal_inertias, arguments.robot)
     except (ScenarioError, ModelError) as error:
         print(f"drake-sdre: {error}".splitlines()[0], file=sys.stderr)
         return 2

@@ -402,12 +402,17 @@ class ManipulatorModel:
             q: the pose for M(q) (default: zeros, the home pose).
         """
         q = np.zeros(self._size) if q is None else q
-        lines = [f"model: {self._source}", "bodies (mass, kg):"]
-        for index in range(1, self._plant.num_bodies()):
-            body = self._plant.get_body(BodyIndex(index))
+        scope = () if self._instance is None else (self._instance,)
+        robot = "" if self._instance is None else (
+            f", robot {self._plant.GetModelInstanceName(self._instance)!r}")
+        lines = [f"model: {self._source}{robot}", "bodies (mass, kg):"]
+        bodies = (range(1, self._plant.num_bodies()) if self._instance is None
+                  else self._plant.GetBodyIndices(self._instance))
+        for index in bodies:
+            body = self._plant.get_body(BodyIndex(int(index)))
             lines.append(f"  {body.name():<12} {body.get_mass(self._context):.4f}")
         lines.append("joints (damping, N m s/rad):")
-        for index in self._plant.GetJointIndices():
+        for index in self._plant.GetJointIndices(*scope):
             joint = self._plant.get_joint(index)
             if joint.num_velocities() > 0:
                 lines.append(f"  {joint.name():<12} {joint.default_damping():.4f}")

@@ -105,6 +105,16 @@ def test_model_summary_prints_masses_and_mass_matrix():
     assert "non-physical" in literal.stderr
 
 
+def test_model_summary_of_a_robot_in_a_world():
+    result = run_cli("model", "package://drake_sdre/arm_on_table.dmd.yaml", "--robot",
+                     "spherical_3dof")
+    assert result.returncode == 0, result.stderr
+    assert "robot 'spherical_3dof'" in result.stdout
+    assert "1.377083" in result.stdout and "box" not in result.stdout
+    alone = run_cli("model", "arm_on_table.dmd.yaml")
+    assert alone.returncode == 2 and "floating base" in alone.stderr
+
+
 def test_bad_model_exits_2_with_one_line(tmp_path):
     broken = tmp_path / "broken.urdf"
     broken.write_text("<robot name='x'><link name='a'></robot>")
