@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -160,9 +161,13 @@ def main(argv: list[str] | None = None) -> int:
             _bench(arguments)
         else:
             _print_model(arguments.model_file, arguments.literal_inertias, arguments.robot)
+        sys.stdout.flush()  # a closed pipe shows here, inside the handler below
     except (ScenarioError, ModelError) as error:
         print(f"drake-sdre: {error}".splitlines()[0], file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader left (| head): stop quietly, as Unix tools do
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     return 0
 
 

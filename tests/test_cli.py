@@ -188,3 +188,14 @@ def test_a_one_parameter_series_runs_as_a_resumable_sweep(tmp_path):
         assert summary["config"]["t_final"] == point["overrides"]["t_final"]
     assert (out / "sweep.png").stat().st_size > 0
     assert "| t_final |" in (out / "table.md").read_text()
+
+
+def test_a_reader_that_leaves_early_gets_no_traceback():
+    """``drake-sdre list | head -1`` where head has gone before the first line: the pipe
+    is closed under the command, which stops with 141 (128 + SIGPIPE) and says nothing."""
+    process = subprocess.Popen([sys.executable, "-m", "drake_sdre.cli", "list"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    process.stdout.close()
+    stderr = process.stderr.read().decode()
+    assert process.wait(timeout=60) == 141
+    assert stderr == "", stderr
