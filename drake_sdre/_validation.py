@@ -84,7 +84,7 @@ def positive_semidefinite(name: str, matrix: np.ndarray) -> np.ndarray:
     matrix = symmetric(name, matrix)
     smallest = float(np.linalg.eigvalsh(matrix)[0])
     scale = max(1.0, float(np.max(np.abs(matrix))))
-    if smallest < -_DEFINITENESS_RTOL * scale:
+    if not smallest >= -_DEFINITENESS_RTOL * scale:  # NaN (an overflow) fails too
         raise ValueError(
             f"{name} must be positive semidefinite; its smallest eigenvalue is {smallest:.3g}"
         )
@@ -96,7 +96,7 @@ def positive_definite(name: str, matrix: np.ndarray) -> np.ndarray:
     matrix = symmetric(name, matrix)
     smallest = float(np.linalg.eigvalsh(matrix)[0])
     scale = max(1.0, float(np.max(np.abs(matrix))))
-    if smallest <= _DEFINITENESS_RTOL * scale:
+    if not smallest > _DEFINITENESS_RTOL * scale:  # NaN (an overflow) fails too
         raise ValueError(
             f"{name} must be positive definite; its smallest eigenvalue is {smallest:.3g}"
         )

@@ -106,8 +106,13 @@ def _run(arguments) -> None:
             raise ScenarioError(f"--trials must be >= 1, got {arguments.trials}")
         overrides["trials"] = arguments.trials
     out = arguments.out or Path("results") / arguments.scenario
-    table = study.run_named(arguments.scenario, overrides, out, quiet=arguments.quiet,
-                            html=arguments.html, kept=arguments.logs)
+    try:
+        table = study.run_named(arguments.scenario, overrides, out, quiet=arguments.quiet,
+                                html=arguments.html, kept=arguments.logs)
+    except KeyboardInterrupt:
+        print(f"drake-sdre: interrupted; {out} holds no unfinished run (a series keeps its "
+              "finished variants)", file=sys.stderr)
+        raise SystemExit(130) from None
     if table is not None:
         print(table)
     print(f"results written to {out.resolve()}")

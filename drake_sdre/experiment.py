@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import os
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
@@ -68,12 +69,35 @@ def _joint_targets(scenario: Scenario, size: int) -> tuple[np.ndarray, np.ndarra
         raise ScenarioError(f"inverse kinematics: {error}") from None
 
 
-def _grid(scenario: Scenario) -> np.ndarray:
+def _grid(scenario: Scenario, size: int) -> np.ndarray:
     steps = scenario.t_final / scenario.grid_step
     if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
         raise ScenarioError(f"grid_step {scenario.grid_step} does not divide t_final "
                             f"{scenario.t_final}")
+    points = (scenario.bench.samples + 1 if scenario.bench.irregular_sampling
+              else round(steps) + 1)
+    _check_memory(scenario, size, points)
     return np.linspace(0.0, scenario.t_final, round(steps) + 1)
+
+
+def history_bytes(trials: int, size: int, points: int) -> int:
+    """The bytes a TrialHistory of ``trials`` trials holds: per trial its table and the
+    logs resampled on ``points`` grid points (state, desired state, torque, the two gain
+    matrices, r, V, the rates, the sensed state and the actuator command)."""
+    rows = size + 2 * size + 2 * size + size + 2 * size * size + 4 + 2 * size + size
+    return 8 * rows * points * trials
+
+
+def _check_memory(scenario: Scenario, size: int, points: int) -> None:
+    """Refuses settings whose trial history cannot fit in half the machine's memory."""
+    needed = history_bytes(scenario.trials, size, points)
+    available = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    if needed > available / 2:
+        raise ScenarioError(
+            f"the trials' logs would need {needed / 2**30:.3g} GiB ({scenario.trials} trials "
+            f"x {points} grid points), more than half of this machine's "
+            f"{available / 2**30:.3g} GiB; raise grid_step, shorten t_final or run fewer "
+            "trials")
 
 
 def _matrix(group, key: str, size: int) -> np.ndarray:
@@ -218,7 +242,7 @@ def check_scenario(scenario: Scenario) -> None:
     """
     model = _controller_model(scenario)
     size = model.num_coordinates
-    grid = _grid(scenario)
+    grid = _grid(scenario, size)
     motion = scenario.motion
     if motion.trajectory_duration == 0:
         _joint_targets(scenario, size)
@@ -308,7 +332,7 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
     overrides = _inertia_overrides(scenario)
     model = _controller_model(scenario)
     size = model.num_coordinates
-    grid = _grid(scenario)
+    grid = _grid(scenario, size)
     motion = scenario.motion
     trajectory, desired_torque = None, None
     if motion.trajectory_duration > 0:

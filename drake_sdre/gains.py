@@ -89,8 +89,14 @@ def pd_type_gains(K, M, R_inv) -> tuple[np.ndarray, np.ndarray]:
         (K_SP, K_SD), each N x N and exactly symmetric.
     """
     _, _, M, size = _riccati_blocks(K, M)
+    M = _validation.positive_definite("M", M)
     R_inv = _validation.as_matrix("R_inv", R_inv, size)
-    return symmetric_pd_gains(K, np.linalg.inv(M), R_inv)
+    with np.errstate(all="ignore"):
+        gains = symmetric_pd_gains(K, np.linalg.inv(M), R_inv)
+    if not all(np.all(np.isfinite(gain)) for gain in gains):
+        raise ValueError("the PD-type gains overflow: K, M or R_inv is too large or too "
+                         "close to singular")
+    return gains
 
 
 def symmetric_pd_gains(K: np.ndarray, mass_inverse: np.ndarray,

@@ -62,6 +62,8 @@ def resolve_model_file(reference: str | Path) -> Path:
         path = Path(reference)
         if not path.is_file() and path.name == text:
             path = MODELS_DIRECTORY / text
+    if path.is_dir():
+        raise FileNotFoundError(f"model file {text} is a folder; name a model file in it")
     if not path.is_file():
         raise FileNotFoundError(f"model file not found: {text} (neither a file nor one of the "
                                 f"shipped models {shipped_models()})")

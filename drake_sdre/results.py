@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TextIO
 
+from drake_sdre.errors import ScenarioError
 from drake_sdre.scenario import Scenario
 from drake_sdre.trials import KeptLogs, TrialHistory, TrialRecord
 
@@ -31,6 +32,7 @@ __all__ = [
     "is_finished",
     "markdown_table",
     "millimetres",
+    "prepare_output_folder",
     "store_failure",
     "store_run",
     "summary",
@@ -78,12 +80,36 @@ def store_failure(folder: Path, reason: str) -> None:
     atomic_write(folder / "failed.json", (json.dumps({"reason": reason}) + "\n").encode())
 
 
+def prepare_output_folder(directory: str | Path) -> Path:
+    """Creates ``directory`` (and its parents) or checks the existing one is a writable
+    folder, before anything runs.
+
+    Raises:
+        ScenarioError: it is an existing file, cannot be created, or is not writable.
+    """
+    directory = Path(directory)
+    if directory.exists() and not directory.is_dir():
+        raise ScenarioError(f"cannot write results to {directory}: it is an existing file; "
+                            "choose another --out")
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ScenarioError(f"cannot create the output folder {directory}: "
+                            f"{error.strerror or error}; choose another --out") from None
+    if not os.access(directory, os.W_OK | os.X_OK):
+        raise ScenarioError(f"the output folder {directory} is not writable; choose another "
+                            "--out")
+    return directory
+
+
 def write_results(directory: str | Path, scenario: Scenario, history: TrialHistory,
                   html: bool = False, kept: KeptLogs = KeptLogs.ALL) -> Path:
     """Stores a run (``store_run``) with its plots and (``html``) animation.html.
 
     ``kept`` chooses whose logs history.npz keeps (``TrialHistory.save``); the plots and
-    the animation are made from the whole history first.
+    the animation are made from the whole history first. The folder's summary.json (an
+    earlier run's included) goes first and comes back last, so the folder is finished
+    exactly when the whole run is in it; an interruption removes what this call wrote.
 
     Returns:
         ``directory``.
@@ -93,17 +119,25 @@ def write_results(directory: str | Path, scenario: Scenario, history: TrialHisto
     from drake_sdre import plots
     from drake_sdre.dynamics import ManipulatorModel
 
-    directory = Path(directory)
-    buffer = io.BytesIO()
-    history.save(buffer, kept)
-    store_run(directory, summary(scenario, history), buffer.getvalue())
-    model = ManipulatorModel.from_file(scenario.model.path(), robot=scenario.model.robot)
-    plots.write_trial_plots(directory, history, scenario.name, model)
-    if html:
-        from drake_sdre.animation import TrialAnimator
+    directory = prepare_output_folder(directory)
+    (directory / "summary.json").unlink(missing_ok=True)
+    before = {path: path.stat().st_mtime_ns for path in directory.iterdir()}
+    try:
+        buffer = io.BytesIO()
+        history.save(buffer, kept)
+        model = ManipulatorModel.from_file(scenario.model.path(), robot=scenario.model.robot)
+        plots.write_trial_plots(directory, history, scenario.name, model)
+        if html:
+            from drake_sdre.animation import TrialAnimator
 
-        TrialAnimator(scenario.model.path(), robot=scenario.model.robot).write_html(
-            directory / "animation.html", history)
+            TrialAnimator(scenario.model.path(), robot=scenario.model.robot).write_html(
+                directory / "animation.html", history)
+        store_run(directory, summary(scenario, history), buffer.getvalue())
+    except BaseException:
+        for path in directory.iterdir():  # what this call wrote or rewrote
+            if path.is_file() and before.get(path) != path.stat().st_mtime_ns:
+                path.unlink()
+        raise
     return directory
 
 

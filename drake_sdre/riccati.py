@@ -229,12 +229,17 @@ def _robust_solution(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     try:
         steady_state = ContinuousAlgebraicRiccatiEquation(A, B, Q, R)
     except RuntimeError as error:
-        raise RiccatiError(
-            f"no stabilizing solution of the algebraic Riccati equation: {error}") from None
+        raise RiccatiError("no stabilizing solution of the algebraic Riccati equation: "
+                           f"{str(error).splitlines()[0]}") from None
     steady_state = 0.5 * (steady_state + steady_state.T)
     closed_loop = A - input_coupling @ steady_state
     # Drake solves X^T-form equations: A'^T X + X A' + Q' = 0 with A' = A_cl^T, Q' = -S.
-    lyapunov = RealContinuousLyapunovEquation(closed_loop.T, -input_coupling)
+    try:
+        lyapunov = RealContinuousLyapunovEquation(closed_loop.T, -input_coupling)
+    except RuntimeError as error:
+        raise RiccatiError(
+            "the closed loop of the algebraic Riccati solution is not stable (no stabilizing "
+            f"solution): {str(error).splitlines()[0]}") from None
     lyapunov = 0.5 * (lyapunov + lyapunov.T)
     return FrozenRiccati(steady_state, closed_loop, input_coupling, lyapunov)
 

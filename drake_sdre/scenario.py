@@ -620,7 +620,16 @@ def load_scenario(name: str, overrides: dict | None = None) -> Scenario:
     return scenario
 
 
+def _non_finite(value) -> bool:
+    if isinstance(value, list):
+        return any(_non_finite(item) for item in value)
+    return isinstance(value, float) and not math.isfinite(value)
+
+
 def _check(scenario: Scenario) -> None:
+    for key, value in scenario.settings().items():
+        if _non_finite(value):  # summary.json, like any JSON, cannot hold them either
+            raise ScenarioError(f"{key} must be finite, got {value}")
     if scenario.trials < 1:
         raise ScenarioError(f"trials must be >= 1, got {scenario.trials}")
     positive = {"t_final": scenario.t_final, "grid_step": scenario.grid_step,
@@ -647,6 +656,30 @@ def _check(scenario: Scenario) -> None:
     if scenario.motion.trajectory_duration > scenario.t_final:
         raise ScenarioError("motion.trajectory_duration must not exceed t_final")
     _check_bench(scenario)
+    _check_step_counts(scenario)
+
+
+# The most steps a trial may take at a fixed period or step bound: beyond it a trial runs
+# for hours (a mistyped period), which a batch cannot tell from a hang.
+MAX_STEPS_PER_TRIAL = 10**7
+MIN_ACCURACY = 1e-12  # below it the integrator's steps shrink to rounding
+
+
+def _check_step_counts(scenario: Scenario) -> None:
+    periods = {"controller.sample_period": scenario.controller.sample_period,
+               "model.plant_time_step": scenario.model.plant_time_step,
+               "simulator.max_step_size": scenario.simulator.max_step_size}
+    if scenario.bench.irregular_sampling:
+        periods["bench.sample_tick"] = scenario.bench.sample_tick
+    for key, period in periods.items():
+        if period > 0 and scenario.t_final / period > MAX_STEPS_PER_TRIAL:
+            raise ScenarioError(
+                f"{key} = {period:g} s gives {scenario.t_final / period:.3g} steps per "
+                f"{scenario.t_final:g} s trial, more than {MAX_STEPS_PER_TRIAL:.0e}; "
+                "raise it or shorten t_final")
+    if scenario.simulator.accuracy < MIN_ACCURACY:
+        raise ScenarioError(f"simulator.accuracy must be >= {MIN_ACCURACY:g}, got "
+                            f"{scenario.simulator.accuracy:g}")
 
 
 def _check_bench(scenario: Scenario) -> None:

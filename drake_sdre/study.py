@@ -6,7 +6,14 @@ import json
 from pathlib import Path
 
 from drake_sdre.experiment import build_experiment
-from drake_sdre.results import ProgressBar, folder_name, markdown_table, table_row, write_results
+from drake_sdre.results import (
+    ProgressBar,
+    folder_name,
+    markdown_table,
+    prepare_output_folder,
+    table_row,
+    write_results,
+)
 from drake_sdre.scenario import load_scenario, load_series, load_series_layout, series_parameter
 from drake_sdre.trials import KeptLogs
 
@@ -37,6 +44,7 @@ def run_named(name: str, overrides: dict, out: Path, quiet: bool = False,
     if series is None:
         scenario = load_scenario(name, overrides)
         experiment = build_experiment(scenario)
+        prepare_output_folder(out)  # after every check: bad input writes nothing
         write_results(out, scenario, experiment.run(None if quiet else ProgressBar(name)),
                       html, kept)
         return None
@@ -44,6 +52,7 @@ def run_named(name: str, overrides: dict, out: Path, quiet: bool = False,
     scenarios = [(variant.label, load_scenario(variant.base,
                                                {**variant.overrides, **overrides}))
                  for variant in variants]
+    prepare_output_folder(out)
     rows = []
     for label, scenario in scenarios:
         experiment = build_experiment(scenario)

@@ -23,6 +23,7 @@ import itertools
 import json
 import logging
 import math
+import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -33,6 +34,7 @@ from drake_sdre.results import (
     folder_name,
     is_finished,
     markdown_table,
+    prepare_output_folder,
     store_failure,
     store_run,
     summary,
@@ -145,6 +147,15 @@ def _write_plan(out: Path, scenario_name: str, points: list[SweepPoint],
     atomic_write(path, (json.dumps(document, indent=2) + "\n").encode())
 
 
+def _lost_scheduler(error: BaseException) -> bool:
+    """Whether a future failed because the connection to the scheduler went away (as
+    opposed to its task raising)."""
+    from distributed.comm.core import CommClosedError
+
+    return isinstance(error, CommClosedError | OSError) or (
+        type(error).__name__ == "CancelledError")
+
+
 def _one_line(error: BaseException) -> str:
     text = str(error).splitlines()[0] if str(error) else ""
     return f"{type(error).__name__}: {text}"
@@ -181,7 +192,14 @@ def _run_dask(scenario_name: str, points: list[SweepPoint], base: dict, out: Pat
                                    dashboard_address=None)
             client = Client(cluster)
         else:
-            cluster, client = None, Client(scheduler)
+            cluster = None
+            try:
+                client = Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s")
+            except (OSError, TimeoutError, ValueError) as error:
+                raise ScenarioError(
+                    f"cannot reach the Dask scheduler at {scheduler} within "
+                    f"{SCHEDULER_TIMEOUT_S} s ({_one_line(error)}); check the address, "
+                    "or drop --scheduler to run locally") from None
         try:
             attempts = {}
             futures = {}
@@ -196,6 +214,10 @@ def _run_dask(scenario_name: str, points: list[SweepPoint], base: dict, out: Pat
                 try:
                     document, history = future.result()
                 except Exception as error:  # a point's failure is recorded
+                    if _lost_scheduler(error):
+                        raise ScenarioError(
+                            f"lost the Dask scheduler ({_one_line(error)}); the finished "
+                            "points are kept: rerun the same command to resume") from None
                     killed = type(error).__name__ == "KilledWorker"
                     if attempts[point.point_id] == 1 and not killed:
                         attempts[point.point_id] = 2
@@ -258,6 +280,16 @@ def _plot(out: Path, rows: list[dict], key: str) -> None:
     plt.close(figure)
 
 
+# Seconds to wait for an existing Dask scheduler before giving up with a message.
+SCHEDULER_TIMEOUT_S = 10
+
+
+def max_local_workers() -> int:
+    """The most worker processes a local cluster may start: 4 per core (each worker is a
+    Python process that builds its own diagrams)."""
+    return 4 * (os.cpu_count() or 1)
+
+
 def run_sweep(scenario_name: str, params: list[tuple[str, list]], base: dict, out: Path, *,
               workers: int = 1, scheduler: str | None = None, quiet: bool = False,
               kept: KeptLogs = KeptLogs.ALL) -> str:
@@ -269,6 +301,10 @@ def run_sweep(scenario_name: str, params: list[tuple[str, list]], base: dict, ou
     """
     if workers < 1:
         raise ScenarioError(f"--workers must be >= 1, got {workers}")
+    most = max_local_workers()
+    if workers > most:
+        raise ScenarioError(f"--workers {workers} is more than this machine can run "
+                            f"({os.cpu_count()} cores: at most {most} worker processes)")
     if not params:
         raise ScenarioError("a sweep needs at least one --param")
     from drake_sdre.experiment import check_scenario
@@ -276,6 +312,7 @@ def run_sweep(scenario_name: str, params: list[tuple[str, list]], base: dict, ou
     points = plan(params)
     for point in points:
         check_scenario(load_scenario(scenario_name, {**base, **point.overrides}))
+    prepare_output_folder(out)  # after every check: bad input writes nothing
     _write_plan(out, scenario_name, points, base)
     pending = [point for point in points if not is_finished(out / point.point_id)]
     done = [len(points) - len(pending)]

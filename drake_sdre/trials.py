@@ -321,6 +321,8 @@ class TrialRunner:
                 return None if name in _OPTIONAL_LOGS else np.full((rows, grid.size), np.nan)
             log = self.controlled.loggers[name].FindLog(root)
             times, values = log.sample_times(), log.data()
+            if times.size == 0:  # the trial failed before its first step
+                return np.full((rows, grid.size), np.nan)
             if self.sample_timing is not None and name not in _CONTINUOUS_LOGS:
                 return _held_from(times, values, grid)
             resampled = np.array([np.interp(grid, times, row, right=np.nan) for row in values])

@@ -73,7 +73,7 @@ def test_run_writes_the_results_folder(tmp_path):
     (["run", "regulation", "--set",
       "Q=[[10,1,0,0,0,0],[0,10,0,0,0,0],[0,0,10,0,0,0],[0,0,0,20,0,0],[0,0,0,0,20,0],"
       "[0,0,0,0,0,20]]"], "Q must be symmetric"),
-    (["run", "vp_pendulum", "--set", "initial_position=[.nan]"], "must be 2 finite numbers"),
+    (["run", "vp_pendulum", "--set", "initial_position=[.nan]"], "initial_position must be finite"),
     (["run", "regulation", "--set", "accuracy=0"], "accuracy must be > 0"),
     (["sweep", "regulation", "--param", "rho2_bar=", "--out", "x"], "empty value list"),
     (["sweep", "regulation", "--out", "x"], "needs at least one --param"),
@@ -199,3 +199,60 @@ def test_a_reader_that_leaves_early_gets_no_traceback():
     stderr = process.stderr.read().decode()
     assert process.wait(timeout=60) == 141
     assert stderr == "", stderr
+
+
+def test_ctrl_c_during_run_leaves_no_unfinished_folder_and_says_so(tmp_path):
+    import signal
+    import time
+
+    out = tmp_path / "run"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "drake_sdre.cli", "run", "regulation", "--trials", "30",
+         "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not out.is_dir():  # made once every setting is checked, just before trial 1
+        assert process.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    time.sleep(2.0)  # a few of the 30 trials (about 1 s each)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stderr
+    assert "Traceback" not in stderr and "interrupted" in stderr
+    assert sorted(path.name for path in out.iterdir()) == []
+
+
+def test_an_interrupted_write_takes_back_what_it_wrote(tmp_path, monkeypatch):
+    from drake_sdre import plots
+    from drake_sdre.experiment import build_experiment
+    from drake_sdre.results import is_finished, write_results
+    from drake_sdre.scenario import load_scenario
+
+    experiment = build_experiment(load_scenario("vp_pendulum", {"trials": 1}))
+    history = experiment.run()
+    out = write_results(tmp_path / "run", experiment.scenario, history)
+    assert is_finished(out)
+    (out / "notes.txt").write_text("the user's own file")
+
+    def interrupted(directory, *arguments):
+        (directory / "final_error.png").write_bytes(b"half a plot")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(plots, "write_trial_plots", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        write_results(out, experiment.scenario, history)
+    assert not is_finished(out)
+    assert not (out / "final_error.png").exists()
+    assert (out / "notes.txt").read_text() == "the user's own file"
+
+
+def test_an_output_folder_that_is_a_file_or_cannot_be_made_is_refused_first(tmp_path):
+    existing = tmp_path / "a_file"
+    existing.write_text("")
+    for target, message in ((existing, "it is an existing file"),
+                            (existing / "below", "cannot create the output folder")):
+        result = run_cli("run", "vp_pendulum", "--trials", "1", "--out", str(target))
+        assert result.returncode == 2, result.stderr
+        assert message in result.stderr and "Traceback" not in result.stderr
+        sweep = run_cli("sweep", "vp_pendulum", "--param", "rho1=1,2", "--set", "trials=1",
+                        "--out", str(target))
+        assert sweep.returncode == 2 and message in sweep.stderr

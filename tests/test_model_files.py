@@ -48,6 +48,7 @@ def test_a_model_is_named_by_url_path_or_shipped_name(tmp_path):
     ("absent.urdf", "model file not found: absent.urdf"),
     ("package://drake_sdre/absent.urdf", "absent.urdf.*does not exist"),
     ("package://no_such_package/arm.urdf", "does not resolve"),
+    ("/tmp", "is a folder"),
 ])
 def test_a_missing_model_names_the_reference_and_the_shipped_models(reference, message):
     with pytest.raises(FileNotFoundError, match=message):
