@@ -152,8 +152,8 @@ def _lost_scheduler(error: BaseException) -> bool:
     opposed to its task raising)."""
     from distributed.comm.core import CommClosedError
 
-    return isinstance(error, CommClosedError | OSError) or (
-        type(error).__name__ == "CancelledError")
+    return isinstance(error, CommClosedError | OSError) or any(
+        kind.__name__ == "CancelledError" for kind in type(error).__mro__)
 
 
 def _one_line(error: BaseException) -> str:
@@ -181,10 +181,24 @@ def _run_local(scenario_name: str, points: list[SweepPoint], base: dict, out: Pa
 def _run_dask(scenario_name: str, points: list[SweepPoint], base: dict, out: Path,
               report: Callable[[SweepPoint, str], None], workers: int,
               scheduler: str | None, kept: KeptLogs) -> None:
+    limit_blas_threads()  # inherited by the local cluster's worker processes
+    # A lost scheduler makes the client log its failed reconnection with a traceback; the
+    # sweep says it in one line instead (below).
+    client_log = logging.getLogger("distributed.client")
+    level = client_log.level
+    client_log.setLevel(logging.CRITICAL)
+    try:
+        _submit_all(scenario_name, points, base, out, report, workers, scheduler, kept)
+    finally:
+        client_log.setLevel(level)
+
+
+def _submit_all(scenario_name: str, points: list[SweepPoint], base: dict, out: Path,
+                report: Callable[[SweepPoint, str], None], workers: int,
+                scheduler: str | None, kept: KeptLogs) -> None:
     import dask
     from distributed import Client, LocalCluster, as_completed
 
-    limit_blas_threads()  # inherited by the local cluster's worker processes
     # A worker that dies takes its task with it: Dask reruns it once, then gives up.
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
         if scheduler is None:
@@ -192,14 +206,7 @@ def _run_dask(scenario_name: str, points: list[SweepPoint], base: dict, out: Pat
                                    dashboard_address=None)
             client = Client(cluster)
         else:
-            cluster = None
-            try:
-                client = Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s")
-            except (OSError, TimeoutError, ValueError) as error:
-                raise ScenarioError(
-                    f"cannot reach the Dask scheduler at {scheduler} within "
-                    f"{SCHEDULER_TIMEOUT_S} s ({_one_line(error)}); check the address, "
-                    "or drop --scheduler to run locally") from None
+            cluster, client = None, _connect(scheduler)
         try:
             attempts = {}
             futures = {}
@@ -284,6 +291,20 @@ def _plot(out: Path, rows: list[dict], key: str) -> None:
 SCHEDULER_TIMEOUT_S = 10
 
 
+def _connect(scheduler: str):
+    """A Dask Client of the scheduler at ``scheduler``, or a ScenarioError within
+    SCHEDULER_TIMEOUT_S seconds."""
+    from distributed import Client
+
+    try:
+        return Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S}s")
+    except (OSError, TimeoutError, ValueError) as error:
+        raise ScenarioError(
+            f"cannot reach the Dask scheduler at {scheduler} within {SCHEDULER_TIMEOUT_S} s "
+            f"({_one_line(error)}); check the address, or drop --scheduler to run locally"
+        ) from None
+
+
 def max_local_workers() -> int:
     """The most worker processes a local cluster may start: 4 per core (each worker is a
     Python process that builds its own diagrams)."""
@@ -312,6 +333,8 @@ def run_sweep(scenario_name: str, params: list[tuple[str, list]], base: dict, ou
     points = plan(params)
     for point in points:
         check_scenario(load_scenario(scenario_name, {**base, **point.overrides}))
+    if scheduler is not None:  # reachable before anything is written
+        _connect(scheduler).close()
     prepare_output_folder(out)  # after every check: bad input writes nothing
     _write_plan(out, scenario_name, points, base)
     pending = [point for point in points if not is_finished(out / point.point_id)]

@@ -81,6 +81,22 @@ def test_run_writes_the_results_folder(tmp_path):
      "--workers must be >= 1"),
     (["sweep", "regulation", "--param", "rho1=-1,1", "--out", "x"],
      "rho1 must be finite and >= 0"),
+    # issue 15: memory, step counts, processes, clusters, non-finite settings, model paths
+    (["run", "vp_pendulum", "--set", "grid_step=1e-9"],
+     "the trials' logs would need 7.37e+03 GiB (10 trials x 6591796876 grid points)"),
+    (["run", "regulation", "--set", "trials=100000000"], "raise grid_step, shorten t_final"),
+    (["run", "vp_pendulum", "--set", "sample_period=1e-9"],
+     "controller.sample_period = 1e-09 s gives 6.59e+09 steps per 6.5918 s trial"),
+    (["run", "regulation", "--set", "max_step_size=1e-12"], "simulator.max_step_size"),
+    (["run", "regulation", "--set", "accuracy=1e-20"], "simulator.accuracy must be >= 1e-12"),
+    (["run", "regulation", "--set", "divergence.max_scaling=.inf"],
+     "divergence.max_scaling must be finite"),
+    (["run", "regulation", "--set", "file=/"], "model file / is a folder"),
+    (["sweep", "regulation", "--param", "rho1=1,2", "--workers", "100000", "--out", "x"],
+     "--workers 100000 is more than this machine can run"),
+    (["sweep", "vp_pendulum", "--param", "rho1=1,2", "--scheduler", "tcp://127.0.0.1:9",
+      "--set", "trials=1", "--out", "x"], "cannot reach the Dask scheduler at tcp://127.0.0.1:9 "
+     "within 10 s"),
 ])
 
 

@@ -202,3 +202,54 @@ def test_a_dask_sweep_warns_of_the_literal_inertias_once_and_keeps_no_logs(tmp_p
     for point in finished_points(out):
         history = TrialHistory.load(out / point / "history.npz")
         assert len(history.records) == 2 and history.trials_with_logs() == []
+
+
+def free_port() -> int:
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def test_a_scheduler_lost_mid_sweep_ends_in_one_line_and_the_sweep_resumes(tmp_path):
+    address = f"tcp://127.0.0.1:{free_port()}"
+    module = [sys.executable, "-m"]
+    scheduler = subprocess.Popen([*module, "distributed.cli.dask_scheduler", "--host",
+                                  "127.0.0.1", "--port", address.rsplit(":", 1)[1],
+                                  "--no-dashboard"], stderr=subprocess.DEVNULL)
+    worker = None
+    try:
+        time.sleep(3)
+        worker = subprocess.Popen([*module, "distributed.cli.dask_worker", address,
+                                   "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
+                                  stderr=subprocess.DEVNULL,
+                                  env={**os.environ, "OPENBLAS_NUM_THREADS": "1"})
+        out = tmp_path / "store"
+        command = [sys.executable, "-m", "drake_sdre.cli", "sweep", "regulation", "--param",
+                   "rho1=0,0.5,1,1.5,2,2.5", "--set", "trials=3", "--out", str(out)]
+        with running([*command, "--scheduler", address]) as process:
+            deadline = time.monotonic() + 240
+            while len(finished_points(out) if out.is_dir() else []) < 1:
+                assert process.poll() is None and time.monotonic() < deadline
+                time.sleep(0.2)
+            scheduler.kill()
+            lost = time.monotonic()
+            _, stderr = process.communicate(timeout=120)
+        assert time.monotonic() - lost < 60
+        assert process.returncode == 2, stderr
+        assert "Traceback" not in stderr
+        assert "lost the Dask scheduler" in stderr and "rerun the same command" in stderr
+        kept = finished_points(out)
+        assert 1 <= len(kept) < 6
+        assert not any((out / point / "failed.json").exists() for point in os.listdir(out)
+                       if (out / point).is_dir())
+        resumed = subprocess.run(command, capture_output=True, text=True, timeout=600)
+        assert resumed.returncode == 0, resumed.stderr
+        assert len(finished_points(out)) == 6
+    finally:
+        for child in (scheduler, worker):
+            if child is not None and child.poll() is None:
+                for descendant in psutil.Process(child.pid).children(recursive=True):
+                    descendant.kill()
+                child.kill()
