@@ -74,3 +74,35 @@ def test_sddre_gain_with_right_shapes_and_extreme_weights(pair, q, r, f, tau):
     with np.errstate(all="ignore"):  # inf * 0 in F itself; the function must refuse it
         F = f * Q
     refuses_cleanly(lambda: sddre_gain(A, B, Q, R, F, tau))
+
+
+SCALARS = st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from(
+    [0.0, -1.0, 1.1, 1e-300, 1e300])
+
+
+@FAST
+@given(Q=MATRICES, F=MATRICES, R0=MATRICES, r0=SCALARS, rho1=SCALARS, rho2_bar=SCALARS,
+       t_final=SCALARS)
+def test_sddre_parameters_take_any_values(Q, F, R0, r0, rho1, rho2_bar, t_final):
+    from drake_sdre.sddre_parameters import SDDREParameters
+
+    try:
+        SDDREParameters(Q=Q, F=F, R0=R0, r0=r0, rho1=rho1, rho2_bar=rho2_bar,
+                        t_final=t_final)
+    except ValueError as error:
+        assert str(error) and len(str(error).splitlines()) == 1, repr(error)
+
+
+@FAST
+@given(q=MATRICES, v=MATRICES)
+def test_the_model_takes_any_state(arm, q, v):
+    for call in (lambda: arm.mass_matrix(q), lambda: arm.gravity(q),
+                 lambda: arm.coriolis_matrix(q, v), lambda: arm.sdc(q, v),
+                 lambda: arm.end_effector_position(q)):
+        try:
+            result = call()
+        except ValueError as error:
+            assert len(str(error).splitlines()) == 1, repr(error)
+            continue
+        for array in result if isinstance(result, tuple) else (result,):
+            assert np.all(np.isfinite(array)), (q, v)
