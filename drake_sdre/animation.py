@@ -22,7 +22,12 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_sdre.dynamics import ManipulatorModel, parse_model_file, robot_instance
+from drake_sdre.dynamics import (
+    ManipulatorModel,
+    instance_scope,
+    parse_model_file,
+    robot_instance,
+)
 from drake_sdre.trials import TrialHistory
 
 __all__ = [
@@ -102,7 +107,7 @@ class TrialAnimator:
         self.diagram = builder.Build()
         self.context = self.diagram.CreateDefaultContext()
         self.model = ManipulatorModel.from_file(model_file, robot=robot)
-        self._scope = () if robot is None else (robot_instance(self.plant, robot),)
+        self._scope = instance_scope(None if robot is None else robot_instance(self.plant, robot))
         self.camera: tuple[np.ndarray, np.ndarray] | None = None  # of the last page written
 
     def _body_origins(self, plant_context) -> np.ndarray:

@@ -40,7 +40,13 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import Trajectory
 
-from drake_sdre.dynamics import ManipulatorModel, parse_model_file, robot_instance
+from drake_sdre.dynamics import (
+    ManipulatorModel,
+    instance_scope,
+    parse_model_file,
+    robot_instance,
+    robot_joints,
+)
 from drake_sdre.systems.encoder import Encoder
 from drake_sdre.systems.feedforward_source import FeedforwardSource
 from drake_sdre.systems.gravity_compensation import GravityCompensation
@@ -104,17 +110,16 @@ class ControlledPlant:
     encoder: Encoder | None = None
     robot_instance: ModelInstanceIndex | None = None
 
-    def _scope(self) -> tuple:
-        return () if self.robot_instance is None else (self.robot_instance,)
-
     def robot_state(self, plant_context) -> np.ndarray:
         """The robot's [q; v] in the simulated plant's Context."""
-        return self.plant.GetPositionsAndVelocities(plant_context, *self._scope())
+        return self.plant.GetPositionsAndVelocities(plant_context,
+                                                    *instance_scope(self.robot_instance))
 
     def reset_plant_state(self, plant_context, robot_state) -> None:
         """Puts every model at its default state, then the robot at ``robot_state``."""
         self.plant.SetDefaultState(plant_context, plant_context.get_mutable_state())
-        self.plant.SetPositionsAndVelocities(plant_context, *self._scope(), robot_state)
+        self.plant.SetPositionsAndVelocities(plant_context, *instance_scope(self.robot_instance),
+                                             robot_state)
 
     def set_sample_instants(self, root_context, instants) -> None:
         """Sets the sample instants of every scheduled system in ``root_context``."""
@@ -128,7 +133,7 @@ class ControlledPlant:
         (Full context resets restore the model file's values; call this after any.)
         """
         plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
-        scope = self._scope()
+        scope = instance_scope(self.robot_instance)
         for body_name, inertia in self.plant_inertia_overrides.items():
             self.plant.GetBodyByName(body_name, *scope).SetSpatialInertiaInBodyFrame(
                 plant_context, inertia)
@@ -136,15 +141,9 @@ class ControlledPlant:
             self.plant.GetBodyByName(self.payload_body, *scope).SetMass(
                 plant_context, self.plant_payload_mass)
         if self.plant_damping is not None:
-            joints = sorted((self.plant.get_joint(index)
-                             for index in self.plant.GetJointIndices(*scope)
-                             if self.plant.get_joint(index).num_velocities() > 0),
-                            key=lambda joint: joint.velocity_start())
-            start = 0  # the robot's velocities in order, whatever else the plant holds
-            for joint in joints:
-                count = joint.num_velocities()
-                joint.SetDampingVector(plant_context, self.plant_damping[start:start + count])
-                start += count
+            for joint, start in robot_joints(self.plant, self.robot_instance):
+                joint.SetDampingVector(plant_context, self.plant_damping[
+                    start:start + joint.num_velocities()])
 
 
 def build_controlled_plant(model_file: str | Path, controller_model: ManipulatorModel,
@@ -193,7 +192,7 @@ def build_controlled_plant(model_file: str | Path, controller_model: Manipulator
     plant.Finalize()
     plant.set_name("plant")
     instance = None if robot is None else robot_instance(plant, robot)
-    scope = () if instance is None else (instance,)
+    scope = instance_scope(instance)
     if plant.num_velocities(*scope) != size:
         raise ValueError(f"the simulated robot has {plant.num_velocities(*scope)} coordinates, "
                          f"the controller's model {size}")

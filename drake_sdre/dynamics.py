@@ -34,9 +34,11 @@ __all__ = [
     "ManipulatorModel",
     "ModelError",
     "SdcTerms",
+    "instance_scope",
     "literal_spherical_arm_inertias",
     "parse_model_file",
     "robot_instance",
+    "robot_joints",
     "vp_pendulum_inertia",
 ]
 
@@ -90,7 +92,7 @@ def _check_fully_actuated(plant: MultibodyPlant, source: str,
                           velocities: np.ndarray) -> np.ndarray:
     """Checks every degree of freedom (of ``instance``, or of the plant) has its own
     actuator; returns the actuation matrix (its velocities x its actuators)."""
-    scope = () if instance is None else (instance,)
+    scope = instance_scope(instance)
     floating = sorted(plant.get_body(index).name() for index in plant.GetFloatingBaseBodies()
                       if instance is None or plant.get_body(index).model_instance() == instance)
     if floating:
@@ -128,7 +130,7 @@ def _check_fully_actuated(plant: MultibodyPlant, source: str,
 
 def _apply_inertias(plant: MultibodyPlant, context, overrides: Mapping[str, SpatialInertia],
                     source: str, instance: ModelInstanceIndex | None = None) -> None:
-    scope = () if instance is None else (instance,)
+    scope = instance_scope(instance)
     nonphysical = []
     for body_name, inertia in overrides.items():
         if not plant.HasBodyNamed(body_name, *scope):
@@ -183,6 +185,7 @@ class ManipulatorModel:
         if not plant.is_finalized():
             raise ModelError(f"{source}: the plant must be finalized")
         self._instance = model_instance
+        self._scope = instance_scope(model_instance)
         self._velocity_indices = _velocity_indices(plant, model_instance)
         # The selection of the instance's rows and columns; None for the whole plant.
         self._subset = (None if model_instance is None
@@ -194,7 +197,7 @@ class ManipulatorModel:
         self._size = self._velocity_indices.size
         self._source = source
         _apply_inertias(plant, self._context, inertia_overrides or {}, source, model_instance)
-        scope = () if model_instance is None else (model_instance,)
+        scope = self._scope
         if payload_mass is not None:
             if not plant.HasBodyNamed(payload_body, *scope):
                 raise ModelError(f"{source} has no payload body named {payload_body!r}")
@@ -211,12 +214,8 @@ class ManipulatorModel:
             body = plant.GetBodyByName(end_effector, *scope)
         self._end_effector = body.body_frame()
         self._damping = np.zeros(self._size)
-        for index in plant.GetJointIndices(*(() if model_instance is None
-                                             else (model_instance,))):
-            joint = plant.get_joint(index)
-            if joint.num_velocities() > 0:
-                where = np.searchsorted(self._velocity_indices, joint.velocity_start())
-                self._damping[where] = joint.default_damping()
+        for joint, start in robot_joints(plant, model_instance):
+            self._damping[start:start + joint.num_velocities()] = joint.default_damping_vector()
         if damping is not None:
             values = np.broadcast_to(np.asarray(damping, dtype=float), (self._size,)).copy() \
                 if np.ndim(damping) == 0 else _validation.as_vector("damping", damping, self._size)
@@ -290,16 +289,10 @@ class ManipulatorModel:
         return self._instance
 
     def _write_positions(self, q: np.ndarray) -> None:
-        if self._instance is None:
-            self._plant.SetPositions(self._context, q)
-        else:
-            self._plant.SetPositions(self._context, self._instance, q)
+        self._plant.SetPositions(self._context, *self._scope, q)
 
     def _write_velocities(self, v: np.ndarray) -> None:
-        if self._instance is None:
-            self._plant.SetVelocities(self._context, v)
-        else:
-            self._plant.SetVelocities(self._context, self._instance, v)
+        self._plant.SetVelocities(self._context, *self._scope, v)
 
     def _vector(self, full: np.ndarray) -> np.ndarray:
         """The model's entries of a vector over the plant's velocities."""
@@ -402,7 +395,6 @@ class ManipulatorModel:
             q: the pose for M(q) (default: zeros, the home pose).
         """
         q = np.zeros(self._size) if q is None else q
-        scope = () if self._instance is None else (self._instance,)
         robot = "" if self._instance is None else (
             f", robot {self._plant.GetModelInstanceName(self._instance)!r}")
         lines = [f"model: {self._source}{robot}", "bodies (mass, kg):"]
@@ -412,7 +404,7 @@ class ManipulatorModel:
             body = self._plant.get_body(BodyIndex(int(index)))
             lines.append(f"  {body.name():<12} {body.get_mass(self._context):.4f}")
         lines.append("joints (damping, N m s/rad):")
-        for index in self._plant.GetJointIndices(*scope):
+        for index in self._plant.GetJointIndices(*self._scope):
             joint = self._plant.get_joint(index)
             if joint.num_velocities() > 0:
                 lines.append(f"  {joint.name():<12} {joint.default_damping():.4f}")
@@ -422,6 +414,23 @@ class ManipulatorModel:
             lines.append(f"end effector at {self.end_effector_position(q)} m")
         return "\n".join(lines)
 
+
+
+def instance_scope(instance: ModelInstanceIndex | None) -> tuple:
+    """The trailing arguments of MultibodyPlant's per-instance overloads: ``(instance,)``,
+    or ``()`` for the whole plant (``plant.GetJointIndices(*instance_scope(i))``)."""
+    return () if instance is None else (instance,)
+
+
+def robot_joints(plant: MultibodyPlant, instance: ModelInstanceIndex | None) -> list:
+    """(joint, start) for every moving joint of ``instance`` (or of the plant), ``start``
+    the place of the joint's first velocity in the robot's own velocity vector."""
+    joints = sorted((plant.get_joint(index)
+                     for index in plant.GetJointIndices(*instance_scope(instance))
+                     if plant.get_joint(index).num_velocities() > 0),
+                    key=lambda joint: joint.velocity_start())
+    starts = np.cumsum([0] + [joint.num_velocities() for joint in joints[:-1]])
+    return list(zip(joints, starts.tolist(), strict=True))
 
 
 def robot_instance(plant: MultibodyPlant, robot: str) -> ModelInstanceIndex:
