@@ -242,9 +242,8 @@ def build_controlled_plant(model_file: str | Path, controller_model: Manipulator
     actuation = plant_model.actuation_matrix
     actuation_port = plant.get_actuation_input_port(*scope)
     pitch_command = None
+    bench.check_robot(actuation)
     if bench.actuator is not None:
-        if size != 1 or not np.array_equal(actuation, np.eye(1)):
-            raise ValueError("the rotor actuator drives a plant of one actuated joint")
         pitch_command = builder.AddNamedSystem("pitch_command", PitchCommand(bench.actuator))
         servo = builder.AddNamedSystem("pitch_servo", PitchServo(bench.actuator))
         rotor = builder.AddNamedSystem("rotor", RotorTorque(bench.actuator))

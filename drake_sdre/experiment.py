@@ -258,9 +258,10 @@ def check_scenario(scenario: Scenario) -> None:
         _pd_parameters(scenario, size)
     if scenario.learning.rule is not LearningKind.TRACKING:
         learning_rule(scenario, None, size)
-    if scenario.bench.actuator and size != 1:
-        raise ScenarioError("bench.actuator: the rotor actuator drives a plant of one "
-                            "actuated joint")
+    try:
+        scenario.bench.effects().check_robot(model.actuation_matrix)
+    except ValueError as error:
+        raise ScenarioError(f"bench.actuator: {error}") from None
 
 
 @dataclasses.dataclass

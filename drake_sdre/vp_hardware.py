@@ -145,3 +145,12 @@ class BenchEffects:
     actuator: RotorActuator | None = None
     friction: PivotFriction | None = None
     encoder_counts: int | None = None
+
+    def check_robot(self, actuation: np.ndarray) -> None:
+        """Refuses a rotor for a robot other than one joint with one actuator.
+
+        Args:
+            actuation: the robot's actuation matrix.
+        """
+        if self.actuator is not None and not np.array_equal(actuation, np.eye(1)):
+            raise ValueError("the rotor actuator drives a plant of one actuated joint")
