@@ -28,6 +28,7 @@ from drake_sdre.dynamics import (
     parse_model_file,
     robot_instance,
 )
+from drake_sdre.model_loading import ModelSource
 from drake_sdre.trials import TrialHistory
 
 __all__ = [
@@ -87,13 +88,15 @@ def _viridis(fraction: float) -> Rgba:
 class TrialAnimator:
     """Replays trials of one model in a Meshcat (built once; reusable for many pages)."""
 
-    def __init__(self, model_file: str | Path, meshcat: Meshcat | None = None,
-                 robot: str | None = None):
+    def __init__(self, model_file: str | Path | ModelSource, meshcat: Meshcat | None = None,
+                 robot: str | None = None, end_effector: str | None = None):
         """Args:
-        model_file: the model to draw (its geometry and kinematics; inertias play no part).
+        model_file: the model to draw (its geometry and kinematics; inertias play no part),
+            or its ModelSource (loaded as the trials loaded it).
         meshcat: the Meshcat to draw in (the process's shared one if None).
         robot: the robot's model instance when the file holds other models too (they are
             drawn at their default poses).
+        end_effector: the body whose path is drawn (None: the model's last body).
         """
         self.meshcat = meshcat or shared_meshcat()
         builder = DiagramBuilder()
@@ -106,7 +109,8 @@ class TrialAnimator:
                                                          params)
         self.diagram = builder.Build()
         self.context = self.diagram.CreateDefaultContext()
-        self.model = ManipulatorModel.from_file(model_file, robot=robot)
+        self.model = ManipulatorModel.from_file(model_file, robot=robot,
+                                                end_effector=end_effector)
         self._scope = instance_scope(None if robot is None else robot_instance(self.plant, robot))
         self.camera: tuple[np.ndarray, np.ndarray] | None = None  # of the last page written
 

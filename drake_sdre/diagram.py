@@ -43,10 +43,10 @@ from pydrake.trajectories import Trajectory
 from drake_sdre.dynamics import (
     ManipulatorModel,
     instance_scope,
-    parse_model_file,
     robot_instance,
     robot_joints,
 )
+from drake_sdre.model_loading import ModelSource, as_model_source, load_model
 from drake_sdre.systems.encoder import Encoder
 from drake_sdre.systems.feedforward_source import FeedforwardSource
 from drake_sdre.systems.gravity_compensation import GravityCompensation
@@ -146,7 +146,7 @@ class ControlledPlant:
                     start:start + joint.num_velocities()])
 
 
-def build_controlled_plant(model_file: str | Path, controller_model: ManipulatorModel,
+def build_controlled_plant(model_file: str | Path | ModelSource, controller_model: ManipulatorModel,
                            controller: LeafSystem, feedforward_times, *,
                            desired_state=None, desired_trajectory: Trajectory | None = None,
                            plant_inertia_overrides: Mapping[str, SpatialInertia] | None = None,
@@ -159,7 +159,8 @@ def build_controlled_plant(model_file: str | Path, controller_model: Manipulator
 
     Args:
         model_file: the simulated plant's model file (URDF, SDFormat, MJCF; a path, a
-            ``package://`` URL or a shipped model's name).
+            ``package://`` URL or a shipped model's name), or a ModelSource with its loading
+            options (the same as the controller model's, so both load the arm alike).
         controller_model: the controller's model (gravity compensation uses it too).
         controller: a system with ports ``estimated_state``, ``desired_state``, ``control``.
         feedforward_times: the FeedforwardSource's default grid.
@@ -188,7 +189,8 @@ def build_controlled_plant(model_file: str | Path, controller_model: Manipulator
     size = controller_model.num_coordinates
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=plant_time_step)
-    parse_model_file(model_file, plant)
+    source = as_model_source(model_file)
+    load_model(source, plant)
     plant.Finalize()
     plant.set_name("plant")
     instance = None if robot is None else robot_instance(plant, robot)
@@ -197,7 +199,9 @@ def build_controlled_plant(model_file: str | Path, controller_model: Manipulator
         raise ValueError(f"the simulated robot has {plant.num_velocities(*scope)} coordinates, "
                          f"the controller's model {size}")
     overrides = dict(plant_inertia_overrides or {})
-    plant_model = ManipulatorModel.from_file(model_file, plant_payload_mass,
+    plant_model = ManipulatorModel.from_file(source, plant_payload_mass,
+                                             end_effector=controller_model.end_effector_frame
+                                             .body().name(),
                                              inertia_overrides=overrides,
                                              payload_body=payload_body, damping=plant_damping,
                                              robot=robot)

@@ -18,13 +18,18 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
-from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, ModelInstanceIndex, SpatialInertia, UnitInertia
 
 from drake_sdre import _lapack, _validation
 from drake_sdre.errors import ModelError
-from drake_sdre.model_files import add_model_package, resolve_model_file
+from drake_sdre.model_loading import (
+    Actuation,
+    LoadReport,
+    ModelSource,
+    as_model_source,
+    load_model,
+)
 
 __all__ = [
     "SPHERICAL_ARM_LITERAL_TABLE",
@@ -56,35 +61,23 @@ class SdcTerms:
     B: np.ndarray
 
 
-def parse_model_file(path: str | Path, plant: MultibodyPlant) -> list:
-    """Adds the model file at ``path`` (URDF, SDFormat or MJCF) to ``plant`` with Drake's
-    strict parsing, the package ``drake_sdre`` registered (``package://drake_sdre/...``).
-
-    Strict parsing turns Drake's warnings into errors; in particular a non-physical
-    inertia (one that breaks the triangle inequality), which the lenient parser silently
-    replaces by a different one, is refused here.
+def parse_model_file(source: str | Path | ModelSource, plant: MultibodyPlant) -> list:
+    """Adds a model file (URDF, SDFormat, MJCF or model directives) to ``plant`` through
+    ``drake_sdre.model_loading.load_model``: lenient parsing by default, the packages
+    mapped, the inertias checked, welds, actuators and locked joints applied.
 
     Args:
-        path: the model file, or a ``package://`` URL.
+        source: a ModelSource, or a model file (path, ``package://`` URL or a shipped
+            model's name) loaded with the default options.
         plant: an unfinalized MultibodyPlant.
 
     Returns:
         The model instances added.
 
     Raises:
-        ModelError: the file is missing or does not parse.
+        ModelError: the file is missing or does not parse, or an option does not apply.
     """
-    try:
-        path = resolve_model_file(path)
-    except FileNotFoundError as error:
-        raise ModelError(str(error)) from None
-    parser = Parser(plant)
-    add_model_package(parser.package_map())
-    parser.SetStrictParsing()
-    try:
-        return parser.AddModels(str(path))
-    except RuntimeError as error:
-        raise ModelError(f"model file {path} does not parse: {error}") from None
+    return load_model(as_model_source(source), plant).instances
 
 
 def _check_fully_actuated(plant: MultibodyPlant, source: str,
@@ -97,8 +90,8 @@ def _check_fully_actuated(plant: MultibodyPlant, source: str,
                       if instance is None or plant.get_body(index).model_instance() == instance)
     if floating:
         raise ModelError(
-            f"{source} has a floating base (bodies {floating}); weld its root link to "
-            "'world' with a fixed joint"
+            f"{source} has a floating base (bodies {floating}); weld its root link to the "
+            "world with model.weld (ModelSource.weld)"
         )
     if plant.num_positions(*scope) != plant.num_velocities(*scope):
         raise ModelError(
@@ -114,7 +107,7 @@ def _check_fully_actuated(plant: MultibodyPlant, source: str,
     if unactuated:
         raise ModelError(
             f"{source}: joint(s) {unactuated} have no actuator; every joint must be "
-            "actuated (add a <transmission> per joint)"
+            "actuated: set model.actuate: all, or hold them with model.locked_joints"
         )
     inputs = [plant.get_joint_actuator(index).input_start() for index in actuators]
     actuation = plant.MakeActuationMatrix()[np.ix_(velocities, inputs)]
@@ -224,18 +217,24 @@ class ManipulatorModel:
             self._damping = values
         self._damping_matrix = np.diag(self._damping)
         self._identity = np.eye(self._size)
+        self.load_report: LoadReport | None = None  # set by from_file
 
     @classmethod
-    def from_file(cls, path: str | Path, payload_mass: float | None = None, *,
+    def from_file(cls, path: str | Path | ModelSource, payload_mass: float | None = None, *,
                   end_effector: str | None = None,
                   inertia_overrides: Mapping[str, SpatialInertia] | None = None,
                   payload_body: str = "payload", damping=None,
-                  robot: str | None = None) -> ManipulatorModel:
-        """Loads a model file (URDF, SDFormat, MJCF or model directives; strict parsing)
-        into a new continuous plant and wraps it (or its ``robot`` instance).
+                  robot: str | None = None, packages: Mapping[str, str | Path] | None = None,
+                  weld: str | None = None, actuate: Actuation | str | None = None,
+                  locked_joints: Mapping[str, float] | None = None,
+                  strict: bool | None = None) -> ManipulatorModel:
+        """Loads a model file (URDF, SDFormat, MJCF or model directives) into a new
+        continuous plant with no SceneGraph (the controller's model needs no geometry) and
+        wraps it (or its ``robot`` instance).
 
         Args:
-            path: the model file, a ``package://`` URL or a shipped model's name.
+            path: the model file (a path, a ``package://`` URL or a shipped model's name),
+                or a ModelSource that carries the loading options below.
             payload_mass: the payload's mass in kg (None keeps the file's).
             end_effector: body whose origin is the end effector (default: last body).
             inertia_overrides: body name -> SpatialInertia set in the Context.
@@ -243,20 +242,26 @@ class ManipulatorModel:
             damping: D_f override (scalar or per joint); None keeps the file's.
             robot: the name of the robot's model instance, for a file that holds several
                 models (a world); None for a file that holds the robot alone.
+            packages, weld, actuate, locked_joints, strict: the loading options of
+                ``drake_sdre.model_loading.ModelSource`` (with a file ``path`` only).
 
         Returns:
-            The ManipulatorModel.
+            The ManipulatorModel; its ``load_report`` says what the loader did.
 
         Raises:
             ModelError: the file is missing or does not parse, or the model is unusable.
         """
+        source = as_model_source(path, packages=packages, weld=weld, actuate=actuate,
+                                 locked_joints=locked_joints, strict=strict)
         plant = MultibodyPlant(time_step=0.0)
-        parse_model_file(path, plant)
+        report = load_model(source, plant)
         plant.Finalize()
-        return cls(plant, end_effector=end_effector, inertia_overrides=inertia_overrides,
-                   payload_body=payload_body, payload_mass=payload_mass, damping=damping,
-                   source=f"model file {path}",
-                   model_instance=None if robot is None else robot_instance(plant, robot))
+        model = cls(plant, end_effector=end_effector, inertia_overrides=inertia_overrides,
+                    payload_body=payload_body, payload_mass=payload_mass, damping=damping,
+                    source=f"model file {source.file}",
+                    model_instance=None if robot is None else robot_instance(plant, robot))
+        model.load_report = report
+        return model
 
     @property
     def plant(self) -> MultibodyPlant:
@@ -287,6 +292,31 @@ class ManipulatorModel:
     def model_instance(self) -> ModelInstanceIndex | None:
         """The robot's model instance within its plant, or None for the whole plant."""
         return self._instance
+
+    def joint_names(self) -> list[str]:
+        """The name of the joint of each generalized coordinate, in the model's order."""
+        return [joint.name() for joint, _ in robot_joints(self._plant, self._instance)]
+
+    def joint_kinds(self) -> list[str]:
+        """Each coordinate's joint type ("revolute", "prismatic", ...)."""
+        return [joint.type_name() for joint, _ in robot_joints(self._plant, self._instance)]
+
+    def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) joint position limits (rad or m; -inf/inf where there are none)."""
+        joints = robot_joints(self._plant, self._instance)
+        return (np.concatenate([joint.position_lower_limits() for joint, _ in joints]),
+                np.concatenate([joint.position_upper_limits() for joint, _ in joints]))
+
+    def effort_limits(self) -> np.ndarray:
+        """Each coordinate's actuator effort limit (N m or N; inf where there is none)."""
+        scope = self._scope
+        limits = [self._plant.get_joint_actuator(index).effort_limit()
+                  for index in self._plant.GetJointActuatorIndices(*scope)]
+        return self._actuation @ np.asarray(limits, dtype=float)
+
+    def default_positions(self) -> np.ndarray:
+        """The model's default pose q (the description's, zero for most joints)."""
+        return self._plant.GetDefaultPositions(*self._scope).copy()
 
     def _write_positions(self, q: np.ndarray) -> None:
         self._plant.SetPositions(self._context, *self._scope, q)
@@ -389,7 +419,8 @@ class ManipulatorModel:
             self._context, self._plant.world_frame(), self._end_effector).translation().copy()
 
     def summary(self, q=None) -> str:
-        """Returns a text summary: bodies with masses, joints with damping, M(q).
+        """Returns a text summary: bodies with masses; joints with their type, position and
+        effort limits and damping; what the loader did and what Drake ignored; M(q).
 
         Args:
             q: the pose for M(q) (default: zeros, the home pose).
@@ -403,17 +434,26 @@ class ManipulatorModel:
         for index in bodies:
             body = self._plant.get_body(BodyIndex(int(index)))
             lines.append(f"  {body.name():<12} {body.get_mass(self._context):.4f}")
-        lines.append("joints (damping, N m s/rad):")
-        for index in self._plant.GetJointIndices(*self._scope):
-            joint = self._plant.get_joint(index)
-            if joint.num_velocities() > 0:
-                lines.append(f"  {joint.name():<12} {joint.default_damping():.4f}")
+        lines.append("joints (type, position limits, effort limit, damping N m s/rad):")
+        lower, upper = self.position_limits()
+        rows = zip(self.joint_names(), self.joint_kinds(), lower, upper, self.effort_limits(),
+                   self._damping, strict=True)
+        for name, kind, low, high, effort, damping in rows:
+            lines.append(f"  {name:<12} {kind:<9} [{low:.4g}, {high:.4g}] {effort:.4g} "
+                         f"{damping:.4f}")
+        actuators = [self._plant.get_joint_actuator(index).name()
+                     for index in self._plant.GetJointActuatorIndices(*self._scope)]
+        lines.append(f"actuators: {', '.join(actuators)}")
+        if self.load_report is not None:
+            lines.extend(f"loader: {line}" for line in self.load_report.actions())
+            ignored = self.load_report.ignored_summary()
+            lines.append(f"parser: {ignored}" if ignored else "parser: nothing ignored")
         with np.printoptions(precision=6, suppress=True):
             lines.append(f"M(q) at q = {np.asarray(q)}:")
             lines.extend("  " + row for row in str(self.mass_matrix(q)).splitlines())
-            lines.append(f"end effector at {self.end_effector_position(q)} m")
+            lines.append(f"end effector ({self._end_effector.body().name()}) at "
+                         f"{self.end_effector_position(q)} m")
         return "\n".join(lines)
-
 
 
 def instance_scope(instance: ModelInstanceIndex | None) -> tuple:

@@ -34,3 +34,4 @@ def pendulum() -> ManipulatorModel:
 def rng() -> np.random.Generator:
     """A seeded generator: every test draws the same numbers on every run."""
     return np.random.default_rng(20261213)
+

@@ -269,11 +269,24 @@ def test_urdf_that_does_not_parse(tmp_path):
         ManipulatorModel.from_file(path)
 
 
-def test_floating_base(tmp_path):
+def test_floating_base(tmp_path, rng):
+    """One floating root is welded where the world joint stood; two are refused, named."""
     text = ARM_URDF.read_text()
     start, end = text.index('<joint name="world_to_base"'), text.index("</joint>") + len("</joint>")
     path = _write(tmp_path, text[:start] + text[end:])
-    with pytest.raises(ModelError, match="floating base"):
+    welded = ManipulatorModel.from_file(path)
+    assert welded.load_report.welded == "base" and welded.load_report.auto_welded
+    reference = ManipulatorModel.from_file(ARM_URDF)
+    for q, v in random_states(rng):
+        np.testing.assert_allclose(welded.mass_matrix(q), reference.mass_matrix(q), rtol=1e-14)
+        np.testing.assert_allclose(welded.bias(q, v), reference.bias(q, v), rtol=1e-14,
+                                   atol=1e-14)
+        np.testing.assert_allclose(welded.gravity(q), reference.gravity(q), rtol=1e-14)
+    second_root = text[:start] + '<link name="loose"><inertial><mass value="1"/><inertia ' \
+        'ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>' + text[end:]
+    path = _write(tmp_path, second_root, "two_roots.urdf")
+    with pytest.raises(ModelError, match=r"floating base \(bodies \['base', 'loose'\]\).*"
+                                         r"model\.weld"):
         ManipulatorModel.from_file(path)
 
 

@@ -1,0 +1,228 @@
+"""Loading real arm descriptions as they ship (example-robot-data): lenient parsing with
+one summary of what Drake ignored, packages, welds, actuators, locked joints, geometry."""
+
+from __future__ import annotations
+
+import logging
+import shutil
+
+import numpy as np
+import pytest
+from example_arms import EXAMPLE_ARMS, example_arm_source, example_robot_data
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_sdre import model_loading
+from drake_sdre.dynamics import ManipulatorModel, ModelError, parse_model_file
+from drake_sdre.model_loading import Actuation, ModelSource, load_model
+
+
+def _loaded(source: ModelSource, geometry: bool = False) -> tuple[MultibodyPlant, object]:
+    if geometry:
+        plant, _ = AddMultibodyPlantSceneGraph(DiagramBuilder(), time_step=0.0)
+    else:
+        plant = MultibodyPlant(time_step=0.0)
+    report = load_model(source, plant)
+    plant.Finalize()
+    return plant, report
+
+
+@pytest.mark.parametrize("name", sorted(EXAMPLE_ARMS))
+def test_every_example_arm_loads_fully_actuated_with_its_geometry(name):
+    """With its package mapped and its gripper locked, every arm loads into a plant with a
+    SceneGraph (visuals kept, collisions left out) and is fully actuated and fixed."""
+    source = example_arm_source(name)
+    plant, report = _loaded(source, geometry=True)
+    assert plant.num_positions() == plant.num_velocities() == plant.num_actuators()
+    assert not plant.GetFloatingBaseBodies()
+    assert report.collisions_left_out > 0
+    model = ManipulatorModel.from_file(source)
+    assert model.num_coordinates == plant.num_velocities()
+    assert np.all(np.isfinite(model.effort_limits())) and np.all(model.effort_limits() > 0)
+
+
+def test_what_drake_ignores_is_one_warning_per_file(monkeypatch, caplog):
+    monkeypatch.setattr(model_loading, "_REPORTED_FILES", set())
+    with caplog.at_level(logging.WARNING):
+        for _ in range(2):
+            ManipulatorModel.from_file(example_arm_source("panda"))
+    ignored = [r.getMessage() for r in caplog.records if "Drake ignored" in r.getMessage()]
+    assert len(ignored) == 1
+    assert "'safety_controller'" in ignored[0] and "(x7)" in ignored[0]
+    assert not [r for r in caplog.records if r.name == "drake"]  # collected, not repeated
+    report = ManipulatorModel.from_file(example_arm_source("panda")).load_report
+    assert sum(report.ignored.values()) == 7
+
+
+@pytest.mark.parametrize(("name", "tag"), [
+    ("panda", "safety_controller"), ("kinova", "mechanicalReduction"),
+    ("xarm7", "friction"), ("z1", "friction")])
+def test_strict_parsing_stays_an_option(name, tag):
+    with pytest.raises(ModelError, match=f"does not parse.*{tag}"):
+        ManipulatorModel.from_file(example_arm_source(name, strict=True))
+
+
+def test_a_non_physical_inertia_is_refused_without_strict_parsing(tmp_path):
+    inertia = 'ixx="0.000625" iyy="0.0417" izz="0.000625" ixy="0" ixz="0" iyz="0"'
+    urdf = tmp_path / "bad.urdf"
+    urdf.write_text(f'<robot name="r"><link name="upper"><inertial><mass value="2"/><inertia '
+                    f'{inertia}/></inertial></link><joint name="j" type="revolute"><parent '
+                    'link="world"/><child link="upper"/><axis xyz="0 1 0"/><limit effort="1" '
+                    'lower="-1" upper="1" velocity="1"/></joint></robot>')
+    with pytest.raises(ModelError, match=r"link 'upper' has a non-physical inertia.*triangle"):
+        ManipulatorModel.from_file(urdf)
+    sdf = tmp_path / "bad.sdf"
+    sdf.write_text('<sdf version="1.7"><model name="m"><link name="upper"><inertial><mass>2'
+                   '</mass><inertia><ixx>0.000625</ixx><iyy>0.0417</iyy><izz>0.000625</izz>'
+                   '</inertia></inertial></link></model></sdf>')
+    with pytest.raises(ModelError, match="link 'upper' has a non-physical inertia"):
+        parse_model_file(sdf, MultibodyPlant(time_step=0.0))
+
+
+def test_an_unmapped_package_is_one_line_naming_it_and_the_setting():
+    share = example_robot_data()
+    source = ModelSource(share / "robots/ur_description/urdf/ur5_robot.urdf")
+    with pytest.raises(ModelError) as raised:
+        _loaded(source, geometry=True)
+    message = str(raised.value)
+    assert "\n" not in message
+    assert "names package 'example-robot-data'" in message and "model.packages" in message
+    with pytest.raises(ModelError, match="is not a folder"):
+        ModelSource(source.file, packages={"example-robot-data": share / "absent"})
+
+
+def test_ros_package_path_is_honoured(tmp_path, monkeypatch):
+    share = example_robot_data()
+    package = tmp_path / "ros" / "example-robot-data"
+    package.mkdir(parents=True)
+    (package / "package.xml").write_text(
+        '<?xml version="1.0"?><package format="2"><name>example-robot-data</name>'
+        '<version>1.0.0</version><description>d</description><maintainer email="a@b.c">m'
+        '</maintainer><license>BSD</license></package>')
+    (package / "robots").symlink_to(share / "robots")
+    monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "ros"))
+    plant, _ = _loaded(ModelSource(share / "robots/ur_description/urdf/ur5_robot.urdf"),
+                       geometry=True)
+    assert plant.num_velocities() == 6
+
+
+def test_the_only_floating_root_is_welded_and_a_named_weld_is_checked():
+    _, report = _loaded(example_arm_source("panda"))
+    assert (report.welded, report.auto_welded) == ("panda_link0", True)
+    assert "welded link 'panda_link0' to the world" in report.actions()[0]
+    _, report = _loaded(example_arm_source("panda", weld="panda_link0"))
+    assert (report.welded, report.auto_welded) == ("panda_link0", False)
+    with pytest.raises(ModelError, match=r"link 'panda_link3' .* moved by a joint"):
+        _loaded(example_arm_source("panda", weld="panda_link3"))
+    with pytest.raises(ModelError, match="no link 'gripper'"):
+        _loaded(example_arm_source("panda", weld="gripper"))
+
+
+def test_actuate_all_takes_the_effort_limits_of_the_description():
+    plant, report = _loaded(example_arm_source("panda"))
+    assert report.added_actuators == [f"panda_joint{i}" for i in range(1, 8)]
+    limits = [plant.get_joint_actuator(index).effort_limit()
+              for index in plant.GetJointActuatorIndices()]
+    assert limits == [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]  # panda.urdf's <limit effort>
+    share = example_robot_data()
+    transmissions = ModelSource(share / "robots/panda_description/urdf/panda.urdf",
+                                packages={"example-robot-data": share},
+                                actuate=Actuation.TRANSMISSIONS,
+                                locked_joints={"panda_finger_joint1": 0.0})
+    with pytest.raises(ModelError, match=r"joint\(s\) \['panda_joint1', .*'panda_joint7'\] "
+                                         r"have no actuator.*model\.actuate: all"):
+        ManipulatorModel.from_file(transmissions)
+
+
+def test_a_locked_joint_takes_its_mimic_follower_along():
+    plant, report = _loaded(example_arm_source("panda", locked_joints={
+        "panda_finger_joint1": 0.03}))
+    assert report.locked == {"panda_finger_joint1": 0.03, "panda_finger_joint2": 0.03}
+    context = plant.CreateDefaultContext()
+    left = plant.GetBodyByName("panda_leftfinger").EvalPoseInWorld(context)
+    right = plant.GetBodyByName("panda_rightfinger").EvalPoseInWorld(context)
+    assert np.linalg.norm(left.translation() - right.translation()) == pytest.approx(0.06)
+
+
+@pytest.mark.parametrize(("locked", "message"), [
+    ({"finger": 0.0}, "no joint 'finger'"),
+    ({"panda_finger_joint1": 0.5}, r"panda_finger_joint1 = 0.5 is outside its limits"),
+    ({"panda_finger_joint1": float("nan")}, "must be a finite number"),
+])
+def test_bad_locked_joints(locked, message):
+    with pytest.raises(ModelError, match=message):
+        _loaded(example_arm_source("panda", locked_joints=locked))
+
+
+def test_an_underactuated_model_names_its_unactuated_joint():
+    with pytest.raises(ModelError) as raised:
+        ManipulatorModel.from_file("package://drake/examples/acrobot/Acrobot.urdf")
+    assert "\n" not in str(raised.value)
+    assert "joint(s) ['shoulder'] have no actuator" in str(raised.value)
+
+
+def test_contact_keeps_collision_geometry_and_says_what_drake_cannot_read():
+    _, report = _loaded(example_arm_source("ur5", contact=True))  # no SceneGraph: no geometry
+    assert report.collisions_left_out == 0
+    with pytest.raises(ModelError, match=r"does not parse.*\.obj, \.vtk, and \.gltf"):
+        _loaded(example_arm_source("ur5", contact=True), geometry=True)
+
+
+def test_relative_mesh_paths_resolve_from_the_file_folder(tmp_path):
+    share = example_robot_data()
+    copy = tmp_path / "so_arm"
+    shutil.copytree(share / "robots/so_arm_description", copy)
+    urdf = copy / "urdf/so100.urdf"
+    urdf.write_text(urdf.read_text().replace(
+        "package://example-robot-data/robots/so_arm_description/", "../"))
+    plant, report = _loaded(ModelSource(copy / "urdf/so100.urdf",
+                                        locked_joints={"gripper": 0.0}), geometry=True)
+    assert report.welded == "base" and plant.num_velocities() == 5
+
+
+def test_options_beside_a_model_source_are_refused():
+    with pytest.raises(ModelError, match="in the ModelSource, not beside it"):
+        ManipulatorModel.from_file(example_arm_source("ur5"), weld="base_link")
+    with pytest.raises(ModelError, match="actuate must be one of"):
+        ModelSource("spherical_3dof.urdf", actuate="some")
+
+
+def _plant_facts(plant: MultibodyPlant, rng) -> dict:
+    context = plant.CreateDefaultContext()
+    q = rng.uniform(-1.0, 1.0, plant.num_positions())
+    plant.SetPositions(context, q)
+    joints = [plant.get_joint(index) for index in plant.GetJointIndices()
+              if plant.get_joint(index).num_velocities() > 0]
+    actuators = [plant.get_joint_actuator(index) for index in plant.GetJointActuatorIndices()]
+    return {
+        "mass": plant.CalcMassMatrix(context),
+        "gravity": plant.CalcGravityGeneralizedForces(context),
+        "damping": [joint.default_damping() for joint in joints],
+        "limits": [(joint.position_lower_limits().tolist(), joint.position_upper_limits()
+                    .tolist(), joint.velocity_upper_limits().tolist()) for joint in joints],
+        "actuators": [(actuator.name(), actuator.effort_limit(),
+                       actuator.default_rotor_inertia(), actuator.default_gear_ratio())
+                      for actuator in actuators],
+    }
+
+
+@pytest.mark.parametrize("name", ["spherical_3dof.urdf", "arm_7dof.urdf", "vp_pendulum.urdf",
+                                  "vp_pendulum_inverted.urdf", "spherical_3dof.sdf"])
+def test_the_loader_reads_a_shipped_model_as_drakes_parser_does(name):
+    """The URDF read as XML and handed to Drake as text keeps everything Drake reads from
+    the file itself, Drake's own tags (drake:rotor_inertia, drake:gear_ratio) included."""
+    from pydrake.multibody.parsing import Parser
+
+    from drake_sdre.model_files import model_path
+
+    direct = MultibodyPlant(time_step=0.0)
+    Parser(direct).AddModels(str(model_path(name)))
+    direct.Finalize()
+    loaded, _ = _loaded(ModelSource(name))
+    ours, theirs = (_plant_facts(plant, np.random.default_rng(7)) for plant in (loaded, direct))
+    for key in ("mass", "gravity"):
+        np.testing.assert_array_equal(ours[key], theirs[key])
+    for key in ("damping", "limits", "actuators"):
+        assert ours[key] == theirs[key]
+    if name == "arm_7dof.urdf":
+        assert theirs["actuators"][0][2:] == (4e-05, 100.0)  # the reflected inertia is there
