@@ -33,7 +33,8 @@ def _build_parser() -> argparse.ArgumentParser:
                                      parser_class=_ArgumentParser)
     commands.add_parser("list", help="list the scenarios")
     run = commands.add_parser("run", help="run a scenario (or a series of them)")
-    run.add_argument("scenario")
+    run.add_argument("scenario", help="a shipped scenario's name, or a scenario file "
+                                      "(NAME.yaml; its base: may name a shipped scenario)")
     run.add_argument("--trials", type=int, help="override the number of trials")
     run.add_argument("--out", type=Path, help="output folder (default results/SCENARIO)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -66,6 +67,15 @@ def _build_parser() -> argparse.ArgumentParser:
                                        "several models (a world)")
     model.add_argument("--literal-inertias", action="store_true",
                        help="apply the source's literal inertia table (the 3-DoF arm)")
+    model.add_argument("--package", action="append", default=[], metavar="NAME=FOLDER",
+                       help="map a ROS package the file names (model.packages); repeatable")
+    model.add_argument("--weld", metavar="LINK", help="weld this link to the world")
+    model.add_argument("--actuate", choices=("transmissions", "all"), default=None,
+                       help="which joints get actuators (model.actuate)")
+    model.add_argument("--lock", action="append", default=[], metavar="JOINT=POSITION",
+                       help="hold a joint fixed (model.locked_joints); repeatable")
+    model.add_argument("--strict", action="store_true", help="Drake's strict parsing")
+    model.add_argument("--end-effector", metavar="BODY", help="the end-effector body")
     bench = commands.add_parser("bench", help="print the performance table")
     bench.add_argument("--repeats", type=int, default=2000, help="calls per timing")
     bench.add_argument("--trial-repeats", type=int, default=3,
@@ -76,12 +86,33 @@ def _build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _print_model(model_file: str, literal_inertias: bool, robot: str | None) -> None:
-    from drake_sdre.dynamics import ManipulatorModel, literal_spherical_arm_inertias
+def _pairs(texts: list[str], option: str, convert) -> dict:
+    from drake_sdre.scenario import ScenarioError
 
-    overrides = literal_spherical_arm_inertias() if literal_inertias else None
-    print(ManipulatorModel.from_file(model_file, inertia_overrides=overrides,
-                                     robot=robot).summary())
+    pairs = {}
+    for text in texts:
+        key, separator, value = text.partition("=")
+        if not separator or not key:
+            raise ScenarioError(f"{option} takes NAME=VALUE, got {text!r}")
+        try:
+            pairs[key] = convert(value)
+        except ValueError:
+            raise ScenarioError(f"{option} {key}: bad value {value!r}") from None
+    return pairs
+
+
+def _print_model(arguments) -> None:
+    from drake_sdre.dynamics import ManipulatorModel, literal_spherical_arm_inertias
+    from drake_sdre.model_loading import ModelSource
+
+    overrides = literal_spherical_arm_inertias() if arguments.literal_inertias else None
+    source = ModelSource(arguments.model_file, packages=_pairs(arguments.package, "--package",
+                                                               str),
+                         strict=arguments.strict, weld=arguments.weld,
+                         actuate=arguments.actuate or "transmissions",
+                         locked_joints=_pairs(arguments.lock, "--lock", float))
+    print(ManipulatorModel.from_file(source, inertia_overrides=overrides, robot=arguments.robot,
+                                     end_effector=arguments.end_effector).summary())
 
 
 def _list() -> None:
@@ -98,14 +129,14 @@ def _list() -> None:
 
 def _run(arguments) -> None:
     from drake_sdre import study
-    from drake_sdre.scenario import ScenarioError, parse_override
+    from drake_sdre.scenario import ScenarioError, parse_override, scenario_label
 
     overrides = dict(parse_override(text) for text in arguments.set)
     if arguments.trials is not None:
         if arguments.trials < 1:
             raise ScenarioError(f"--trials must be >= 1, got {arguments.trials}")
         overrides["trials"] = arguments.trials
-    out = arguments.out or Path("results") / arguments.scenario
+    out = arguments.out or Path("results") / scenario_label(arguments.scenario)
     try:
         table = study.run_named(arguments.scenario, overrides, out, quiet=arguments.quiet,
                                 html=arguments.html, kept=arguments.logs)
@@ -165,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
         elif arguments.command == "bench":
             _bench(arguments)
         else:
-            _print_model(arguments.model_file, arguments.literal_inertias, arguments.robot)
+            _print_model(arguments)
         sys.stdout.flush()  # a closed pipe shows here, inside the handler below
     except (ScenarioError, ModelError) as error:
         print(f"drake-sdre: {error}".splitlines()[0], file=sys.stderr)

@@ -17,6 +17,7 @@ from drake_sdre.dynamics import (
     parse_model_file,
     vp_pendulum_inertia,
 )
+from drake_sdre.inverse_kinematics import solve_position
 from drake_sdre.kinematics import SphericalArmGeometry
 from drake_sdre.learning import (
     LearningRule,
@@ -43,12 +44,58 @@ __all__ = [
     "check_scenario",
     "learning_rule",
     "sddre_parameters",
+    "sized_to_model",
 ]
 
 
-def _joint_targets(scenario: Scenario, size: int) -> tuple[np.ndarray, np.ndarray]:
-    """(q(0), q_target) from the joint-space settings or, for the arm, by IK."""
-    motion = scenario.motion
+# Where a scenario gives no weights, Q = diag(10 1_N, 20 1_N) and R0 = I_N (the source's
+# regulation weights for N joints); where it gives no motion, the model's default pose to
+# that pose moved by these steps (rad for a revolute joint, m for a prismatic one).
+POSITION_WEIGHT, VELOCITY_WEIGHT = 10.0, 20.0
+DEFAULT_MOTION_STEP = {"revolute": 0.3, "prismatic": 0.03}
+
+
+def sized_to_model(scenario: Scenario, size: int) -> Scenario:
+    """``scenario`` with the weights it leaves empty (Q, R0) sized to the model's N joints:
+    Q = diag(10 1_N, 20 1_N), R0 = I_N (docs/method.md §12, "Your own robot")."""
+    controller = scenario.controller
+    changes = {}
+    if not controller.Q:
+        changes["Q"] = np.diag(np.concatenate([np.full(size, POSITION_WEIGHT),
+                                               np.full(size, VELOCITY_WEIGHT)])).tolist()
+    if not controller.R0:
+        changes["R0"] = np.eye(size).tolist()
+    if not changes:
+        return scenario
+    return dataclasses.replace(scenario, controller=dataclasses.replace(controller, **changes))
+
+
+def _default_motion(model: ManipulatorModel) -> tuple[np.ndarray, np.ndarray]:
+    """The default pose and that pose moved by DEFAULT_MOTION_STEP, both clipped into the
+    joint limits (a default pose of zeros can lie outside them: the Panda's joint 4)."""
+    lower, upper = model.position_limits()
+    start = np.clip(model.default_positions(), lower, upper)
+    steps = []
+    for name, kind in zip(model.joint_names(), model.joint_kinds(), strict=True):
+        if kind not in DEFAULT_MOTION_STEP:
+            raise ScenarioError(f"joint {name!r} is {kind}: give motion.initial_position and "
+                                "motion.target_position")
+        steps.append(DEFAULT_MOTION_STEP[kind])
+    return start, np.clip(start + np.asarray(steps), lower, upper)
+
+
+def _check_within_limits(model: ManipulatorModel, key: str, q: np.ndarray) -> None:
+    lower, upper = model.position_limits()
+    for name, value, low, high in zip(model.joint_names(), q, lower, upper, strict=True):
+        if not low - 1e-12 <= value <= high + 1e-12:
+            raise ScenarioError(f"motion.{key}: joint {name!r} at {value:.6g} is outside its "
+                                f"limits [{low:.6g}, {high:.6g}]")
+
+
+def _joint_targets(scenario: Scenario, model: ManipulatorModel) -> tuple[np.ndarray, np.ndarray]:
+    """(q(0), q_target): joint space as given; Cartesian by the arm's closed form or, with
+    ``model.end_effector``, by Drake's InverseKinematics; else the default motion."""
+    motion, size = scenario.motion, model.num_coordinates
     if motion.initial_position or motion.target_position:
         pairs = (("initial_position", motion.initial_position),
                  ("target_position", motion.target_position))
@@ -57,14 +104,33 @@ def _joint_targets(scenario: Scenario, size: int) -> tuple[np.ndarray, np.ndarra
             if len(value) != size:
                 raise ScenarioError(f"motion.{key} must have {size} entries, got {len(value)}")
             joints.append(np.asarray(value, dtype=float))
-        return joints[0], joints[1]
-    if size != 3 or len(motion.start) != 3 or len(motion.target) != 3:
-        raise ScenarioError("start and target (Cartesian, m) need the 3-DoF arm; give "
-                            "initial_position and target_position for other models")
+    elif motion.start or motion.target:
+        joints = _cartesian_targets(scenario, model)
+    else:
+        joints = list(_default_motion(model))
+    for key, q in zip(("initial_position", "target_position"), joints, strict=True):
+        _check_within_limits(model, key, q)
+    return joints[0], joints[1]
+
+
+def _cartesian_targets(scenario: Scenario, model: ManipulatorModel) -> list[np.ndarray]:
+    motion = scenario.motion
+    if len(motion.start) != 3 or len(motion.target) != 3:
+        raise ScenarioError("motion.start and motion.target are points (x, y, z) in metres")
+    if scenario.model.end_effector is not None:
+        try:
+            start = solve_position(model, motion.start, model.default_positions())
+            return [start, solve_position(model, motion.target, start)]
+        except ValueError as error:
+            raise ScenarioError(f"inverse kinematics: {error}") from None
+    if model.num_coordinates != 3:
+        raise ScenarioError("Cartesian start and target need model.end_effector (a body name) "
+                            "on any arm but the 3-DoF one; or give initial_position and "
+                            "target_position")
     geometry = SphericalArmGeometry()
     try:
-        return (geometry.inverse(motion.start, motion.elbow),
-                geometry.inverse(motion.target, motion.elbow))
+        return [geometry.inverse(motion.start, motion.elbow),
+                geometry.inverse(motion.target, motion.elbow)]
     except ValueError as error:
         raise ScenarioError(f"inverse kinematics: {error}") from None
 
@@ -169,18 +235,18 @@ def _inertia_overrides(scenario: Scenario):
     if model.pendulum_com_distance is not None:
         try:
             return vp_pendulum_inertia(model.pendulum_com_distance,
-                                       upright=_pendulum_is_upright(model.path()))
+                                       upright=_pendulum_is_upright(model.source()))
         except ValueError as error:
             raise ScenarioError(str(error)) from None
     return None
 
 
-def _pendulum_is_upright(path) -> bool:
+def _pendulum_is_upright(source) -> bool:
     """Whether the model file's ``pendulum`` body has its CoM above the pivot (the inverted VP
     pendulum), so that a changed r_c keeps the CoM on its side."""
     plant = MultibodyPlant(time_step=0.0)
     try:
-        parse_model_file(path, plant)
+        parse_model_file(source, plant)
     except ModelError as error:
         raise ScenarioError(str(error)) from None
     plant.Finalize()
@@ -217,8 +283,9 @@ def _controller(scenario: Scenario, model: ManipulatorModel):
 def _controller_model(scenario: Scenario) -> ManipulatorModel:
     """The controller's model: its own plant, payload and damping (docs/method.md §1)."""
     try:
-        return ManipulatorModel.from_file(scenario.model.controller_path(),
+        return ManipulatorModel.from_file(scenario.model.controller_source(),
                                           scenario.mismatch.controller_payload_mass,
+                                          end_effector=scenario.model.end_effector,
                                           inertia_overrides=_inertia_overrides(scenario),
                                           damping=scenario.mismatch.controller_damping,
                                           robot=scenario.model.controller_robot())
@@ -242,10 +309,11 @@ def check_scenario(scenario: Scenario) -> None:
     """
     model = _controller_model(scenario)
     size = model.num_coordinates
+    scenario = sized_to_model(scenario, size)
     grid = _grid(scenario, size)
     motion = scenario.motion
     if motion.trajectory_duration == 0:
-        _joint_targets(scenario, size)
+        _joint_targets(scenario, model)
     else:
         try:
             cartesian_line(model, motion.start, motion.target, motion.trajectory_duration,
@@ -297,9 +365,10 @@ class Experiment:
         Raises:
             ScenarioError: a structural setting differs, or a tunable is bad.
         """
+        size = self.controlled.controller_model.num_coordinates
+        scenario = sized_to_model(scenario, size)
         if not self.can_retune(scenario):
             raise ScenarioError("only tunable settings may differ on a built experiment")
-        size = self.controlled.controller_model.num_coordinates
         desired_torque = (self.trajectory.desired_torque(self.controlled.controller_model)
                           if self.trajectory is not None
                           and scenario.learning.rule is LearningKind.TRACKING
@@ -329,10 +398,11 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
         scenario: the settings.
         meshcat: a Meshcat instance, or None (no visualizer).
     """
-    model_file = scenario.model.path()
+    model_file = scenario.model.source()
     overrides = _inertia_overrides(scenario)
     model = _controller_model(scenario)
     size = model.num_coordinates
+    scenario = sized_to_model(scenario, size)
     grid = _grid(scenario, size)
     motion = scenario.motion
     trajectory, desired_torque = None, None
@@ -347,7 +417,7 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
         initial = trajectory.position[:, 0]
         desired_torque = trajectory.desired_torque(model)
     else:
-        initial, target = _joint_targets(scenario, size)
+        initial, target = _joint_targets(scenario, model)
     rule = learning_rule(scenario, desired_torque, size)
     controller = _controller(scenario, model)
     controller.set_name("controller")

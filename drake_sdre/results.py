@@ -125,12 +125,14 @@ def write_results(directory: str | Path, scenario: Scenario, history: TrialHisto
     try:
         buffer = io.BytesIO()
         history.save(buffer, kept)
-        model = ManipulatorModel.from_file(scenario.model.path(), robot=scenario.model.robot)
+        model = ManipulatorModel.from_file(scenario.model.source(), robot=scenario.model.robot,
+                                           end_effector=scenario.model.end_effector)
         plots.write_trial_plots(directory, history, scenario.name, model)
         if html:
             from drake_sdre.animation import TrialAnimator
 
-            TrialAnimator(scenario.model.path(), robot=scenario.model.robot).write_html(
+            TrialAnimator(scenario.model.source(), robot=scenario.model.robot,
+                          end_effector=scenario.model.end_effector).write_html(
                 directory / "animation.html", history)
         store_run(directory, summary(scenario, history), buffer.getvalue())
     except BaseException:

@@ -25,6 +25,7 @@ import enum
 import functools
 import inspect
 import math
+import os
 import typing
 from dataclasses import field
 from importlib import resources
@@ -38,7 +39,7 @@ from drake_sdre import _validation
 from drake_sdre.errors import ScenarioError
 from drake_sdre.kinematics import Elbow
 from drake_sdre.learning import PDTypeRule
-from drake_sdre.model_files import resolve_model_file
+from drake_sdre.model_loading import Actuation, ModelSource
 from drake_sdre.riccati import RiccatiForm
 from drake_sdre.sample_timing import SampleTiming
 from drake_sdre.scaling_law import NormOption, RiccatiWeight, RLaw, RLawOptions
@@ -62,11 +63,13 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "Variant",
+    "is_scenario_file",
     "load_scenario",
     "load_series",
     "load_series_layout",
     "parse_override",
     "resolve_setting",
+    "scenario_label",
     "scenario_names",
     "series_parameter",
     "setting_aliases",
@@ -102,12 +105,22 @@ _SDDRE = {item.name: item.default for item in dataclasses.fields(SDDREParameters
 
 @dataclasses.dataclass
 class ModelSettings:
-    """The model file that both the controller's model and the simulated plant load.
+    """The model file that both the controller's model and the simulated plant load, and
+    how to load it (``drake_sdre.model_loading.ModelSource``).
 
     Attributes:
         file: the simulated plant's model file (URDF, SDFormat, MJCF or model directives),
             a ``package://`` URL, or the name of a model shipped in drake_sdre/models
             (``drake_sdre.model_files``).
+        packages: ROS package name -> folder, for the ``package://`` URIs the file names
+            (``ROS_PACKAGE_PATH`` is read too).
+        strict: Drake's strict parsing (its warnings become errors).
+        weld: the link welded to the world (None: the root link, when it is the model's
+            only floating body).
+        actuate: ``transmissions`` (the description's) or ``all`` (every moving joint).
+        locked_joints: joint -> position held fixed (a gripper's fingers).
+        contact: keep the robot's collision geometry in the simulated plant.
+        end_effector: the body whose origin is the end effector (None: the last body).
         robot: the robot's model instance in ``file`` when it holds other models too (a
             world), or None.
         controller_file: the controller's model file, the robot alone (Drake's
@@ -120,35 +133,49 @@ class ModelSettings:
     """
 
     file: str = "package://drake_sdre/spherical_3dof.urdf"
+    packages: dict[str, str] = field(default_factory=dict)
+    strict: bool = False
+    weld: str | None = None
+    actuate: Actuation = Actuation.TRANSMISSIONS
+    locked_joints: dict[str, float] = field(default_factory=dict)
+    contact: bool = False
+    end_effector: str | None = None
     robot: str | None = None
     controller_file: str | None = None
     literal_inertias: bool = True
     pendulum_com_distance: float | None = None
     plant_time_step: float = 0.0
 
-    def path(self) -> Path:
-        """The model file ``file`` names (``resolve_model_file``).
+    def source(self) -> ModelSource:
+        """The simulated plant's ModelSource (checked).
 
         Raises:
-            ScenarioError: no such file.
+            ScenarioError: no such file, an unmapped package or a bad option.
         """
-        return _model_file(self.file)
+        return self._source(self.file)
 
-    def controller_path(self) -> Path:
-        """The controller's model file: ``controller_file``, else ``file``."""
-        return _model_file(self.controller_file or self.file)
+    def controller_source(self) -> ModelSource:
+        """The controller's ModelSource: ``controller_file``, else ``file``, with the same
+        loading options."""
+        return self._source(self.controller_file or self.file)
+
+    def _source(self, file: str) -> ModelSource:
+        try:
+            source = ModelSource(file, dict(self.packages), self.strict, self.weld,
+                                 self.actuate, dict(self.locked_joints), self.contact)
+            source.path()
+        except ValueError as error:
+            raise ScenarioError(str(error)) from None
+        return source
+
+    def path(self) -> Path:
+        """The model file ``file`` names."""
+        return self.source().path()
 
     def controller_robot(self) -> str | None:
         """The robot's instance in the controller's model file (None: the file is the
         robot alone)."""
         return None if self.controller_file else self.robot
-
-
-def _model_file(reference: str) -> Path:
-    try:
-        return resolve_model_file(reference)
-    except FileNotFoundError as error:
-        raise ScenarioError(str(error)) from None
 
 
 @dataclasses.dataclass
@@ -519,14 +546,37 @@ def scenario_names() -> list[str]:
     return sorted(path.stem for path in SCENARIO_DIRECTORY.glob("*.yaml"))
 
 
-def _read(name: str) -> dict:
+def is_scenario_file(name: str) -> bool:
+    """Whether ``name`` names a scenario file of the user's (a .yaml path), not a shipped
+    scenario."""
+    return name.endswith((".yaml", ".yml")) or "/" in name or os.sep in name
+
+
+def scenario_label(name: str) -> str:
+    """The scenario's name: a shipped one's, or a scenario file's stem."""
+    return Path(name).stem if is_scenario_file(name) else name
+
+
+def _scenario_path(name: str) -> Path:
+    if is_scenario_file(name):
+        path = Path(name)
+        if not path.is_file():
+            raise ScenarioError(f"scenario file {name} not found")
+        return path
     path = SCENARIO_DIRECTORY / f"{name}.yaml"
     if not path.is_file():
-        raise ScenarioError(f"unknown scenario {name!r}; known: {', '.join(scenario_names())}")
+        raise ScenarioError(f"unknown scenario {name!r}; known: {', '.join(scenario_names())} "
+                            "(or give a scenario file, NAME.yaml)")
+    return path
+
+
+def _read(name: str) -> dict:
+    path = _scenario_path(name)
     try:
         data = yaml_load(filename=str(path))
     except RuntimeError as error:
-        raise ScenarioError(f"scenario file {path} is not valid YAML: {error}") from None
+        raise ScenarioError(f"scenario file {path} is not valid YAML: "
+                            f"{str(error).splitlines()[0]}") from None
     if not isinstance(data, dict):
         raise ScenarioError(f"scenario file {path} must hold a mapping")
     return data
@@ -553,9 +603,11 @@ def _merged_settings(name: str, depth: int = 0) -> dict[str, object]:
     if "series" in data:
         raise ScenarioError(f"{name!r} is a series; it has no settings of its own")
     base = data.pop("base", None)
-    merged = _merged_settings(base, depth + 1) if base is not None else {}
+    if base is not None and is_scenario_file(str(base)) and is_scenario_file(name):
+        base = str(Path(name).parent / base)  # a file's base file: beside it
+    merged = _merged_settings(str(base), depth + 1) if base is not None else {}
     merged.update(_flatten(data, f"scenario {name!r}"))
-    merged["name"] = name
+    merged["name"] = scenario_label(name)
     return merged
 
 
@@ -644,8 +696,8 @@ def _check(scenario: Scenario) -> None:
         raise ScenarioError(f"simulator.integration_scheme must be one of "
                             f"{', '.join(GetIntegrationSchemes())}; got "
                             f"{scenario.simulator.integration_scheme!r}")
-    scenario.model.path()
-    scenario.model.controller_path()
+    scenario.model.source()
+    scenario.model.controller_source()
     if scenario.grid_step > scenario.t_final:
         raise ScenarioError("grid_step must not exceed t_final")
     for key, value in (("controller.sample_period", scenario.controller.sample_period),

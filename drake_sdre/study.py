@@ -45,8 +45,8 @@ def run_named(name: str, overrides: dict, out: Path, quiet: bool = False,
         scenario = load_scenario(name, overrides)
         experiment = build_experiment(scenario)
         prepare_output_folder(out)  # after every check: bad input writes nothing
-        write_results(out, scenario, experiment.run(None if quiet else ProgressBar(name)),
-                      html, kept)
+        write_results(out, experiment.scenario,
+                      experiment.run(None if quiet else ProgressBar(name)), html, kept)
         return None
     base, variants = series
     scenarios = [(variant.label, load_scenario(variant.base,
@@ -57,7 +57,7 @@ def run_named(name: str, overrides: dict, out: Path, quiet: bool = False,
     for label, scenario in scenarios:
         experiment = build_experiment(scenario)
         history = experiment.run(None if quiet else ProgressBar(f"{name} {label}"))
-        write_results(out / folder_name(label), scenario, history, html, kept)
+        write_results(out / folder_name(label), experiment.scenario, history, html, kept)
         rows.append(table_row(label, history))
     table = markdown_table(rows, load_series_layout(name))
     (out / "table.md").write_text(table + "\n")

@@ -111,10 +111,12 @@ def run_point(scenario_name: str, overrides: dict, kept: KeptLogs = KeptLogs.ALL
 
     The worker keeps one built experiment per structure and retunes it. A worker process
     runs with ``model_warnings`` False: the command checked every point's model before
-    submitting it and has said what there was to say (the literal-inertia warning) once.
+    submitting it and has said what there was to say (the literal-inertia warning, what the
+    model loader did) once.
     """
     if not model_warnings:
-        logging.getLogger("drake_sdre.dynamics").setLevel(logging.ERROR)
+        for name in ("drake_sdre.dynamics", "drake_sdre.model_loading"):
+            logging.getLogger(name).setLevel(logging.ERROR)
     from drake_sdre.experiment import build_experiment
 
     scenario = load_scenario(scenario_name, overrides)
@@ -129,7 +131,7 @@ def run_point(scenario_name: str, overrides: dict, kept: KeptLogs = KeptLogs.ALL
     history = experiment.run()
     buffer = io.BytesIO()
     history.save(buffer, kept)
-    return summary(scenario, history), buffer.getvalue()
+    return summary(experiment.scenario, history), buffer.getvalue()
 
 
 def _write_plan(out: Path, scenario_name: str, points: list[SweepPoint],

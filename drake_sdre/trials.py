@@ -60,7 +60,12 @@ class DivergenceBounds:
 
 @dataclasses.dataclass
 class TrialRecord:
-    """The metrics of one trial (docs/method.md §9); ``as_summary`` gives the §12 schema."""
+    """The metrics of one trial (docs/method.md §9); ``as_summary`` gives the §12 schema.
+
+    ``effort_limit_time_s`` is how long each joint's commanded torque sat at or beyond
+    its effort limit (the plant applies at most the limit); ``outside_joint_limits`` names
+    the joints whose position left their limits during the trial.
+    """
 
     trial: int
     status: str
@@ -74,6 +79,8 @@ class TrialRecord:
     scaling_saturation_time_s: float | None
     evaluations: int | None
     wall_time_s: float
+    effort_limit_time_s: list[float] = dataclasses.field(default_factory=list)
+    outside_joint_limits: list[str] = dataclasses.field(default_factory=list)
 
     def as_summary(self) -> dict:
         """Returns the record as a JSON-ready dict (NaN becomes None)."""
@@ -260,6 +267,9 @@ class TrialRunner:
         self.simulator.set_monitor(self._monitor)
         self._failure: str | None = None
         self._trial_times = self._grid
+        self._effort_limits = controlled.plant_model.effort_limits()
+        self._position_limits = controlled.plant_model.position_limits()
+        self._table_limits = controlled.controller_model.effort_limits()[:, None]
 
     @property
     def grid(self) -> np.ndarray:
@@ -359,6 +369,10 @@ class TrialRunner:
             saturated = np.flatnonzero(data.scaling >= self.scaling_limit * (1 - 1e-9))
             saturation = float(data.times[saturated[0]]) if saturated.size else None
         finite_scaling = data.scaling[np.isfinite(data.scaling)]
+        at_limit = np.abs(np.nan_to_num(data.torque)) >= self._effort_limits[:, None]
+        lower, upper = self._position_limits
+        positions = data.position[:, valid]
+        outside = np.any((positions < lower[:, None]) | (positions > upper[:, None]), axis=1)
         return TrialRecord(
             trial=number, status=status,
             final_ee_error_m=float(distance[-1]),
@@ -369,7 +383,10 @@ class TrialRunner:
             max_abs_torque=np.nanmax(np.abs(data.torque), axis=1).tolist(),
             max_scaling=float(finite_scaling.max()) if finite_scaling.size else math.nan,
             scaling_saturation_time_s=saturation, evaluations=evaluations,
-            wall_time_s=wall_time)
+            wall_time_s=wall_time,
+            effort_limit_time_s=np.sum(np.diff(data.times) * at_limit[:, :-1], axis=1).tolist(),
+            outside_joint_limits=[name for name, out in zip(
+                model.joint_names(), outside, strict=True) if out])
 
     def run_trial(self, table: np.ndarray, number: int = 1) -> tuple[TrialRecord, TrialData]:
         """Runs one trial with feedforward ``table`` (N x K).
@@ -423,6 +440,7 @@ class TrialRunner:
                 progress(record, trials)
             if record.status != "ok":
                 break
-            table = rule.update(table, data)
+            # No rule winds up past the effort limits (docs/method.md §7).
+            table = np.clip(rule.update(table, data), -self._table_limits, self._table_limits)
             history.last_good_table = table.copy()
         return history

@@ -33,7 +33,7 @@ def chromium() -> str:
     return path
 
 
-def screenshot(browser: str, page: Path, image: Path) -> np.ndarray:
+def screenshot(browser: str, page: Path, image: Path, budget_ms: int = 4000) -> np.ndarray:
     from matplotlib.image import imread
 
     with tempfile.TemporaryDirectory() as profile:
@@ -42,7 +42,8 @@ def screenshot(browser: str, page: Path, image: Path) -> np.ndarray:
              "--no-first-run", "--disable-background-networking", "--disable-component-update",
              "--disable-sync", f"--user-data-dir={profile}", "--enable-unsafe-swiftshader",
              "--use-angle=swiftshader", f"--window-size={WIDTH},{HEIGHT}",
-             "--virtual-time-budget=4000", f"--screenshot={image}", page.resolve().as_uri()],
+             f"--virtual-time-budget={budget_ms}", f"--screenshot={image}",
+             page.resolve().as_uri()],
             check=True, capture_output=True, timeout=180)
     return imread(image)[..., :3]
 
@@ -85,3 +86,40 @@ def test_animation_page_draws_the_robot(tmp_path):
         return int(((image[..., 2] > 0.5) & (image[..., 0] < 0.35))[middle].sum())
 
     assert blue_pixels(robot) - blue_pixels(background) > 400
+
+
+ARM_SHARE = 0.04  # the UR5's own meshes beyond its paths and target: measured 8.2 %
+
+
+def test_a_real_arms_page_shows_its_meshes(tmp_path):
+    """The UR5 of example-robot-data (DAE visuals) through robot_regulation --html: against
+    a page with the same camera, paths and target but no robot, the arm's meshes cover a
+    stated share of the view."""
+    from example_arms import example_arm_source
+    from pydrake.geometry import Meshcat
+
+    from drake_sdre.animation import TrialAnimator, framing_camera
+    from drake_sdre.trials import TrialHistory
+
+    browser = chromium()
+    ARTIFACTS.mkdir(exist_ok=True)
+    source = example_arm_source("ur5")
+    out = tmp_path / "ur5"
+    result = subprocess.run(
+        [sys.executable, "-m", "drake_sdre.cli", "run", "robot_regulation", "--trials", "2",
+         "--set", f"model.file={source.file}", "--set",
+         f"model.packages={{example-robot-data: {source.packages['example-robot-data']}}}",
+         "--set", "t_final=0.5", "--out", str(out), "--html", "--quiet"],
+        capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    history = TrialHistory.load(out / "history.npz")
+    paths_only = TrialAnimator(source, Meshcat())  # nothing published: no robot drawn
+    paths_only.meshcat.SetCameraPose(*framing_camera(paths_only.draw_paths(history)))
+    paths_page = tmp_path / "paths_only.html"
+    paths_page.write_text(paths_only.meshcat.StaticHtml())
+    # SwiftShader takes minutes to advance 4 s of virtual time through this 11 MB page's
+    # animation (measured: 1 s in 4 s of wall time, 2 s in 27 s); 1 s shows the arm.
+    arm = screenshot(browser, out / "animation.html", ARTIFACTS / "ur5_animation.png", 1000)
+    paths = screenshot(browser, paths_page, ARTIFACTS / "ur5_paths_only.png", 1000)
+    changed = np.abs(arm - paths).max(axis=-1) > 0.15
+    assert changed.mean() > ARM_SHARE, f"the UR5 covers {changed.mean():.2%} of the view"

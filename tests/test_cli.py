@@ -171,8 +171,10 @@ def test_bench_prints_its_table():
 
 @pytest.mark.parametrize(("edit", "message"), [
     (lambda text: text[:text.index('<joint name="world_to_base"')]
+     + '<link name="loose"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" '
+       'ixy="0" ixz="0" iyz="0"/></inertial></link>'
      + text[text.index("</joint>", text.index('<joint name="world_to_base"')) + 8:],
-     "floating base"),
+     "floating base"),  # two floating roots: neither is welded
     (lambda text: text[:text.index('<transmission name="joint2_transmission">')]
      + text[text.index("</transmission>", text.index('<transmission name="joint2_'
                                                      'transmission">')) + 15:],

@@ -1,0 +1,121 @@
+"""Any arm from one command: robot_regulation on real arm descriptions, scenario files of
+the user's, weights sized to the model, default and Cartesian motions, joint limits."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from example_arms import EXAMPLE_ARMS, example_arm_source, example_robot_data
+
+from drake_sdre.dynamics import ManipulatorModel
+from drake_sdre.experiment import build_experiment, check_scenario
+from drake_sdre.inverse_kinematics import solve_position
+from drake_sdre.results import falls_every_trial
+from drake_sdre.scenario import ScenarioError, load_scenario
+
+
+def arm_settings(name: str, **more) -> dict:
+    """The settings a user gives robot_regulation for an example-robot-data arm: its file,
+    its package and its gripper's locked joints, nothing else."""
+    source = example_arm_source(name)
+    settings = {"model.file": str(source.file),
+                "model.packages": {key: str(value) for key, value in source.packages.items()}}
+    if EXAMPLE_ARMS[name][1]:
+        settings["model.locked_joints"] = dict(EXAMPLE_ARMS[name][1])
+    return {**settings, **more}
+
+
+def test_the_weights_size_themselves_to_the_model():
+    experiment = build_experiment(load_scenario("robot_regulation", arm_settings("ur5")))
+    controller = experiment.scenario.controller
+    np.testing.assert_array_equal(controller.Q, np.diag([10.0] * 6 + [20.0] * 6))
+    np.testing.assert_array_equal(controller.R0, np.eye(6))
+    np.testing.assert_array_equal(controller.resolved_final_weight(), 5 * np.asarray(controller.Q))
+    assert controller.resolved_r0() == 1.1
+    config = experiment.scenario.as_config()["controller"]
+    assert np.asarray(config["Q"]).shape == (12, 12) and config["r0"] == 1.1
+
+
+def test_the_default_motion_is_the_default_pose_plus_a_step_clipped_into_the_limits():
+    experiment = build_experiment(load_scenario("robot_regulation", arm_settings("panda")))
+    model = experiment.controlled.controller_model
+    lower, upper = model.position_limits()
+    start = experiment.runner._initial_state[:7]
+    source = experiment.controlled.desired_source
+    target = source.get_output_port().Eval(source.CreateDefaultContext())[:7]
+    np.testing.assert_array_equal(start, np.clip(np.zeros(7), lower, upper))
+    np.testing.assert_array_equal(target, np.clip(start + 0.3, lower, upper))
+    assert start[3] == upper[3] == pytest.approx(-0.0698)  # joint 4: 0 is above its limits
+    assert target[3] == upper[3]
+
+
+def test_a_start_or_target_outside_the_joint_limits_names_the_joint():
+    settings = arm_settings("panda", **{"motion.initial_position": [0.0, 0.0, 0.0, 0.5, 0, 1, 0],
+                                        "motion.target_position": [0.0] * 7})
+    with pytest.raises(ScenarioError, match="motion.initial_position: joint 'panda_joint4' at "
+                                            r"0.5 is outside its limits \[-3.0718, -0.0698\]"):
+        check_scenario(load_scenario("robot_regulation", settings))
+
+
+def test_cartesian_start_and_target_by_inverse_kinematics_on_any_arm():
+    model = ManipulatorModel.from_file(example_arm_source("ur5"), end_effector="ee_link")
+    near = np.array([0.0, -1.2, 1.5, -1.8, -1.6, 0.0])
+    point = model.end_effector_position(near) + np.array([0.05, -0.1, 0.08])
+    q = solve_position(model, point, near)
+    np.testing.assert_allclose(model.end_effector_position(q), point, atol=2e-6)
+    lower, upper = model.position_limits()
+    assert np.all(q >= lower) and np.all(q <= upper)
+    with pytest.raises(ValueError, match=r"cannot reach \[3\.0, 0\.0, 0\.0\]"):
+        solve_position(model, [3.0, 0.0, 0.0], near)
+    settings = arm_settings("ur5", **{"model.end_effector": "ee_link", "trials": 1,
+                                      "t_final": 0.2, "motion.start": point.tolist(),
+                                      "motion.target": (point + 0.05).tolist()})
+    experiment = build_experiment(load_scenario("robot_regulation", settings))
+    start = experiment.runner._initial_state[:6]
+    np.testing.assert_allclose(model.end_effector_position(start), point, atol=2e-6)
+    with pytest.raises(ScenarioError, match=r"need model\.end_effector"):
+        settings = arm_settings("ur5", **{"motion.start": [0.3, 0, 0.3],
+                                          "motion.target": [0.3, 0.1, 0.3]})
+        check_scenario(load_scenario("robot_regulation", settings))
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_regulation_on_a_real_arm_falls_every_trial(name):
+    """[E31] on the UR5 and the Panda (fingers locked): ten short trials, the final error
+    falling every one."""
+    scenario = load_scenario("robot_regulation", arm_settings(name, t_final=1.0))
+    history = build_experiment(scenario).run()
+    errors = [record.final_ee_error_m for record in history.records]
+    assert [record.status for record in history.records] == ["ok"] * 10
+    assert falls_every_trial([record.status for record in history.records], errors)
+
+
+def test_run_takes_a_scenario_file_of_the_users(tmp_path):
+    share = example_robot_data()
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    (folder / "arm.yaml").write_text(
+        "base: robot_regulation\n"
+        f"model:\n  file: {share}/robots/ur_description/urdf/ur5_robot.urdf\n"
+        f"  packages: {{example-robot-data: {share}}}\n"
+        "trials: 2\nt_final: 0.3\n")
+    (folder / "shorter.yaml").write_text("base: arm.yaml\nt_final: 0.2\n")
+    out = tmp_path / "out"
+    result = subprocess.run([sys.executable, "-m", "drake_sdre.cli", "run",
+                             str(folder / "shorter.yaml"), "--out", str(out), "--quiet"],
+                            capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scenario"] == "shorter"
+    assert summary["config"]["t_final"] == 0.2 and len(summary["trials"]) == 2
+    assert summary["config"]["model"]["actuate"] == "all"  # from robot_regulation
+    missing = subprocess.run([sys.executable, "-m", "drake_sdre.cli", "run",
+                              str(folder / "absent.yaml")], capture_output=True, text=True,
+                             timeout=120)
+    assert missing.returncode == 2
+    assert missing.stderr.strip() == f"drake-sdre: scenario file {folder / 'absent.yaml'} " \
+                                     "not found"
