@@ -10,7 +10,9 @@ joints held fixed. ``load_model`` applies them to an unfinalized MultibodyPlant:
    the file's folder), each link's inertia is checked against the triangle inequality,
    the joints' ``<limit effort>`` and ``<mimic>`` are read, and, on a plant with a
    SceneGraph and no contact asked for, the robot's collision geometry is left out (Drake
-   reads OBJ, VTK and glTF collision meshes only, and regulation needs no contact).
+   reads OBJ, VTK and glTF collision meshes only, and regulation needs no contact); the
+   meshes Drake cannot read (STL visuals, which its Meshcat does not draw; STL and DAE
+   collisions kept for contact) are converted to OBJ once (``drake_sdre.mesh_cache``).
 2. Drake's parser reads the file, leniently by default: the warnings it gives for what it
    ignores are collected and summarised once per file in one warning.
 3. Locked joints are removed and their two frames welded at the locked position (a mimic
@@ -39,6 +41,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 
 from drake_sdre.errors import ModelError
+from drake_sdre.mesh_cache import MESHCAT_SUFFIXES, PROXIMITY_SUFFIXES, as_obj, cache_folder
 from drake_sdre.model_files import add_model_package, resolve_model_file
 
 __all__ = [
@@ -51,7 +54,6 @@ __all__ = [
 
 _LOGGER = logging.getLogger(__name__)
 _REPORTED_FILES: set[str] = set()
-_DRAKE_READS_COLLISION = (".obj", ".vtk", ".gltf")
 _TRIANGLE_RTOL = 1e-9
 
 
@@ -157,6 +159,7 @@ class LoadReport:
         added_actuators: the joints that got an actuator (``actuate: all``).
         locked: joint -> the position it is held at (mimic followers included).
         collisions_left_out: how many collision geometries were left out.
+        converted_meshes: how many meshes were converted to OBJ (``drake_sdre.mesh_cache``).
         effort_limits: joint -> the description's effort limit (N m or N).
     """
 
@@ -168,6 +171,7 @@ class LoadReport:
     added_actuators: list[str] = dataclasses.field(default_factory=list)
     locked: dict[str, float] = dataclasses.field(default_factory=dict)
     collisions_left_out: int = 0
+    converted_meshes: int = 0
     effort_limits: dict[str, float] = dataclasses.field(default_factory=dict)
 
     def ignored_summary(self) -> str | None:
@@ -191,6 +195,9 @@ class LoadReport:
         if self.collisions_left_out:
             lines.append(f"left out {self.collisions_left_out} collision geometries "
                          "(model.contact is off)")
+        if self.converted_meshes:
+            lines.append(f"converted {self.converted_meshes} meshes to OBJ, the format Drake "
+                         f"reads (cached in {cache_folder()})")
         return lines
 
 
@@ -225,18 +232,13 @@ def _resolve_uri(uri: str, package_map: PackageMap, where: str) -> str:
                          f"{str(error).splitlines()[0]}") from None
 
 
-def _floats(text: str | None, count: int, default: float = 0.0) -> np.ndarray:
-    if not text:
-        return np.full(count, default)
-    return np.array([float(item) for item in text.split()])
-
-
 @dataclasses.dataclass
 class _UrdfFacts:
     text: str
     effort_limits: dict[str, float]
     mimics: dict[str, tuple[str, float, float]]  # follower -> (leader, multiplier, offset)
     collisions_left_out: int
+    converted_meshes: int
 
 
 def _check_inertia(link: str, element, where: str) -> None:
@@ -255,12 +257,13 @@ def _check_inertia(link: str, element, where: str) -> None:
                          f"moments {moments.tolist()} break the triangle inequality)")
 
 
-def _read_urdf(path: Path, package_map: PackageMap, drop_collisions: bool,
+def _read_urdf(path: Path, package_map: PackageMap, geometry: bool, contact: bool,
                locked: Mapping[str, float]) -> _UrdfFacts:
     """Reads a URDF: mesh URIs made absolute, inertias checked, effort limits and mimics
-    read, collision elements dropped if asked, the mimic tags of locked joints (and of
-    their followers) removed (a locked joint is welded, and Drake's coupler constraint
-    would hold the joint alive)."""
+    read, the mimic tags of locked joints (and of their followers) removed (a locked joint
+    is welded, and Drake's coupler constraint would hold the joint alive). For a plant with
+    ``geometry`` (a SceneGraph): the collision elements dropped unless ``contact``, and the
+    meshes Drake cannot read (STL visuals; STL and DAE collisions) converted to OBJ."""
     root = _parse_xml(path)
     where = f"model file {path}"
     for link in root.iter("link"):
@@ -275,12 +278,19 @@ def _read_urdf(path: Path, package_map: PackageMap, drop_collisions: bool,
         elif uri and "://" not in uri:
             mesh.set("filename", "file://" + str((path.parent / uri).resolve()))
     _rename_conflicting_materials(root)
-    left_out = 0
-    if drop_collisions:
-        for link in root.iter("link"):
-            for collision in link.findall("collision"):
+    left_out = converted = 0
+    for link in root.iter("link"):
+        for collision in link.findall("collision"):
+            if geometry and not contact:
                 link.remove(collision)
                 left_out += 1
+    if geometry:
+        for role, readable in (("visual", MESHCAT_SUFFIXES), ("collision", PROXIMITY_SUFFIXES)):
+            for mesh in root.iterfind(f".//{role}/geometry/mesh"):
+                file = Path(mesh.get("filename", "")[len("file://"):])
+                if file.suffix.lower() not in readable:
+                    mesh.set("filename", "file://" + str(as_obj(file)))
+                    converted += 1
     limits, mimics = {}, {}
     for joint in root.iter("joint"):
         limit = joint.find("limit")
@@ -295,7 +305,8 @@ def _read_urdf(path: Path, package_map: PackageMap, drop_collisions: bool,
         mimic = joint.find("mimic")
         if mimic is not None and (joint.get("name") in locked or mimic.get("joint") in locked):
             joint.remove(mimic)
-    return _UrdfFacts(ElementTree.tostring(root, encoding="unicode"), limits, mimics, left_out)
+    return _UrdfFacts(ElementTree.tostring(root, encoding="unicode"), limits, mimics, left_out,
+                      converted)
 
 
 def _rename_conflicting_materials(root) -> None:
@@ -344,10 +355,10 @@ def _parse(source: ModelSource, path: Path, plant: MultibodyPlant,
     facts = None
     is_urdf = path.suffix.lower() == ".urdf"
     if is_urdf:
-        has_geometry = plant.geometry_source_is_registered()
-        facts = _read_urdf(path, package_map, has_geometry and not source.contact,
-                           source.locked_joints)
+        facts = _read_urdf(path, package_map, plant.geometry_source_is_registered(),
+                           source.contact, source.locked_joints)
         report.collisions_left_out = facts.collisions_left_out
+        report.converted_meshes = facts.converted_meshes
         report.effort_limits = dict(facts.effort_limits)
     elif path.suffix.lower() == ".sdf":
         _check_sdf_inertias(path)

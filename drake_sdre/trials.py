@@ -49,7 +49,9 @@ class DivergenceBounds:
 
     Attributes:
         max_abs_velocity: |v_i| (rad/s or m/s).
-        max_abs_torque: |u_i| (N m or N).
+        max_abs_torque: |u_i| as the plant applies it (N m or N): the commanded torque
+            clipped at the actuators' effort limits (a command beyond a limit saturates,
+            recorded as the trial's time at the limit, and is no divergence).
         max_scaling: r.
     """
 
@@ -287,7 +289,7 @@ class TrialRunner:
             reason = "non-finite state or torque"
         elif np.abs(state[self.size:]).max() > self.bounds.max_abs_velocity:
             reason = f"|v| exceeded {self.bounds.max_abs_velocity:g}"
-        elif np.abs(torque).max() > self.bounds.max_abs_torque:
+        elif np.minimum(np.abs(torque), self._effort_limits).max() > self.bounds.max_abs_torque:
             reason = f"|u| exceeded {self.bounds.max_abs_torque:g}"
         elif "scaling" in controlled.loggers:
             controller = controlled.controller

@@ -27,15 +27,41 @@ def _loaded(source: ModelSource, geometry: bool = False) -> tuple[MultibodyPlant
     return plant, report
 
 
+@pytest.fixture(scope="module")
+def meshcat():
+    from pydrake.geometry import Meshcat
+
+    return Meshcat()
+
+
 @pytest.mark.parametrize("name", sorted(EXAMPLE_ARMS))
-def test_every_example_arm_loads_fully_actuated_with_its_geometry(name):
+def test_every_example_arm_loads_fully_actuated_with_its_geometry(name, meshcat, caplog):
     """With its package mapped and its gripper locked, every arm loads into a plant with a
-    SceneGraph (visuals kept, collisions left out) and is fully actuated and fixed."""
+    SceneGraph (visuals kept, collisions left out) and is fully actuated and fixed; Drake's
+    Meshcat draws every visual (an STL one, which it does not draw, is converted)."""
+    from pydrake.geometry import Mesh, MeshcatVisualizer, Role
+
     source = example_arm_source(name)
-    plant, report = _loaded(source, geometry=True)
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    report = load_model(source, plant)
+    plant.Finalize()
     assert plant.num_positions() == plant.num_velocities() == plant.num_actuators()
     assert not plant.GetFloatingBaseBodies()
     assert report.collisions_left_out > 0
+    inspector = scene_graph.model_inspector()
+    assert inspector.NumGeometriesWithRole(Role.kIllustration) > 0
+    assert inspector.NumGeometriesWithRole(Role.kProximity) == 0
+    meshes = [inspector.GetShape(geometry) for geometry in inspector.GetAllGeometryIds()
+              if isinstance(inspector.GetShape(geometry), Mesh)]
+    drawn = {".obj", ".gltf", ".glb", ".dae"}  # Drake 1.51's Meshcat draws these alone
+    assert meshes and all(mesh.extension() in drawn for mesh in meshes)
+    MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
+    diagram = builder.Build()
+    with caplog.at_level(logging.WARNING, logger="drake"):
+        diagram.ForcedPublish(diagram.CreateDefaultContext())
+    assert not [r for r in caplog.records if "will not be visualized" in r.getMessage()]
+    meshcat.Delete()
     model = ManipulatorModel.from_file(source)
     assert model.num_coordinates == plant.num_velocities()
     assert np.all(np.isfinite(model.effort_limits())) and np.all(model.effort_limits() > 0)
@@ -161,11 +187,19 @@ def test_an_underactuated_model_names_its_unactuated_joint():
     assert "joint(s) ['shoulder'] have no actuator" in str(raised.value)
 
 
-def test_contact_keeps_collision_geometry_and_says_what_drake_cannot_read():
+def test_contact_keeps_collision_geometry_converted_to_what_drake_reads():
     _, report = _loaded(example_arm_source("ur5", contact=True))  # no SceneGraph: no geometry
-    assert report.collisions_left_out == 0
-    with pytest.raises(ModelError, match=r"does not parse.*\.obj, \.vtk, and \.gltf"):
-        _loaded(example_arm_source("ur5", contact=True), geometry=True)
+    assert (report.collisions_left_out, report.converted_meshes) == (0, 0)
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    report = load_model(example_arm_source("ur5", contact=True), plant)
+    plant.Finalize()
+    from pydrake.geometry import Role
+
+    assert report.collisions_left_out == 0 and report.converted_meshes == 7  # its STL ones
+    assert scene_graph.model_inspector().NumGeometriesWithRole(Role.kProximity) == 8
+    with pytest.raises(ModelError, match=r"base\.dae cannot be converted to OBJ"):
+        _loaded(example_arm_source("kinova", contact=True), geometry=True)
 
 
 def test_relative_mesh_paths_resolve_from_the_file_folder(tmp_path):

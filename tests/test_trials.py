@@ -299,3 +299,30 @@ def test_the_logged_lyapunov_and_r_rates_are_those_of_the_logged_trial(regulatio
     rise = float(np.sum(0.5 * (rates[1:] + rates[:-1])) * (data.times[1] - data.times[0]))
     assert end > 100 and data.scaling[end] - data.scaling[0] > 0.05
     assert rise == pytest.approx(data.scaling[end] - data.scaling[0], rel=1e-2)
+
+
+def test_effort_limits_saturate_the_plant_bound_the_table_and_are_recorded(tmp_path):
+    """The 3-DoF arm with 5 N m actuators: the commanded torque goes past the limit (that is
+    saturation, recorded per joint, and no divergence even with the torque bound at 6 N m);
+    Drake applies at most the limit; the learned table stays within it."""
+    from drake_sdre.model_files import model_path
+
+    urdf = tmp_path / "weak_arm.urdf"
+    urdf.write_text(model_path("spherical_3dof.urdf").read_text().replace(
+        'effort="1000"', 'effort="5"'))
+    experiment = build_experiment(load_scenario("regulation", {
+        "model.file": str(urdf), "trials": 2, "t_final": 1.0,
+        "divergence.max_abs_torque": 6.0, "learning.beta_R": 0.9, "learning.alpha_L": 0.9}))
+    history = experiment.run()
+    assert [record.status for record in history.records] == ["ok", "ok"]
+    first = history.records[0]
+    assert max(first.max_abs_torque) > 6.0  # commanded beyond the limit and the bound
+    data = history.data[0]
+    at_limit = np.abs(data.torque) >= 5.0
+    expected = np.sum(np.diff(data.times) * at_limit[:, :-1], axis=1)
+    np.testing.assert_allclose(first.effort_limit_time_s, expected)
+    assert max(first.effort_limit_time_s) > 0.05
+    assert np.abs(history.last_good_table).max() <= 5.0
+    plant = experiment.controlled.plant
+    context = plant.GetMyContextFromRoot(experiment.runner.simulator.get_context())
+    assert np.abs(plant.get_net_actuation_output_port().Eval(context)).max() <= 5.0
