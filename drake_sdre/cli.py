@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import sys
 from pathlib import Path
@@ -179,9 +180,22 @@ def _bench(arguments) -> None:
     print(json.dumps(data, indent=2) if arguments.json else bench.format_report(data))
 
 
+def _log_to_stderr() -> None:
+    """Warnings (the library's and Drake's) as one line each on stderr, ``drake-sdre: ...``
+    (without a handler of its own, pydrake installs Python's default format on its first
+    warning)."""
+    root = logging.getLogger()
+    if not root.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("drake-sdre: %(message)s"))
+        root.addHandler(handler)
+        root.setLevel(logging.WARNING)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Runs the command line; returns the exit code (2 for bad input)."""
     arguments = _build_parser().parse_args(argv)
+    _log_to_stderr()
     limit_blas_threads()
     from drake_sdre.dynamics import ModelError
     from drake_sdre.scenario import ScenarioError

@@ -53,7 +53,7 @@ __all__ = [
 ]
 
 _LOGGER = logging.getLogger(__name__)
-_REPORTED_FILES: set[str] = set()
+_REPORTED: set[str] = set()
 _TRIANGLE_RTOL = 1e-9
 
 
@@ -497,12 +497,13 @@ def load_model(source: ModelSource, plant: MultibodyPlant) -> LoadReport:
 
 
 def _log_once(report: LoadReport) -> None:
-    key = str(report.file)
-    if key in _REPORTED_FILES:
-        return
-    _REPORTED_FILES.add(key)
+    """Logs what the parser ignored and what the loader did, each line once per file and
+    process (the controller's model and the simulated plant load the same file)."""
     summary = report.ignored_summary()
-    if summary:
-        _LOGGER.warning("%s", summary)
-    for line in report.actions():
-        _LOGGER.warning("%s: %s", report.file.name, line)
+    lines = ([summary] if summary else []) + [f"{report.file.name}: {line}"
+                                              for line in report.actions()]
+    for line in lines:
+        key = f"{report.file}: {line}"
+        if key not in _REPORTED:
+            _REPORTED.add(key)
+            _LOGGER.warning("%s", line)

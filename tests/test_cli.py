@@ -274,3 +274,30 @@ def test_an_output_folder_that_is_a_file_or_cannot_be_made_is_refused_first(tmp_
         sweep = run_cli("sweep", "vp_pendulum", "--param", "rho1=1,2", "--set", "trials=1",
                         "--out", str(target))
         assert sweep.returncode == 2 and message in sweep.stderr
+
+
+def test_model_summary_of_a_real_arm_with_the_loaders_options():
+    from example_arms import example_arm_source
+
+    source = example_arm_source("panda")
+    result = run_cli("model", str(source.file), "--package",
+                     f"example-robot-data={source.packages['example-robot-data']}",
+                     "--actuate", "all", "--lock", "panda_finger_joint1=0.02")
+    assert result.returncode == 0, result.stderr
+    assert "panda_joint4 revolute  [-3.072, -0.0698] 87" in result.stdout
+    assert "loader: welded link 'panda_link0' to the world" in result.stdout
+    assert "loader: locked joints {'panda_finger_joint1': 0.02, 'panda_finger_joint2': 0.02}" \
+        in result.stdout
+    assert "parser: panda.urdf: Drake ignored: The tag 'safety_controller'" in result.stdout
+    bad = run_cli("model", str(source.file), "--lock", "panda_finger_joint1")
+    assert bad.returncode == 2 and bad.stderr.strip() == \
+        "drake-sdre: --lock takes NAME=VALUE, got 'panda_finger_joint1'"
+
+
+def test_an_underactuated_model_is_one_line_naming_its_joint():
+    result = run_cli("model", "package://drake/examples/acrobot/Acrobot.urdf")
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        "drake-sdre: model file package://drake/examples/acrobot/Acrobot.urdf: joint(s) "
+        "['shoulder'] have no actuator; every joint must be actuated: set model.actuate: all, "
+        "or hold them with model.locked_joints"]

@@ -68,7 +68,7 @@ def test_every_example_arm_loads_fully_actuated_with_its_geometry(name, meshcat,
 
 
 def test_what_drake_ignores_is_one_warning_per_file(monkeypatch, caplog):
-    monkeypatch.setattr(model_loading, "_REPORTED_FILES", set())
+    monkeypatch.setattr(model_loading, "_REPORTED", set())
     with caplog.at_level(logging.WARNING):
         for _ in range(2):
             ManipulatorModel.from_file(example_arm_source("panda"))

@@ -222,6 +222,9 @@ def test_every_setting_the_readme_names_loads():
     for option, key, value in found:
         if value in ("VALUE", "...") or key == "KEY":
             continue
+        if "$" in value:  # a shell variable (the arm's folder): the setting's name must load
+            resolve_setting(key)
+            continue
         if value.endswith("]") and value.count("[") < value.count("]"):
             value = value[:-1]  # "[--set riccati_weight=nominal]": the optional part's bracket
         if option == "param":

@@ -55,10 +55,14 @@ def test_a_retuned_diagram_gives_the_numbers_of_a_fresh_one():
 
 
 def floating_pendulum(folder: Path) -> Path:
+    """The pendulum with its base let loose beside a second loose link: two floating
+    bodies, which the loader does not weld (it welds a model's only floating root)."""
     text = model_path("vp_pendulum.urdf").read_text()
     start = text.index('<joint name="world_to_base"')
+    loose = ('<link name="loose"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" '
+             'ixy="0" ixz="0" iyz="0"/></inertial></link>')
     path = folder / "floating.urdf"
-    path.write_text(text[:start] + text[text.index("</joint>", start) + 8:])
+    path.write_text(text[:start] + loose + text[text.index("</joint>", start) + 8:])
     return path
 
 
