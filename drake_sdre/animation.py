@@ -143,7 +143,10 @@ class TrialAnimator:
                 self.plant.SetPositions(plant_context, *self._scope, data.position[:, k])
                 shown.append(self._body_origins(plant_context))
         target = self.model.end_effector_position(history.data[-1].desired_position[:, -1])
-        self.meshcat.SetObject("/drake_sdre/target", Sphere(0.02), Rgba(0.9, 0.1, 0.1, 1.0))
+        # 2 cm for an arm a metre across or more, down to 5 mm for a small one (SO-100).
+        extent = float(np.ptp(np.concatenate(shown, axis=1), axis=1).max())
+        radius = 0.02 * float(np.clip(extent, 0.25, 1.0))
+        self.meshcat.SetObject("/drake_sdre/target", Sphere(radius), Rgba(0.9, 0.1, 0.1, 1.0))
         self.meshcat.SetTransform("/drake_sdre/target", RigidTransform(target))
         shown.append(target[:, None])
         return np.concatenate(shown, axis=1)
