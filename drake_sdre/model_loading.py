@@ -35,6 +35,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import MultibodyPlant
@@ -266,11 +267,7 @@ def _read_urdf(path: Path, package_map: PackageMap, geometry: bool, contact: boo
     meshes Drake cannot read (STL visuals; STL and DAE collisions) converted to OBJ."""
     root = _parse_xml(path)
     where = f"model file {path}"
-    for link in root.iter("link"):
-        inertia = link.find("inertial/inertia")
-        ignored = link.get("name") == "world" or link.get("drake_ignore") == "true"
-        if inertia is not None and not ignored:  # Drake reads neither's inertia
-            _check_inertia(link.get("name"), inertia, where)
+    _check_inertias(root, where)
     for mesh in root.iter("mesh"):
         uri = mesh.get("filename", "")
         if uri.startswith("package://"):
@@ -337,12 +334,14 @@ def _parse_xml(path: Path):
         raise ModelError(f"model file {path} does not parse: {error}") from None
 
 
-def _check_sdf_inertias(path: Path) -> None:
-    root = _parse_xml(path)
+def _check_inertias(root, where: str) -> None:
+    """The triangle inequality of every link's inertia in a URDF or SDFormat tree (not the
+    world's nor a ``drake_ignore`` link's: Drake reads neither)."""
     for link in root.iter("link"):
         inertia = link.find("inertial/inertia")
-        if inertia is not None:
-            _check_inertia(link.get("name"), inertia, f"model file {path}")
+        ignored = link.get("name") == "world" or link.get("drake_ignore") == "true"
+        if inertia is not None and not ignored:
+            _check_inertia(link.get("name"), inertia, where)
 
 
 def _parse(source: ModelSource, path: Path, plant: MultibodyPlant,
@@ -361,7 +360,7 @@ def _parse(source: ModelSource, path: Path, plant: MultibodyPlant,
         report.converted_meshes = facts.converted_meshes
         report.effort_limits = dict(facts.effort_limits)
     elif path.suffix.lower() == ".sdf":
-        _check_sdf_inertias(path)
+        _check_inertias(_parse_xml(path), f"model file {path}")
     collector = _DrakeWarnings()
     drake_logger = logging.getLogger("drake")
     drake_logger.addHandler(collector)
@@ -421,8 +420,6 @@ def _lock(plant: MultibodyPlant, joint, position: float, path: Path) -> None:
 
 
 def _axis_rotation(axis, angle: float) -> RotationMatrix:
-    from pydrake.common.eigen_geometry import AngleAxis
-
     axis = np.asarray(axis, dtype=float)
     return RotationMatrix(AngleAxis(angle, axis / np.linalg.norm(axis)))
 
