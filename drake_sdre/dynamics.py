@@ -216,7 +216,9 @@ class ManipulatorModel:
                 raise ModelError(f"damping must be finite and >= 0, got {values}")
             self._damping = values
         self._damping_matrix = np.diag(self._damping)
+        self._damping_matrix.setflags(write=False)
         self._identity = np.eye(self._size)
+        self._steps = np.concatenate([self._identity, -self._identity])  # rows +-e_j
         self.load_report: LoadReport | None = None  # set by from_file
 
     @classmethod
@@ -354,19 +356,24 @@ class ManipulatorModel:
 
         Exact: C[:, j] = (c(v + e_j) - c(v - e_j)) / 4 for the quadratic c(v).
         """
-        self._set_state(q, v)
-        return self._coriolis_at_context()
+        self._set_positions(q)
+        return self._coriolis(_validation.as_vector("v", v, self._size))
 
-    def _coriolis_at_context(self) -> np.ndarray:
-        """C at the q, v already in the model's context (the velocities are left changed)."""
+    def _coriolis(self, v: np.ndarray) -> np.ndarray:
+        """C at the q already in the model's context and ``v`` (the context's velocities
+        are left changed): 2N bias terms, Drake's cheapest exact route to C."""
         plant, context = self._plant, self._context
-        v = self._vector(plant.GetVelocities(context))
-        bias = []
-        for velocity in np.concatenate([v + self._identity, v - self._identity]):
-            self._write_velocities(velocity)
-            bias.append(self._vector(plant.CalcBiasTerm(context)))
-        bias = np.array(bias)
-        return 0.25 * (bias[: self._size] - bias[self._size:]).T
+        if self._subset is None:
+            set_velocities, bias = plant.SetVelocities, plant.CalcBiasTerm
+            terms = [(set_velocities(context, velocity), bias(context))[1]
+                     for velocity in v + self._steps]
+        else:
+            terms = []
+            for velocity in v + self._steps:
+                self._write_velocities(velocity)
+                terms.append(self._vector(plant.CalcBiasTerm(context)))
+        columns = np.array(terms).T
+        return 0.25 * (columns[:, : self._size] - columns[:, self._size:])
 
     def gravity(self, q) -> np.ndarray:
         """Returns g(q) of [E6], the torque that gravity compensation applies (u = g)."""
@@ -380,6 +387,11 @@ class ManipulatorModel:
     def damping(self) -> np.ndarray:
         """Returns D_f, the N x N diagonal viscous friction from the URDF's damping."""
         return np.diag(self._damping)
+
+    @property
+    def damping_matrix(self) -> np.ndarray:
+        """D_f, read-only (the hot path's; ``damping()`` returns a copy)."""
+        return self._damping_matrix
 
     def sdc(self, q, v) -> tuple[np.ndarray, np.ndarray]:
         """Returns the SDC pair (A, B) of [E7] at x = [q; v], gravity left out.
@@ -395,14 +407,17 @@ class ManipulatorModel:
         return self.sdc_terms_unchecked(_validation.as_vector("q", q, self._size),
                                         _validation.as_vector("v", v, self._size))
 
-    def sdc_terms_unchecked(self, q: np.ndarray, v: np.ndarray) -> SdcTerms:
-        """``sdc_terms`` for q, v already checked (N finite floats each): the controller's
-        hot path, which checks its state once per evaluation."""
-        size = self._size
+    def mass_and_coriolis_unchecked(self, q: np.ndarray,
+                                    v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(M(q), C(q, v)) for q, v already checked (N finite floats each): the
+        controller's hot path, which checks its state once per evaluation."""
         self._write_positions(q)
-        self._write_velocities(v)
-        mass = self._matrix(self._plant.CalcMassMatrix(self._context))
-        coriolis = self._coriolis_at_context()
+        return self._matrix(self._plant.CalcMassMatrix(self._context)), self._coriolis(v)
+
+    def sdc_terms_unchecked(self, q: np.ndarray, v: np.ndarray) -> SdcTerms:
+        """``sdc_terms`` for q, v already checked (N finite floats each)."""
+        size = self._size
+        mass, coriolis = self.mass_and_coriolis_unchecked(q, v)
         mass_inverse = _lapack.inverse(mass)
         mass_inverse = 0.5 * (mass_inverse + mass_inverse.T)
         A = np.zeros((2 * size, 2 * size))

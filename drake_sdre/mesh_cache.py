@@ -16,6 +16,7 @@ import tempfile
 from pathlib import Path
 
 from drake_sdre.errors import ModelError
+from drake_sdre.user_cache import user_cache_folder
 
 __all__ = [
     "MESHCAT_SUFFIXES",
@@ -30,8 +31,7 @@ PROXIMITY_SUFFIXES = (".obj", ".vtk", ".gltf")  # what Drake's collision geometr
 
 def cache_folder() -> Path:
     """The folder converted meshes are kept in."""
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "drake-sdre" / "meshes"
+    return user_cache_folder("meshes")
 
 
 def as_obj(path: Path) -> Path:

@@ -14,11 +14,14 @@ import math
 
 import numpy as np
 
+from drake_sdre import riccati_kernels
 from drake_sdre.dynamics import ManipulatorModel, SdcTerms
 from drake_sdre.errors import RiccatiError
 from drake_sdre.gains import symmetric_gain, top_singular_triple
-from drake_sdre.riccati import solve_frozen_riccati
+from drake_sdre.kernels import KernelPath, kernel_path
+from drake_sdre.riccati import RiccatiForm, solve_frozen_riccati
 from drake_sdre.scaling_law import (
+    RiccatiWeight,
     r_law_time_to_go,
     saturated_rate,
     scaling_rate_terms,
@@ -74,10 +77,7 @@ def _riccati_gains(model: ManipulatorModel, state: np.ndarray, time: float, r: f
         frozen = solve_frozen_riccati(terms.A, terms.B, parameters.Q, None, validate=False,
                                       R_inverse=parameters.riccati_weight_inverse(r),
                                       form=parameters.riccati_form)
-        if parameters.gain_mode is GainMode.SDRE:
-            time_to_go = math.inf
-        else:
-            time_to_go = max(parameters.t_final - time, 0.0)
+        time_to_go = _time_to_go(time, parameters)
         gain = frozen.gain(parameters.F, time_to_go)
         law_time_to_go = r_law_time_to_go(time_to_go, parameters.r_law)
         law_gain = gain if law_time_to_go == time_to_go else frozen.gain(
@@ -93,6 +93,9 @@ def evaluate(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
              parameters: SDDREParameters) -> SDDREEvaluation:
     """The gains at state x, time t and scaling r (docs/method.md §§2-5).
 
+    On the compiled path (drake_sdre.kernels) the eigenvector form runs in numba's kernels;
+    where it does not apply, and under the robust form, the NumPy path runs.
+
     Args:
         model: the controller's model.
         state: x = [q; v] (2N, not re-checked).
@@ -107,6 +110,49 @@ def evaluate(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
         RiccatiError: a non-finite state or r, or no stabilizing Riccati solution; the
             message names the time and the state.
     """
+    if (kernel_path() is KernelPath.NUMBA
+            and parameters.riccati_form is RiccatiForm.EIGENVECTOR):
+        evaluation = _compiled_evaluation(model, state, time, r, parameters)
+        if evaluation is not None:
+            return evaluation
+    return _numpy_evaluation(model, state, time, r, parameters)
+
+
+def _time_to_go(time: float, parameters: SDDREParameters) -> float:
+    """tau = t_f - t clipped at 0, inf for the SDRE gain."""
+    if parameters.gain_mode is GainMode.SDRE:
+        return math.inf
+    return max(parameters.t_final - time, 0.0)
+
+
+def _compiled_evaluation(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
+                         parameters: SDDREParameters) -> SDDREEvaluation | None:
+    """``evaluate`` by drake_sdre.riccati_kernels; None where the NumPy path must run (a
+    non-finite input, the eigenvector form not reliable, a gain that overflows: the NumPy
+    path then solves, or raises its error)."""
+    size = model.num_coordinates
+    if not (math.isfinite(r) and np.isfinite(state).all()):
+        return None
+    mass, coriolis = model.mass_and_coriolis_unchecked(state[:size], state[size:])
+    weight_inverse = parameters.R0 / r
+    riccati_inverse = (weight_inverse if parameters.riccati_weight is RiccatiWeight.CURRENT
+                       else parameters.riccati_weight_inverse(r))
+    time_to_go = _time_to_go(time, parameters)
+    gains, mass_inverse, A, B = riccati_kernels.compiled_gains(
+        mass, coriolis, model.damping_matrix, riccati_inverse, parameters.Q, parameters.F,
+        weight_inverse, time_to_go, r_law_time_to_go(time_to_go, parameters.r_law))
+    status, gain, law_factor, sigma, left, right, position_gain, velocity_gain = gains
+    if status != riccati_kernels.MODAL_OK:
+        return None
+    evaluation = SDDREEvaluation(time_to_go, mass, gain, position_gain, velocity_gain,
+                                 law_factor, SdcTerms(mass, mass_inverse, A, B))
+    evaluation.__dict__["law_factor_top"] = (sigma, left, right)  # the cached property
+    return evaluation
+
+
+def _numpy_evaluation(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
+                      parameters: SDDREParameters) -> SDDREEvaluation:
+    """``evaluate`` by NumPy (drake_sdre.riccati and drake_sdre.gains)."""
     size = model.num_coordinates
     terms, time_to_go, gain, law_gain = _riccati_gains(model, state, time, r, parameters)
     mass_inverse, R_inv = terms.mass_inverse, parameters.R0 / r

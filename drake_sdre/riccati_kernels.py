@@ -1,0 +1,598 @@
+"""Compiled kernels of one controller evaluation: the SDC Hamiltonian before its
+eigendecomposition, and after it the eigenvector-form gain [E4], [E5] and the PD-type gains
+[E15] (docs/method.md §3).
+
+They compute what drake_sdre.riccati's eigenvector form, drake_sdre.dynamics' SDC pair and
+drake_sdre.gains compute with NumPy (the reference they are tested against, to 1e-12), in
+scalar loops over the small matrices instead of some seventy NumPy calls. The
+eigendecomposition itself stays LAPACK's real dgeev, called between the two kernels.
+
+Written for a short compilation (numba compiles them once per machine, docs/method.md §12):
+scalar loops and fresh arrays only, no slice assignment, one LU (real) and one product per
+scalar type. The stable eigenvectors are kept in LAPACK's real packing Y1 (a complex pair
+v, conj v as the columns Re v, Im v): Y1 = V1 T with T block diagonal, so K_ss = Y2 Y1^-1
+and V1^-1 = T^-1 Y1^-1 come from a real LU, and the complex modes enter only Phi and W.
+Where the eigenvector form is not reliable (see drake_sdre.riccati) ``modal_gains``
+returns NOT_RELIABLE and the caller takes the NumPy path (the robust form).
+
+Pure numerics: nothing here builds a Drake system.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.linalg import lapack
+
+from drake_sdre import _numba
+from drake_sdre._numba import compiled
+from drake_sdre.riccati import IMAGINARY_AXIS_MARGIN, MODAL_CONDITION_LIMIT
+
+__all__ = [
+    "MODAL_OK",
+    "NOT_FINITE",
+    "NOT_RELIABLE",
+    "compiled_gains",
+    "load",
+    "modal_gains",
+    "sdc_hamiltonian",
+]
+
+MODAL_OK = 0
+NOT_RELIABLE = 1  # the eigenvector form does not apply here: take the robust form
+NOT_FINITE = 2  # the gain overflowed
+
+_JACOBI_SWEEPS = 60
+_loaded = False
+
+
+def load() -> None:
+    """Makes the kernels numba's (they compile, or load from numba's cache, on their first
+    call); until then they are plain Python. Needs numba."""
+    global _loaded, _eigendecomposition
+    if _loaded:
+        return
+    from numba import types
+    from numba.np import linalg
+
+    linalg.ensure_lapack()
+    # numba's binding of LAPACK's dgeev (workspace included): the library scipy.linalg
+    # calls, so the eigendecomposition is the same as the NumPy path's.
+    globals()["_lapack_dgeev"] = linalg._LAPACK().numba_ez_rgeev(types.float64)
+    _numba.compile_marked(globals())
+    _eigendecomposition = _numba.compile_function(_compiled_eigendecomposition)
+    _loaded = True
+
+
+def _eigendecomposition(hamiltonian):
+    """(wr, wi, right eigenvectors as rows, info) of LAPACK's dgeev (replaced by
+    ``_compiled_eigendecomposition`` in ``load``)."""
+    real_parts, imaginary_parts, _, vectors, info = lapack.dgeev(hamiltonian, compute_vl=0)
+    return real_parts, imaginary_parts, np.ascontiguousarray(vectors.T), info
+
+
+def _compiled_eigendecomposition(hamiltonian):
+    """``_eigendecomposition`` in nopython mode; ``hamiltonian`` (column-major) is
+    overwritten."""
+    order = hamiltonian.shape[0]
+    real_parts = np.empty(order)
+    imaginary_parts = np.empty(order)
+    vectors = np.empty((order, order))  # column-major for LAPACK: row j is vector j
+    # JOBVL = N: no left vectors (the VL argument is not referenced).
+    info = _lapack_dgeev(ord("d"), ord("N"), ord("V"), order, hamiltonian.ctypes,  # noqa: F821
+                         order, real_parts.ctypes, imaginary_parts.ctypes, vectors.ctypes, 1,
+                         vectors.ctypes, order)
+    return real_parts, imaginary_parts, vectors, info
+
+
+@compiled
+def _lu_factor(matrix, pivots):
+    """LU with partial pivoting in place; False if the matrix is singular."""
+    size = matrix.shape[0]
+    for column in range(size):
+        pivot = column
+        largest = abs(matrix[column, column])
+        for row in range(column + 1, size):
+            if abs(matrix[row, column]) > largest:
+                largest = abs(matrix[row, column])
+                pivot = row
+        if largest == 0.0:
+            return False
+        pivots[column] = pivot
+        if pivot != column:
+            for k in range(size):
+                swap = matrix[column, k]
+                matrix[column, k] = matrix[pivot, k]
+                matrix[pivot, k] = swap
+        for row in range(column + 1, size):
+            factor = matrix[row, column] / matrix[column, column]
+            matrix[row, column] = factor
+            for k in range(column + 1, size):
+                matrix[row, k] -= factor * matrix[column, k]
+    return True
+
+
+@compiled
+def _lu_solve(factors, pivots, solution):
+    """Overwrites ``solution`` (the right-hand sides, columns) with factors^-1 solution."""
+    size = factors.shape[0]
+    columns = solution.shape[1]
+    for row in range(size):
+        if pivots[row] != row:
+            for k in range(columns):
+                swap = solution[row, k]
+                solution[row, k] = solution[pivots[row], k]
+                solution[pivots[row], k] = swap
+    for row in range(size):
+        for j in range(row):
+            factor = factors[row, j]
+            for k in range(columns):
+                solution[row, k] -= factor * solution[j, k]
+    for row in range(size - 1, -1, -1):
+        for j in range(row + 1, size):
+            factor = factors[row, j]
+            for k in range(columns):
+                solution[row, k] -= factor * solution[j, k]
+        scale = 1.0 / factors[row, row]
+        for k in range(columns):
+            solution[row, k] *= scale
+
+
+@compiled
+def _solve(matrix, right_hand_side):
+    """(matrix^-1 right_hand_side, whether matrix is invertible); the inputs are kept."""
+    size = matrix.shape[0]
+    factors = np.empty((size, size))
+    solution = np.empty((size, right_hand_side.shape[1]))
+    for i in range(size):
+        for j in range(size):
+            factors[i, j] = matrix[i, j]
+        for j in range(right_hand_side.shape[1]):
+            solution[i, j] = right_hand_side[i, j]
+    pivots = np.empty(size, np.int64)
+    if not _lu_factor(factors, pivots):
+        return solution, False
+    _lu_solve(factors, pivots, solution)
+    return solution, True
+
+
+@compiled
+def _identity(size):
+    identity = np.zeros((size, size))
+    for i in range(size):
+        identity[i, i] = 1.0
+    return identity
+
+
+@compiled
+def _product(left, right):
+    """left @ right of real matrices."""
+    rows, inner = left.shape
+    columns = right.shape[1]
+    result = np.zeros((rows, columns))
+    for i in range(rows):
+        for k in range(inner):
+            factor = left[i, k]
+            for j in range(columns):
+                result[i, j] += factor * right[k, j]
+    return result
+
+
+@compiled
+def _product_transposed(left, right):
+    """left @ right^T of real matrices."""
+    rows, inner = left.shape
+    columns = right.shape[0]
+    result = np.empty((rows, columns))
+    for i in range(rows):
+        for j in range(columns):
+            total = 0.0
+            for k in range(inner):
+                total += left[i, k] * right[j, k]
+            result[i, j] = total
+    return result
+
+
+@compiled
+def _transposed(matrix):
+    rows, columns = matrix.shape
+    result = np.empty((columns, rows))
+    for i in range(rows):
+        for j in range(columns):
+            result[j, i] = matrix[i, j]
+    return result
+
+
+@compiled
+def _symmetrized_block(matrix, row, column, size, scale):
+    """(B + B^T) / (2 scale) of the size x size block B of ``matrix`` at (row, column)."""
+    result = np.empty((size, size))
+    for i in range(size):
+        for j in range(size):
+            result[i, j] = 0.5 * (matrix[row + i, column + j] + matrix[row + j, column + i]) / scale
+    return result
+
+
+@compiled
+def _top_singular_triple(matrix):
+    """(sigma_1, u_1, v_1) of a square real matrix (one-sided Jacobi SVD on its rows:
+    rotations from the right orthogonalize the columns of matrix, here the rows of its
+    transpose, so every loop runs along contiguous memory)."""
+    size = matrix.shape[0]
+    columns = _transposed(matrix)  # row p holds column p of matrix
+    right = _identity(size)  # row p holds column p of V
+    for _ in range(_JACOBI_SWEEPS):
+        rotated = False
+        for p in range(size - 1):
+            for q in range(p + 1, size):
+                alpha = beta = gamma = 0.0
+                for i in range(size):
+                    alpha += columns[p, i] * columns[p, i]
+                    beta += columns[q, i] * columns[q, i]
+                    gamma += columns[p, i] * columns[q, i]
+                if abs(gamma) <= 1e-16 * math.sqrt(alpha * beta):
+                    continue
+                rotated = True
+                zeta = (beta - alpha) / (2.0 * gamma)
+                tangent = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                cosine = 1.0 / math.sqrt(1.0 + tangent * tangent)
+                sine = cosine * tangent
+                for i in range(size):
+                    first, second = columns[p, i], columns[q, i]
+                    columns[p, i] = cosine * first - sine * second
+                    columns[q, i] = sine * first + cosine * second
+                    first, second = right[p, i], right[q, i]
+                    right[p, i] = cosine * first - sine * second
+                    right[q, i] = sine * first + cosine * second
+        if not rotated:
+            break
+    best, largest = 0, -1.0
+    for j in range(size):
+        norm = 0.0
+        for i in range(size):
+            norm += columns[j, i] * columns[j, i]
+        if norm > largest:
+            best, largest = j, norm
+    sigma = math.sqrt(largest)
+    left = np.zeros(size)
+    right_vector = np.empty(size)
+    for i in range(size):
+        if sigma > 0.0:
+            left[i] = columns[best, i] / sigma
+        right_vector[i] = right[best, i]
+    return sigma, left, right_vector
+
+
+@compiled
+def _symmetric_gain(factor, weight_inverse, norm):
+    """factor R^-1 factor^T / norm [E15], 0 for norm 0."""
+    size = factor.shape[0]
+    if norm == 0.0:
+        return np.zeros((size, size))
+    gain = _product_transposed(_product(factor, weight_inverse), factor)
+    return _symmetrized_block(gain, 0, 0, size, norm)
+
+
+@compiled
+def sdc_hamiltonian(mass, coriolis, damping, riccati_weight_inverse, Q):
+    """M^-1, the SDC pair (A, B) of [E7], S = B R^-1 B^T and the Hamiltonian of [E4].
+
+    Args:
+        mass: M (N x N, positive definite).
+        coriolis: C (N x N).
+        damping: D_f (N x N).
+        riccati_weight_inverse: the R^-1 of the Riccati solve (N x N).
+        Q: the state weight (2N x 2N).
+
+    Returns:
+        (M^-1 symmetrized, A, B, S, the Hamiltonian [[A, -S], [-Q, -A^T]] in column-major
+        order (LAPACK's), max |H_ij|, whether M is invertible).
+    """
+    size = mass.shape[0]
+    states = 2 * size
+    inverse, invertible = _solve(mass, _identity(size))
+    mass_inverse = _symmetrized_block(inverse, 0, 0, size, 1.0)
+    friction = np.empty((size, size))
+    for i in range(size):
+        for j in range(size):
+            friction[i, j] = coriolis[i, j] + damping[i, j]
+    velocity_block = _product(mass_inverse, friction)
+    coupling = _product_transposed(_product(mass_inverse, riccati_weight_inverse), mass_inverse)
+    A = np.zeros((states, states))
+    B = np.zeros((states, size))
+    S = np.zeros((states, states))
+    for i in range(size):
+        A[i, size + i] = 1.0
+        for j in range(size):
+            A[size + i, size + j] = -velocity_block[i, j]
+            B[size + i, j] = mass_inverse[i, j]
+            S[size + i, size + j] = 0.5 * (coupling[i, j] + coupling[j, i])
+    hamiltonian = np.empty((2 * states, 2 * states)).T  # column-major
+    largest = 0.0
+    for i in range(states):
+        for j in range(states):
+            hamiltonian[i, j] = A[i, j]
+            hamiltonian[i, states + j] = -S[i, j]
+            hamiltonian[states + i, j] = -Q[i, j]
+            hamiltonian[states + i, states + j] = -A[j, i]
+            largest = max(largest, abs(A[i, j]), abs(S[i, j]), abs(Q[i, j]))
+    return mass_inverse, A, B, S, hamiltonian, largest, invertible
+
+
+@compiled
+def _complex_expm1(z):
+    """exp(z) - 1, accurate for small |z| (NumPy's formula)."""
+    half_sine = math.sin(0.5 * z.imag)
+    return complex(math.expm1(z.real) * math.cos(z.imag) - 2.0 * half_sine * half_sine,
+                   math.exp(z.real) * math.sin(z.imag))
+
+
+@compiled
+def _pair_transform(matrix, pair, inverse):
+    """T X T^H (or T^-1 X T^-H with ``inverse``) for the block-diagonal T of the pairs.
+
+    T maps the packed basis to the complex modes (V1 = Y1 T): a pair's block is
+    [[1, 1], [i, -i]], its inverse [[1, -i], [1, i]] / 2; a real mode's is 1.
+    """
+    size = matrix.shape[0]
+    rows = np.empty((size, size), np.complex128)
+    for i in range(size):
+        for j in range(size):
+            if pair[i] == 0:
+                rows[i, j] = matrix[i, j]
+            elif pair[i] == 1:
+                if inverse:
+                    rows[i, j] = 0.5 * (matrix[i, j] - 1j * matrix[i + 1, j])
+                else:
+                    rows[i, j] = matrix[i, j] + matrix[i + 1, j]
+            elif inverse:
+                rows[i, j] = 0.5 * (matrix[i - 1, j] + 1j * matrix[i, j])
+            else:
+                rows[i, j] = 1j * (matrix[i - 1, j] - matrix[i, j])
+    result = np.empty((size, size), np.complex128)
+    for i in range(size):
+        for j in range(size):
+            if pair[j] == 0:
+                result[i, j] = rows[i, j]
+            elif pair[j] == 1:
+                if inverse:
+                    result[i, j] = 0.5 * (rows[i, j] + 1j * rows[i, j + 1])
+                else:
+                    result[i, j] = rows[i, j] + rows[i, j + 1]
+            elif inverse:
+                result[i, j] = 0.5 * (rows[i, j - 1] - 1j * rows[i, j])
+            else:
+                result[i, j] = -1j * (rows[i, j - 1] - rows[i, j])
+    return result
+
+
+@compiled
+def _gain_at(tau, steady_state, final_weight, packed, packed_inverse, eigenvalues, pair,
+             modal_coupling):
+    """K(tau) of [E5] by the closed form of drake_sdre.riccati; F at tau = 0, K_ss at inf.
+
+    Phi = Y1 E Y1^-1 with E = T e^(Lambda tau) T^-1 real block diagonal (a pair's block
+    e^(a tau) [[cos b tau, sin b tau], [-sin b tau, cos b tau]]), and
+    W = Y1 Re(T W~ T^H) Y1^T with W~_ij = S~_ij (e^(z_ij tau) - 1) / z_ij.
+    """
+    size = steady_state.shape[0]
+    gain = np.empty((size, size))
+    if tau == 0.0 or math.isinf(tau):
+        for i in range(size):
+            for j in range(size):
+                gain[i, j] = final_weight[i, j] if tau == 0.0 else steady_state[i, j]
+        return gain
+    growths = np.empty(size, np.complex128)
+    for i in range(size):
+        angle = eigenvalues[i].imag * tau
+        growths[i] = math.exp(eigenvalues[i].real * tau) * complex(math.cos(angle),
+                                                                   math.sin(angle))
+    modal_gramian = np.empty((size, size), np.complex128)
+    for i in range(size):
+        for j in range(size):
+            pair_sum = eigenvalues[i] + eigenvalues[j].conjugate()
+            exponent = pair_sum * tau
+            # e^(z tau) - 1 from the modes' exponentials where it cannot cancel, else expm1
+            if abs(exponent.real) + abs(exponent.imag) > 0.5:
+                growth = growths[i] * growths[j].conjugate() - 1.0
+            else:
+                growth = _complex_expm1(exponent)
+            modal_gramian[i, j] = modal_coupling[i, j] * (growth / pair_sum)
+    packed_gramian = _pair_transform(modal_gramian, pair, False)
+    middle_gramian = np.empty((size, size))
+    exponential = np.zeros((size, size))
+    for i in range(size):
+        for j in range(size):
+            middle_gramian[i, j] = packed_gramian[i, j].real
+        if pair[i] == 0:
+            exponential[i, i] = growths[i].real
+        elif pair[i] == 1:
+            exponential[i, i] = exponential[i + 1, i + 1] = growths[i].real
+            exponential[i, i + 1] = growths[i].imag
+            exponential[i + 1, i] = -growths[i].imag
+    transition = _product(_product(packed, exponential), packed_inverse)
+    gramian = _product_transposed(_product(packed, middle_gramian), packed)
+    offset = np.empty((size, size))
+    for i in range(size):
+        for j in range(size):
+            offset[i, j] = final_weight[i, j] - steady_state[i, j]
+    system = _product(gramian, offset)
+    for i in range(size):
+        system[i, i] += 1.0
+    middle, invertible = _solve(system, transition)
+    if not invertible:
+        return np.full((size, size), np.nan)
+    correction = _product(_product(_transposed(transition), offset), middle)
+    for i in range(size):
+        for j in range(size):
+            gain[i, j] = steady_state[i, j] + correction[i, j]
+    return _symmetrized_block(gain, 0, 0, size, 1.0)
+
+
+@compiled
+def _all_finite(matrix):
+    for i in range(matrix.shape[0]):
+        for j in range(matrix.shape[1]):
+            if not math.isfinite(matrix[i, j]):
+                return False
+    return True
+
+
+@compiled
+def _failed(status):
+    """``modal_gains``' result for a failure: the status and empty outputs."""
+    empty = np.zeros((0, 0))
+    return status, empty, empty, 0.0, np.zeros(0), np.zeros(0), empty, empty
+
+
+@compiled
+def modal_gains(real_parts, imaginary_parts, vectors, S, final_weight, mass_inverse,
+                weight_inverse, time_to_go, law_time_to_go, stable_threshold,
+                condition_limit):
+    """The eigenvector-form SDDRE gain [E4], [E5] and the PD-type gains [E15] from dgeev's
+    eigendecomposition of the Hamiltonian.
+
+    Args:
+        real_parts, imaginary_parts: dgeev's wr, wi.
+        vectors: dgeev's right eigenvectors, transposed (row j is vector j; LAPACK's
+            packing: a complex pair j, j+1 holds Re v and Im v in rows j, j+1).
+        S: B R^-1 B^T (2N x 2N).
+        final_weight: F (2N x 2N).
+        mass_inverse: M^-1 (N x N).
+        weight_inverse: R^-1 = R0 / r of [E15] (N x N).
+        time_to_go: tau (>= 0, inf for the SDRE gain).
+        law_time_to_go: the r law's time-to-go (equal to ``time_to_go`` unless floored).
+        stable_threshold: eigenvalues with Re < -stable_threshold are the stable ones.
+        condition_limit: the largest cond_F(V1) accepted.
+
+    Returns:
+        (status, K(tau), G = K12 M^-1 at the law's time-to-go, its (sigma_1, u_1, v_1),
+        K_SP, K_SD): status MODAL_OK, NOT_RELIABLE or NOT_FINITE (then the rest is empty).
+    """
+    states = S.shape[0]
+    size = states // 2
+    order = real_parts.shape[0]
+    count = 0
+    for j in range(order):
+        if real_parts[j] < -stable_threshold:
+            count += 1
+    if count != states:
+        return _failed(NOT_RELIABLE)
+    # The stable vectors in LAPACK's packing [Y1; Y2], their eigenvalues, and pair[k]:
+    # 1 for the Re column of a pair, -1 for its Im column, 0 for a real eigenvector.
+    packed = np.empty((states, states))
+    packed_bottom = np.empty((states, states))
+    eigenvalues = np.empty(states, np.complex128)
+    pair = np.zeros(states, np.int64)
+    column = 0
+    j = 0
+    while j < order:
+        width = 2 if imaginary_parts[j] != 0.0 and j + 1 < order else 1
+        if real_parts[j] < -stable_threshold:
+            for offset in range(width):
+                for i in range(states):
+                    packed[i, column + offset] = vectors[j + offset, i]
+                    packed_bottom[i, column + offset] = vectors[j + offset, states + i]
+            eigenvalues[column] = complex(real_parts[j], imaginary_parts[j])
+            if width == 2:
+                eigenvalues[column + 1] = complex(real_parts[j], -imaginary_parts[j])
+                pair[column] = 1
+                pair[column + 1] = -1
+            column += width
+        j += width
+    packed_inverse, invertible = _solve(packed, _identity(states))
+    if not invertible:
+        return _failed(NOT_RELIABLE)
+    # cond_F(V1) from the packing: a pair's columns hold |v|^2 / 2 each and its rows of
+    # V1^-1 = T^-1 Y1^-1 twice |row|^2 / 4.
+    modes_norm = inverse_norm = 0.0
+    for k in range(states):
+        weight = 1.0 if pair[k] == 0 else 2.0
+        for i in range(states):
+            modes_norm += weight * packed[i, k] ** 2
+            inverse_norm += packed_inverse[k, i] ** 2 / weight
+    if not math.sqrt(modes_norm * inverse_norm) <= condition_limit:
+        return _failed(NOT_RELIABLE)
+    steady_state = _symmetrized_block(_product(packed_bottom, packed_inverse), 0, 0, states,
+                                      1.0)
+    packed_coupling = _product_transposed(_product(packed_inverse, S), packed_inverse)
+    modal_coupling = _pair_transform(packed_coupling, pair, True)
+    gain = _gain_at(time_to_go, steady_state, final_weight, packed, packed_inverse,
+                    eigenvalues, pair, modal_coupling)
+    floored = law_time_to_go != time_to_go
+    law_gain = gain
+    if floored:
+        law_gain = _gain_at(law_time_to_go, steady_state, final_weight, packed,
+                            packed_inverse, eigenvalues, pair, modal_coupling)
+    if not (_all_finite(gain) and _all_finite(law_gain)):
+        return _failed(NOT_FINITE)
+    upper_right = np.empty((size, size))
+    law_upper_right = np.empty((size, size))
+    lower_right = np.empty((size, size))
+    for i in range(size):
+        for j in range(size):
+            upper_right[i, j] = gain[i, size + j]
+            law_upper_right[i, j] = law_gain[i, size + j]
+            lower_right[i, j] = gain[size + i, size + j]
+    position_factor = _product(upper_right, mass_inverse)
+    law_factor = _product(law_upper_right, mass_inverse)
+    sigma, left, right = _top_singular_triple(law_factor)
+    position_norm = _top_singular_triple(position_factor)[0] if floored else sigma
+    velocity_factor = _product(lower_right, mass_inverse)
+    velocity_norm = _top_singular_triple(velocity_factor)[0]
+    return (MODAL_OK, gain, law_factor, sigma, left, right,
+            _symmetric_gain(position_factor, weight_inverse, position_norm),
+            _symmetric_gain(velocity_factor, weight_inverse, velocity_norm))
+
+
+@compiled
+def _evaluation_gains(mass, coriolis, damping, riccati_weight_inverse, Q, F, weight_inverse,
+                      time_to_go, law_time_to_go, axis_margin, condition_limit):
+    """``sdc_hamiltonian``, dgeev and ``modal_gains`` in one call (see ``compiled_gains``)."""
+    mass_inverse, A, B, S, hamiltonian, largest, invertible = sdc_hamiltonian(
+        mass, coriolis, damping, riccati_weight_inverse, Q)
+    if not invertible:
+        return _failed(NOT_RELIABLE), mass_inverse, A, B
+    real_parts, imaginary_parts, vectors, info = _eigendecomposition(hamiltonian)
+    if info != 0:
+        return _failed(NOT_RELIABLE), mass_inverse, A, B
+    return (modal_gains(real_parts, imaginary_parts, vectors, S, F, mass_inverse,
+                        weight_inverse, time_to_go, law_time_to_go, axis_margin * largest,
+                        condition_limit), mass_inverse, A, B)
+
+
+def compiled_gains(mass, coriolis, damping, riccati_weight_inverse, Q, F, weight_inverse,
+                   time_to_go: float, law_time_to_go: float):
+    """One evaluation's gains on the compiled path: ``sdc_hamiltonian``, LAPACK's dgeev and
+    ``modal_gains`` (the arguments as theirs). The arrays are passed on C-contiguous, the
+    constant ones (D_f, Q, F) read-only as their holders keep them, the others writable,
+    so the kernels are compiled for one set of types whatever the caller passes.
+
+    Returns:
+        ((status, K(tau), G, sigma_1, u_1, v_1, K_SP, K_SD), M^-1, A, B): status MODAL_OK,
+        NOT_RELIABLE (M singular, dgeev failed or the eigenvector form does not apply:
+        take the robust form) or NOT_FINITE.
+    """
+    load()
+    return _evaluation_gains(
+        _writable(mass), _writable(coriolis), _read_only(damping),
+        _writable(riccati_weight_inverse), _read_only(Q), _read_only(F),
+        _writable(weight_inverse), float(time_to_go), float(law_time_to_go),
+        IMAGINARY_AXIS_MARGIN, MODAL_CONDITION_LIMIT)
+
+
+def _writable(array: np.ndarray) -> np.ndarray:
+    """``array`` as a writable C-contiguous float64 array (itself where it is one)."""
+    if array.flags.c_contiguous and array.flags.writeable and array.dtype == np.float64:
+        return array
+    return np.array(array, dtype=np.float64, order="C")
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    """``array`` C-contiguous and read-only (a read-only view of a writable one)."""
+    array = np.ascontiguousarray(array, dtype=np.float64)
+    if array.flags.writeable:
+        array = array.view()
+        array.setflags(write=False)
+    return array
