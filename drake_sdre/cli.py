@@ -84,6 +84,14 @@ def _build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--batch", type=int, default=0,
                        help="also run N trials on one diagram and report the RSS growth")
     bench.add_argument("--json", action="store_true", help="print the data as JSON")
+    bench.add_argument("--against", type=Path, metavar="CHECKOUT",
+                       help="instead, time the default trials alternating this code and the "
+                            "drake-sdre checkout at CHECKOUT (its root folder)")
+    bench.add_argument("--rounds", type=int, default=4, help="alternations for --against")
+    kernels = commands.add_parser(
+        "kernels", help="compile the controller's kernels now (numba; cached on disk)")
+    kernels.add_argument("--status", action="store_true",
+                         help="only say whether they are compiled and which path runs")
     return parser
 
 
@@ -176,8 +184,29 @@ def _bench(arguments) -> None:
 
     if arguments.repeats < 1 or arguments.trial_repeats < 1 or arguments.batch < 0:
         raise ScenarioError("--repeats and --trial-repeats must be >= 1, --batch >= 0")
+    if arguments.against is not None:
+        if arguments.rounds < 1:
+            raise ScenarioError("--rounds must be >= 1")
+        if not (arguments.against / "drake_sdre" / "__init__.py").is_file():
+            raise ScenarioError(f"--against {arguments.against}: no drake_sdre package there "
+                                "(give a checkout's root folder)")
+        data = bench.alternating_comparison(arguments.against, arguments.rounds,
+                                            trial_repeats=arguments.trial_repeats)
+        print(json.dumps(data, indent=2) if arguments.json else bench.format_comparison(data))
+        return
     data = bench.run(arguments.repeats, arguments.trial_repeats, arguments.batch)
     print(json.dumps(data, indent=2) if arguments.json else bench.format_report(data))
+
+
+def _kernels(arguments) -> None:
+    from drake_sdre import kernels
+
+    if arguments.status:
+        state = "compiled" if kernels.kernels_ready() else "not compiled"
+        print(f"kernels: {state} on this machine (markers in {kernels.marker_folder()}); "
+              f"this process runs the {kernels.kernel_path()} path")
+        return
+    print(f"kernels compiled and cached in {kernels.compile_kernels():.1f} s")
 
 
 def _log_to_stderr() -> None:
@@ -209,6 +238,8 @@ def main(argv: list[str] | None = None) -> int:
             _sweep(arguments)
         elif arguments.command == "bench":
             _bench(arguments)
+        elif arguments.command == "kernels":
+            _kernels(arguments)
         else:
             _print_model(arguments)
         sys.stdout.flush()  # a closed pipe shows here, inside the handler below

@@ -181,6 +181,9 @@ def compile_kernels() -> float:
     weight.setflags(write=False)  # as SDDREParameters holds Q and F
     riccati_kernels.compiled_gains(2.0 * np.eye(2), np.zeros((2, 2)), 0.1 * np.eye(2),
                                    np.eye(2), weight, weight, np.eye(2), 0.5, 0.5)
+    riccati_kernels.scaling_rate_terms(np.eye(2), np.eye(2), np.eye(2),
+                                       (1.0, np.ones(2), np.ones(2)), np.ones(2), np.ones(2),
+                                       1.2, 1.1, 1.5, 0.1, 0.1, 0.0, True)
     elapsed = time.perf_counter() - start
     marker = _marker("ready")
     marker.parent.mkdir(parents=True, exist_ok=True)

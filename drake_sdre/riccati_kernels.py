@@ -36,6 +36,7 @@ __all__ = [
     "compiled_gains",
     "load",
     "modal_gains",
+    "scaling_rate_terms",
     "sdc_hamiltonian",
 ]
 
@@ -261,6 +262,8 @@ def _top_singular_triple(matrix):
         if sigma > 0.0:
             left[i] = columns[best, i] / sigma
         right_vector[i] = right[best, i]
+    if sigma == 0.0:
+        left[best] = 1.0  # any unit vector: G = 0
     return sigma, left, right_vector
 
 
@@ -443,7 +446,7 @@ def _all_finite(matrix):
 def _failed(status):
     """``modal_gains``' result for a failure: the status and empty outputs."""
     empty = np.zeros((0, 0))
-    return status, empty, empty, 0.0, np.zeros(0), np.zeros(0), empty, empty
+    return status, empty, empty, 0.0, np.zeros(0), np.zeros(0), empty, empty, empty
 
 
 @compiled
@@ -468,7 +471,8 @@ def modal_gains(real_parts, imaginary_parts, vectors, S, final_weight, mass_inve
 
     Returns:
         (status, K(tau), G = K12 M^-1 at the law's time-to-go, its (sigma_1, u_1, v_1),
-        K_SP, K_SD): status MODAL_OK, NOT_RELIABLE or NOT_FINITE (then the rest is empty).
+        K_SP, K_SD, -[K_SP, K_SD]): status MODAL_OK, NOT_RELIABLE or NOT_FINITE (then the
+        rest is empty).
     """
     states = S.shape[0]
     size = states // 2
@@ -541,9 +545,104 @@ def modal_gains(real_parts, imaginary_parts, vectors, S, final_weight, mass_inve
     position_norm = _top_singular_triple(position_factor)[0] if floored else sigma
     velocity_factor = _product(lower_right, mass_inverse)
     velocity_norm = _top_singular_triple(velocity_factor)[0]
-    return (MODAL_OK, gain, law_factor, sigma, left, right,
-            _symmetric_gain(position_factor, weight_inverse, position_norm),
-            _symmetric_gain(velocity_factor, weight_inverse, velocity_norm))
+    position_gain = _symmetric_gain(position_factor, weight_inverse, position_norm)
+    velocity_gain = _symmetric_gain(velocity_factor, weight_inverse, velocity_norm)
+    feedback = np.empty((size, states))
+    for i in range(size):
+        for j in range(size):
+            feedback[i, j] = -position_gain[i, j]
+            feedback[i, size + j] = -velocity_gain[i, j]
+    return (MODAL_OK, gain, law_factor, sigma, left, right, position_gain, velocity_gain,
+            feedback)
+
+
+@compiled
+def _symmetric_eigenvalues(matrix):
+    """The eigenvalues of a symmetric matrix (cyclic Jacobi; unordered)."""
+    size = matrix.shape[0]
+    work = _symmetrized_block(matrix, 0, 0, size, 1.0)
+    for _ in range(_JACOBI_SWEEPS):
+        off_diagonal = diagonal = 0.0
+        for p in range(size):
+            diagonal += work[p, p] * work[p, p]
+            for q in range(p + 1, size):
+                off_diagonal += work[p, q] * work[p, q]
+        if off_diagonal <= 1e-32 * diagonal or off_diagonal == 0.0:
+            break
+        for p in range(size - 1):
+            for q in range(p + 1, size):
+                if work[p, q] == 0.0:
+                    continue
+                theta = (work[q, q] - work[p, p]) / (2.0 * work[p, q])
+                tangent = (math.copysign(1.0, theta)
+                           / (abs(theta) + math.sqrt(1.0 + theta * theta)))
+                cosine = 1.0 / math.sqrt(1.0 + tangent * tangent)
+                sine = tangent * cosine
+                for k in range(size):
+                    first, second = work[k, p], work[k, q]
+                    work[k, p] = cosine * first - sine * second
+                    work[k, q] = sine * first + cosine * second
+                for k in range(size):
+                    first, second = work[p, k], work[q, k]
+                    work[p, k] = cosine * first - sine * second
+                    work[q, k] = sine * first + cosine * second
+    eigenvalues = np.empty(size)
+    for p in range(size):
+        eigenvalues[p] = work[p, p]
+    return eigenvalues
+
+
+@compiled
+def _scaling_rate_terms(factor, factor_rate, R0, sigma, left, right, e, e_dot, r, r0, rho1,
+                       rho2_bar, damping_min, eigenvalue_floor, spectral):
+    """``scaling_rate_terms`` in nopython mode (sigma, left, right: ||G||_2, u_1, v_1)."""
+    size = factor.shape[0]
+    weighted = _product_transposed(R0, factor)  # R0 G^T
+    beta = _symmetrized_block(_product(factor, weighted), 0, 0, size, 1.0)
+    alpha = _product(factor_rate, weighted)
+    if spectral:
+        gamma = sigma
+        gamma_rate = 0.0
+        if gamma > 0.0:
+            for i in range(size):
+                for j in range(size):
+                    gamma_rate += left[i] * factor_rate[i, j] * right[j]
+    else:
+        gamma = gamma_rate = 0.0
+        for i in range(size):
+            for j in range(size):
+                gamma += factor[i, j] * factor[i, j]
+                gamma_rate += factor[i, j] * factor_rate[i, j]
+        gamma = math.sqrt(gamma)
+        gamma_rate = gamma_rate / gamma if gamma > 0.0 else 0.0
+    first = 0.0
+    if rho1 != 0.0:
+        ratio = gamma_rate / gamma if gamma > 0.0 else 0.0
+        difference = np.empty((size, size))
+        for i in range(size):
+            for j in range(size):
+                difference[i, j] = alpha[i, j] + alpha[j, i] - ratio * beta[i, j]
+        numerator = 0.0
+        for value in _symmetric_eigenvalues(difference):
+            numerator = max(numerator, abs(value))
+        if numerator != 0.0:
+            eigenvalues = _symmetric_eigenvalues(beta)
+            smallest, largest = eigenvalues[0], 0.0
+            for value in eigenvalues:
+                smallest = min(smallest, value)
+                largest = max(largest, abs(value))
+            smallest = max(smallest, eigenvalue_floor * largest)
+            first = math.inf if smallest <= 0.0 else rho1 * r * numerator / smallest
+    second = 0.0
+    if rho2_bar != 0.0:
+        quadratic = speed = 0.0
+        for i in range(size):
+            speed += e_dot[i] * e_dot[i]
+            for j in range(size):
+                quadratic += e[i] * beta[i, j] * e[j]
+        second = (-rho2_bar * 2.0 * sigma / (1.0 + quadratic) * damping_min * speed
+                  * (r - r0) / r)
+    return first, second
 
 
 @compiled
@@ -570,7 +669,8 @@ def compiled_gains(mass, coriolis, damping, riccati_weight_inverse, Q, F, weight
     so the kernels are compiled for one set of types whatever the caller passes.
 
     Returns:
-        ((status, K(tau), G, sigma_1, u_1, v_1, K_SP, K_SD), M^-1, A, B): status MODAL_OK,
+        ((status, K(tau), G, sigma_1, u_1, v_1, K_SP, K_SD, -[K_SP, K_SD]), M^-1, A, B):
+        status MODAL_OK,
         NOT_RELIABLE (M singular, dgeev failed or the eigenvector form does not apply:
         take the robust form) or NOT_FINITE.
     """
@@ -580,6 +680,37 @@ def compiled_gains(mass, coriolis, damping, riccati_weight_inverse, Q, F, weight
         _writable(riccati_weight_inverse), _read_only(Q), _read_only(F),
         _writable(weight_inverse), float(time_to_go), float(law_time_to_go),
         IMAGINARY_AXIS_MARGIN, MODAL_CONDITION_LIMIT)
+
+
+def scaling_rate_terms(factor, factor_rate, R0, top_singular, e, e_dot, r: float, r0: float,
+                       rho1: float, rho2_bar: float, damping_min: float,
+                       eigenvalue_floor: float, spectral: bool) -> tuple[float, float]:
+    """The two terms of r' [E16], [E34] on the compiled path (drake_sdre.scaling_law's
+    ``rho1_rate`` and ``rho2_rate``; the arrays coerced as in ``compiled_gains``).
+
+    Args:
+        factor: G (N x N).
+        factor_rate: the estimate of G'.
+        R0: the nominal inverse input weight.
+        top_singular: (||G||_2, u_1, v_1).
+        e, e_dot: the position and velocity errors.
+        r, r0: the scaling factor that acts and its initial value.
+        rho1, rho2_bar: the gains.
+        damping_min: lambda_min(D_f).
+        eigenvalue_floor: eps of the EIGENVALUE_FLOOR law, 0 for the literal lambda_min.
+        spectral: gamma = ||G||_2 (else ||G||_F, docs/method.md §11 b).
+
+    Returns:
+        (rho1 term, rho2 term); the first is inf where lambda_min(beta) <= 0 and its
+        numerator is not 0.
+    """
+    load()
+    sigma, left, right = top_singular
+    return _scaling_rate_terms(
+        _writable(factor), _writable(factor_rate), _read_only(R0), float(sigma),
+        _writable(left), _writable(right), _writable(e), _writable(e_dot), float(r),
+        float(r0), float(rho1), float(rho2_bar), float(damping_min), float(eigenvalue_floor),
+        bool(spectral))
 
 
 def _writable(array: np.ndarray) -> np.ndarray:

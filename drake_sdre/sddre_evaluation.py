@@ -21,7 +21,9 @@ from drake_sdre.gains import symmetric_gain, top_singular_triple
 from drake_sdre.kernels import KernelPath, kernel_path
 from drake_sdre.riccati import RiccatiForm, solve_frozen_riccati
 from drake_sdre.scaling_law import (
+    NormOption,
     RiccatiWeight,
+    RLaw,
     r_law_time_to_go,
     saturated_rate,
     scaling_rate_terms,
@@ -59,6 +61,11 @@ class SDDREEvaluation:
     velocity_gain: np.ndarray
     law_factor: np.ndarray
     sdc_terms: SdcTerms
+
+    @functools.cached_property
+    def feedback_matrix(self) -> np.ndarray:
+        """-[K_SP, K_SD] (N x 2N): u_S = feedback_matrix (x - x_d) [E15]."""
+        return -np.hstack([self.position_gain, self.velocity_gain])
 
     @functools.cached_property
     def law_factor_top(self) -> tuple[float, np.ndarray, np.ndarray]:
@@ -141,12 +148,14 @@ def _compiled_evaluation(model: ManipulatorModel, state: np.ndarray, time: float
     gains, mass_inverse, A, B = riccati_kernels.compiled_gains(
         mass, coriolis, model.damping_matrix, riccati_inverse, parameters.Q, parameters.F,
         weight_inverse, time_to_go, r_law_time_to_go(time_to_go, parameters.r_law))
-    status, gain, law_factor, sigma, left, right, position_gain, velocity_gain = gains
+    (status, gain, law_factor, sigma, left, right, position_gain, velocity_gain,
+     feedback) = gains
     if status != riccati_kernels.MODAL_OK:
         return None
     evaluation = SDDREEvaluation(time_to_go, mass, gain, position_gain, velocity_gain,
                                  law_factor, SdcTerms(mass, mass_inverse, A, B))
-    evaluation.__dict__["law_factor_top"] = (sigma, left, right)  # the cached property
+    evaluation.__dict__["law_factor_top"] = (sigma, left, right)  # the cached properties
+    evaluation.__dict__["feedback_matrix"] = feedback
     return evaluation
 
 
@@ -231,12 +240,21 @@ def scaling_dynamics(parameters: SDDREParameters, evaluation: SDDREEvaluation, r
     Raises:
         RiccatiError: the law is undefined (lambda_min(beta) = 0 under the literal law).
     """
-    terms = scaling_terms(evaluation.law_factor, factor_rate, parameters.R0,
-                          parameters.r_law.norm, validate=False,
-                          top_singular=evaluation.law_factor_top)
-    rate_terms = scaling_rate_terms(r, parameters.r0, parameters.rho1, parameters.rho2_bar,
-                                    terms, e, e_dot, damping_min, parameters.r_law,
-                                    validate=False)
+    law = parameters.r_law
+    if law.law is RLaw.CONSTANT:
+        rate_terms = (0.0, 0.0)
+    elif kernel_path() is KernelPath.NUMBA:
+        rate_terms = riccati_kernels.scaling_rate_terms(
+            evaluation.law_factor, factor_rate, parameters.R0, evaluation.law_factor_top, e,
+            e_dot, r, parameters.r0, parameters.rho1, parameters.rho2_bar, damping_min,
+            law.eigenvalue_floor if law.law is RLaw.EIGENVALUE_FLOOR else 0.0,
+            law.norm is NormOption.SPECTRAL)
+    else:
+        terms = scaling_terms(evaluation.law_factor, factor_rate, parameters.R0, law.norm,
+                              validate=False, top_singular=evaluation.law_factor_top)
+        rate_terms = scaling_rate_terms(r, parameters.r0, parameters.rho1,
+                                        parameters.rho2_bar, terms, e, e_dot, damping_min,
+                                        law, validate=False)
     r_rate = saturated_rate(r, parameters.r0, sum(rate_terms), parameters.r_law)
     if not math.isfinite(r_rate):
         raise RiccatiError(

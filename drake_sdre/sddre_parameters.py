@@ -87,6 +87,14 @@ class SDDREParameters:
         object.__setattr__(self, "riccati_form", _validation.choice(
             "riccati_form", RiccatiForm, self.riccati_form))
 
+    def __copy__(self) -> SDDREParameters:
+        return self  # immutable: its arrays are read-only
+
+    def __deepcopy__(self, memo: dict) -> SDDREParameters:
+        # A Context clones its parameters; a copy would drop the arrays' read-only flag
+        # (and the compiled kernels are typed for read-only weights).
+        return self
+
     @property
     def size(self) -> int:
         """N, the number of generalized coordinates."""

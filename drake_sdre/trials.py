@@ -266,6 +266,14 @@ class TrialRunner:
         self.tracking = tracking
         self.scaling_limit = scaling_limit
         self.simulator = Simulator(controlled.diagram)
+        root = self.simulator.get_context()  # the same Context every trial (reset in place)
+        scaled = "scaling" in controlled.loggers
+        self._monitored_contexts = (
+            controlled.plant.GetMyContextFromRoot(root),
+            controlled.torque_sum.GetMyContextFromRoot(root),
+            controlled.controller.GetMyContextFromRoot(root) if scaled else None)
+        self._scaling_port = (controlled.controller.GetOutputPort("scaling") if scaled
+                              else None)
         self.simulator.set_monitor(self._monitor)
         self._failure: str | None = None
         self._trial_times = self._grid
@@ -280,21 +288,20 @@ class TrialRunner:
 
     def _monitor(self, root_context):
         controlled = self.controlled
-        plant_context = controlled.plant.GetMyContextFromRoot(root_context)
+        plant_context, torque_context, controller_context = self._monitored_contexts
         state = controlled.robot_state(plant_context)
-        torque = controlled.torque_sum.get_output_port().Eval(
-            controlled.torque_sum.GetMyContextFromRoot(root_context))
+        torque = controlled.torque_sum.get_output_port().Eval(torque_context)
+        # "not (x <= bound)" also catches NaN
         reason = None
         if not (np.isfinite(state).all() and np.isfinite(torque).all()):
             reason = "non-finite state or torque"
-        elif np.abs(state[self.size:]).max() > self.bounds.max_abs_velocity:
+        elif not np.abs(state[self.size:]).max() <= self.bounds.max_abs_velocity:
             reason = f"|v| exceeded {self.bounds.max_abs_velocity:g}"
-        elif np.minimum(np.abs(torque), self._effort_limits).max() > self.bounds.max_abs_torque:
+        elif not (np.minimum(np.abs(torque), self._effort_limits).max()
+                  <= self.bounds.max_abs_torque):
             reason = f"|u| exceeded {self.bounds.max_abs_torque:g}"
-        elif "scaling" in controlled.loggers:
-            controller = controlled.controller
-            r = controller.GetOutputPort("scaling").Eval(
-                controller.GetMyContextFromRoot(root_context))[0]
+        elif controller_context is not None:
+            r = self._scaling_port.Eval(controller_context)[0]
             if not (r <= self.bounds.max_scaling):
                 reason = f"r exceeded {self.bounds.max_scaling:g}"
         if reason is None:

@@ -26,6 +26,7 @@ motion alone.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 from pydrake.common.value import AbstractValue, Value
@@ -111,6 +112,7 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
         self._sample_period = float(sample_period)
         self._damping_min = float(np.min(np.diag(model.damping())))
         self.evaluation_count = 0
+        self._step_times_ns: list[int] | None = None
         self._parameters_index = AbstractParameterIndex(
             self.DeclareAbstractParameter(Value(parameters)))
         self._estimated_state = self.DeclareVectorInputPort("estimated_state", 2 * size)
@@ -124,6 +126,16 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
     def sample_period(self) -> float:
         """h (s), 0 for the continuous controller."""
         return self._sample_period
+
+    def record_step_times(self, enabled: bool = True) -> None:
+        """Starts (afresh) or stops recording the wall time of each controller step: each
+        gain evaluation of the continuous controller, each sample update (evaluation, r
+        law, control) of the sampled one. A real-time loop is judged by the worst."""
+        self._step_times_ns = [] if enabled else None
+
+    def step_times_us(self) -> np.ndarray:
+        """The recorded step times (µs), in order (empty when not recording)."""
+        return np.asarray(self._step_times_ns or [], dtype=float) / 1e3
 
     @property
     def factor_rate(self) -> FactorRate:
@@ -171,11 +183,13 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
 
     def _sample(self, context, discrete_state, r: float, previous_factor,
                 interval: float) -> None:
+        start = time.perf_counter_ns()
         parameters = self.GetParameters(context)
         clock = (context.get_time() if self.sample_tick == 0
                  else self._sample_number(context) * self._sample_period)
         evaluation = self._evaluate(self._estimated_state.Eval(context), clock, r, parameters)
-        e, e_dot = self._errors(context)
+        error = self._estimated_state.Eval(context) - self._desired_state.Eval(context)
+        e, e_dot = error[: self._size], error[self._size:]
         if previous_factor is None:
             previous_factor = evaluation.law_factor
         factor_rate = (evaluation.law_factor - previous_factor) / interval
@@ -183,13 +197,15 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
                                               self._damping_min, clock)
         r_next = effective_scaling(max(r + interval * r_rate, parameters.r0),
                                    parameters.r0, parameters.r_law)
-        control = self._feedback(evaluation, e, e_dot)
+        control = evaluation.feedback_matrix @ error
         lyapunov = lyapunov_function(e, e_dot, evaluation.mass_matrix, evaluation.position_gain,
                                      validate=False)
         discrete_state.get_mutable_vector().SetFromVector(np.concatenate([
             [r_next], evaluation.law_factor.ravel(), [context.get_time()], control,
             evaluation.position_gain.ravel(), evaluation.velocity_gain.ravel(), [lyapunov],
             rate_terms]))
+        if self._step_times_ns is not None:
+            self._step_times_ns.append(time.perf_counter_ns() - start)
 
     def _InitializeSample(self, context, discrete_state) -> None:
         self._sample(context, discrete_state, self.GetParameters(context).r0, None,
@@ -214,8 +230,12 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
             prerequisites_of_calc={
                 self._estimated_state.ticket(), self.time_ticket(), self.xc_ticket(),
                 self.abstract_parameter_ticket(self._parameters_index)})
-        errors = {self._evaluation.ticket(), self._estimated_state.ticket(),
-                  self._desired_state.ticket()}
+        self._error = self.DeclareCacheEntry(
+            "tracking error x - x_d",
+            ValueProducer(allocate=lambda: AbstractValue.Make(object()), calc=self._CalcError),
+            prerequisites_of_calc={self._estimated_state.ticket(),
+                                   self._desired_state.ticket()})
+        errors = {self._evaluation.ticket(), self._error.ticket()}
         self._dynamics = self.DeclareCacheEntry(
             "r and G-dot dynamics",
             ValueProducer(allocate=lambda: AbstractValue.Make(object()),
@@ -265,9 +285,12 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
         return effective_scaling(r, parameters.r0, parameters.r_law)
 
     def _CalcEvaluation(self, context, value: AbstractValue) -> None:
+        start = time.perf_counter_ns()
         parameters = self.GetParameters(context)
         value.set_value(self._evaluate(self._estimated_state.Eval(context), context.get_time(),
                                        self._scaling(context, parameters), parameters))
+        if self._step_times_ns is not None:
+            self._step_times_ns.append(time.perf_counter_ns() - start)
 
     def GetEvaluation(self, context) -> SDDREEvaluation:
         """Returns the (cached) gain evaluation at ``context`` (continuous mode)."""
@@ -275,21 +298,20 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
             raise RuntimeError("a sampled controller holds its evaluation in its state")
         return self._evaluation.Eval(context)
 
-    def _errors(self, context) -> tuple[np.ndarray, np.ndarray]:
-        error = self._estimated_state.Eval(context) - self._desired_state.Eval(context)
-        return error[: self._size], error[self._size:]
+    def _CalcError(self, context, value: AbstractValue) -> None:
+        value.set_value(self._estimated_state.Eval(context) - self._desired_state.Eval(context))
 
-    @staticmethod
-    def _feedback(evaluation: SDDREEvaluation, e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
-        """u_S = -K_SP e - K_SD e' [E15]."""
-        return -evaluation.position_gain @ e - evaluation.velocity_gain @ e_dot
+    def _errors(self, context) -> tuple[np.ndarray, np.ndarray]:
+        """(e, e') = (q - q_d, v - v_d), from the cached error (continuous mode)."""
+        error = self._error.Eval(context)
+        return error[: self._size], error[self._size:]
 
     # --- outputs ------------------------------------------------------------------------
 
     def CalcControl(self, context, output: BasicVector) -> None:
         """Writes u_S = -K_SP e - K_SD e' [E15]."""
-        e, e_dot = self._errors(context)
-        output.SetFromVector(self._feedback(self._evaluation.Eval(context), e, e_dot))
+        output.SetFromVector(self._evaluation.Eval(context).feedback_matrix
+                             @ self._error.Eval(context))
 
     def CalcGains(self, context, output: BasicVector) -> None:
         """Writes [vec K_SP; vec K_SD] (row-major)."""
@@ -336,7 +358,7 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
             self.evaluation_count += 1
             factor_rate = directional_factor_rate(
                 self._model, self._estimated_state.Eval(context), context.get_time(), r,
-                parameters, evaluation, self._feedback(evaluation, e, e_dot),
+                parameters, evaluation, evaluation.feedback_matrix @ self._error.Eval(context),
                 self._directional_step)
         r_rate, rate_terms = scaling_dynamics(parameters, evaluation, r, factor_rate, e, e_dot,
                                               self._damping_min, context.get_time())
