@@ -9,8 +9,11 @@ $(BIN)/activate:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
+# drake-sdre kernels compiles the controller's numba kernels once (cached on disk), so
+# that the first run computes on them (docs/method.md §12).
 $(VENV)/.installed: $(BIN)/activate pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/drake-sdre kernels
 	touch $@
 
 # The main job: the source's regulation scenario (30 trials), its plots and its Meshcat

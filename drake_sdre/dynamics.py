@@ -433,6 +433,24 @@ class ManipulatorModel:
         return self._plant.CalcRelativeTransform(
             self._context, self._plant.world_frame(), self._end_effector).translation().copy()
 
+    def end_effector_positions(self, positions: np.ndarray) -> np.ndarray:
+        """The end effector's world positions (3 x K, m) at the columns of ``positions``
+        (N x K); a column equal to the one before it is not recomputed (a regulation's
+        constant target)."""
+        positions = np.asarray(positions, dtype=float)
+        if positions.ndim != 2 or positions.shape[0] != self._size:
+            raise ValueError(f"positions must be {self._size} x K, got {positions.shape}")
+        result = np.empty((3, positions.shape[1]))
+        plant, context, world = self._plant, self._context, self._plant.world_frame()
+        for k in range(positions.shape[1]):
+            if k > 0 and np.array_equal(positions[:, k], positions[:, k - 1]):
+                result[:, k] = result[:, k - 1]
+                continue
+            self._write_positions(positions[:, k])
+            result[:, k] = plant.CalcRelativeTransform(context, world,
+                                                       self._end_effector).translation()
+        return result
+
     def summary(self, q=None) -> str:
         """Returns a text summary: bodies with masses; joints with their type, position and
         effort limits and damping; what the loader did and what Drake ignored; M(q).

@@ -130,9 +130,22 @@ def _decide() -> KernelPath:
                             KERNELS_VARIABLE)
         return KernelPath.NUMPY
     if choice == KernelPath.NUMBA or kernels_ready():
-        return KernelPath.NUMBA
+        return KernelPath.NUMBA if _loadable() else KernelPath.NUMPY
     _warm_up_in_background()
     return KernelPath.NUMPY
+
+
+def _loadable() -> bool:
+    """Whether this numba can hold the kernels (they use its binding of LAPACK's dgeev)."""
+    from drake_sdre import riccati_kernels
+
+    try:
+        riccati_kernels.load()
+    except (ImportError, AttributeError) as error:
+        _LOGGER.warning("the compiled kernels do not load with numba %s (%s); the NumPy "
+                        "path runs", _numba.version(), error)
+        return False
+    return True
 
 
 def kernel_path() -> KernelPath:
@@ -181,9 +194,11 @@ def compile_kernels() -> float:
     weight.setflags(write=False)  # as SDDREParameters holds Q and F
     riccati_kernels.compiled_gains(2.0 * np.eye(2), np.zeros((2, 2)), 0.1 * np.eye(2),
                                    np.eye(2), weight, weight, np.eye(2), 0.5, 0.5)
-    riccati_kernels.scaling_rate_terms(np.eye(2), np.eye(2), np.eye(2),
-                                       (1.0, np.ones(2), np.ones(2)), np.ones(2), np.ones(2),
-                                       1.2, 1.1, 1.5, 0.1, 0.1, 0.0, True)
+    top = (1.0, np.ones(2), np.ones(2))
+    riccati_kernels.scaling_rate_terms(np.eye(2), np.eye(2), np.eye(2), top, np.ones(2),
+                                       np.ones(2), 1.2, 1.1, 1.5, 0.1, 0.1, 0.0, True)
+    riccati_kernels.filtered_dynamics(np.eye(2), np.ones(5), 5e-3, np.eye(2), top, np.ones(4),
+                                      1.2, 1.1, 1.5, 0.1, 0.1, 0.0, True, 2.2)
     elapsed = time.perf_counter() - start
     marker = _marker("ready")
     marker.parent.mkdir(parents=True, exist_ok=True)

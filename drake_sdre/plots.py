@@ -65,10 +65,11 @@ def final_error_figure(history: TrialHistory, title: str):
 def end_effector_error(data, model: ManipulatorModel, stride: int = 10):
     """(times, ||p_ee(q) - p_ee(q_d)|| in m) along a trial, every ``stride`` grid points."""
     indices = np.arange(0, data.times.size, stride)
-    errors = np.array([
-        np.linalg.norm(model.end_effector_position(data.position[:, k])
-                       - model.end_effector_position(data.desired_position[:, k]))
-        if np.all(np.isfinite(data.position[:, k])) else np.nan for k in indices])
+    position, desired = data.position[:, indices], data.desired_position[:, indices]
+    finite = np.all(np.isfinite(position), axis=0)
+    errors = np.full(indices.size, np.nan)
+    errors[finite] = np.linalg.norm(model.end_effector_positions(position[:, finite])
+                                    - model.end_effector_positions(desired[:, finite]), axis=0)
     return data.times[indices], errors
 
 

@@ -34,6 +34,7 @@ __all__ = [
     "NOT_FINITE",
     "NOT_RELIABLE",
     "compiled_gains",
+    "filtered_dynamics",
     "load",
     "modal_gains",
     "scaling_rate_terms",
@@ -711,6 +712,57 @@ def scaling_rate_terms(factor, factor_rate, R0, top_singular, e, e_dot, r: float
         _writable(left), _writable(right), _writable(e), _writable(e_dot), float(r),
         float(r0), float(rho1), float(rho2_bar), float(damping_min), float(eigenvalue_floor),
         bool(spectral))
+
+
+@compiled
+def _filtered_dynamics(law_factor, continuous_state, time_constant, R0, sigma, left, right,
+                       error, r, r0, rho1, rho2_bar, damping_min, eigenvalue_floor, spectral,
+                       r_max):
+    """``filtered_dynamics`` in nopython mode."""
+    size = law_factor.shape[0]
+    derivative = np.empty(1 + size * size)
+    factor_rate = np.empty((size, size))
+    for i in range(size):
+        for j in range(size):
+            factor_rate[i, j] = ((law_factor[i, j] - continuous_state[1 + i * size + j])
+                                 / time_constant)
+            derivative[1 + i * size + j] = factor_rate[i, j]
+    first, second = _scaling_rate_terms(law_factor, factor_rate, R0, sigma, left, right,
+                                        error[:size], error[size:], r, r0, rho1, rho2_bar,
+                                        damping_min, eigenvalue_floor, spectral)
+    rate = first + second
+    derivative[0] = 0.0 if (r >= r_max and rate > 0.0) else rate
+    return derivative, first, second
+
+
+def filtered_dynamics(law_factor, continuous_state, time_constant: float, R0, top_singular,
+                      error, r: float, r0: float, rho1: float, rho2_bar: float,
+                      damping_min: float, eigenvalue_floor: float, spectral: bool,
+                      r_max: float) -> tuple[np.ndarray, float, float]:
+    """The continuous controller's derivatives [r', vec z'] with the filter's
+    z' = (G - z) / tau_d (docs/method.md §11 c) and r' of ``scaling_rate_terms``, held at 0
+    once r >= r_max while it would grow (the SATURATION law; inf for the others).
+
+    Args:
+        law_factor: G.
+        continuous_state: [r, vec z] (the controller's continuous state).
+        time_constant: tau_d.
+        R0, top_singular: as ``scaling_rate_terms``.
+        error: x - x_d = [e; e'].
+        r, r0, rho1, rho2_bar, damping_min, eigenvalue_floor, spectral: as
+            ``scaling_rate_terms`` (rho1 = rho2_bar = 0 for the CONSTANT law).
+        r_max: the SATURATION law's bound.
+
+    Returns:
+        ([r', vec z'], rho1 term, rho2 term).
+    """
+    load()
+    sigma, left, right = top_singular
+    return _filtered_dynamics(
+        _writable(law_factor), _writable(continuous_state), float(time_constant),
+        _read_only(R0), float(sigma), _writable(left), _writable(right), _writable(error),
+        float(r), float(r0), float(rho1), float(rho2_bar), float(damping_min),
+        float(eigenvalue_floor), bool(spectral), float(r_max))
 
 
 def _writable(array: np.ndarray) -> np.ndarray:

@@ -35,6 +35,7 @@ __all__ = [
     "SDDREEvaluation",
     "directional_factor_rate",
     "evaluate",
+    "filtered_dynamics",
     "law_factor_at",
     "scaling_dynamics",
 ]
@@ -256,8 +257,53 @@ def scaling_dynamics(parameters: SDDREParameters, evaluation: SDDREEvaluation, r
                                         parameters.rho2_bar, terms, e, e_dot, damping_min,
                                         law, validate=False)
     r_rate = saturated_rate(r, parameters.r0, sum(rate_terms), parameters.r_law)
+    _check_rate(r_rate, r, time)
+    return r_rate, np.array(rate_terms)
+
+
+def _check_rate(r_rate: float, r: float, time: float) -> None:
     if not math.isfinite(r_rate):
         raise RiccatiError(
             f"the r law is undefined at t = {time:.6g} s (lambda_min(beta) = 0"
             f", r = {r:.6g}); use a bounded r law (docs/method.md §11 f)")
-    return r_rate, np.array(rate_terms)
+
+
+def filtered_dynamics(parameters: SDDREParameters, evaluation: SDDREEvaluation, r: float,
+                      continuous_state: np.ndarray, error: np.ndarray, damping_min: float,
+                      time: float) -> tuple[np.ndarray, np.ndarray]:
+    """The filtered controller's derivatives: [r', vec z'] with z' = (G - z) / tau_d
+    (docs/method.md §11 c) and r' of ``scaling_dynamics`` at G' ~= z'.
+
+    Args:
+        parameters: the tunables.
+        evaluation: the gains at this instant.
+        r: the scaling factor that acts.
+        continuous_state: the controller's [r, vec z].
+        error: x - x_d.
+        damping_min: lambda_min(D_f) of the controller's model.
+        time: t (s), for the message.
+
+    Returns:
+        ([r', vec z'], [rho1 term, rho2 term]).
+
+    Raises:
+        RiccatiError: as ``scaling_dynamics``.
+    """
+    law = parameters.r_law
+    if kernel_path() is KernelPath.NUMBA:
+        active = law.law is not RLaw.CONSTANT
+        derivative, first, second = riccati_kernels.filtered_dynamics(
+            evaluation.law_factor, continuous_state, parameters.derivative_time_constant,
+            parameters.R0, evaluation.law_factor_top, error, r, parameters.r0,
+            parameters.rho1 if active else 0.0, parameters.rho2_bar if active else 0.0,
+            damping_min, law.eigenvalue_floor if law.law is RLaw.EIGENVALUE_FLOOR else 0.0,
+            law.norm is NormOption.SPECTRAL,
+            law.r_max_over_r0 * parameters.r0 if law.law is RLaw.SATURATION else math.inf)
+        _check_rate(derivative[0], r, time)
+        return derivative, np.array([first, second])
+    size = evaluation.law_factor.shape[0]
+    factor_rate = ((evaluation.law_factor - continuous_state[1:].reshape(size, size))
+                   / parameters.derivative_time_constant)
+    r_rate, rate_terms = scaling_dynamics(parameters, evaluation, r, factor_rate,
+                                          error[:size], error[size:], damping_min, time)
+    return np.concatenate([[r_rate], factor_rate.ravel()]), rate_terms

@@ -369,10 +369,10 @@ class TrialRunner:
         last = int(np.flatnonzero(valid)[-1]) if valid.any() else 0
         # The end-effector error over the whole trial for tracking, at its end otherwise.
         indices = np.flatnonzero(valid) if self.tracking else [last]
-        distance = np.array([
-            np.linalg.norm(model.end_effector_position(data.position[:, k])
-                           - model.end_effector_position(data.desired_position[:, k]))
-            for k in indices]) if valid.any() else np.array([np.nan])
+        distance = np.linalg.norm(
+            model.end_effector_positions(data.position[:, indices])
+            - model.end_effector_positions(data.desired_position[:, indices]),
+            axis=0) if valid.any() else np.array([np.nan])
         saturation = None
         if self.scaling_limit is not None:
             saturated = np.flatnonzero(data.scaling >= self.scaling_limit * (1 - 1e-9))

@@ -9,12 +9,12 @@ import sys
 import pytest
 
 from drake_sdre import __version__
-from drake_sdre.bench import TRIAL_VARIANTS, format_report
+from drake_sdre.bench import FILTER_OPTIONS, NUMPY_TRIAL, TRIAL_VARIANTS, format_report
 
 
-def run_cli(*arguments: str, cwd=None) -> subprocess.CompletedProcess:
+def run_cli(*arguments: str, cwd=None, timeout: float = 120) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "drake_sdre.cli", *arguments],
-                          capture_output=True, text=True, timeout=120, cwd=cwd)
+                          capture_output=True, text=True, timeout=timeout, cwd=cwd)
 
 
 def test_version_and_list():
@@ -144,29 +144,57 @@ def test_bad_model_exits_2_with_one_line(tmp_path):
 
 def test_bench_prints_its_table():
     """One run through the CLI (--json); its table is what the CLI prints without --json."""
-    result = run_cli("bench", "--repeats", "2", "--trial-repeats", "1", "--json")
+    result = run_cli("bench", "--repeats", "2", "--trial-repeats", "1", "--json", timeout=600)
     assert result.returncode == 0, result.stderr
     data = json.loads(result.stdout)
+    assert data["kernel_path"] in ("numba", "numpy")
     assert [model["coordinates"] for model in data["models"]] == [1, 3, 7]
     for model in data["models"]:
-        assert set(model["trials"]) == {"eigenvector", "robust", *TRIAL_VARIANTS}
+        assert set(model["trials"]) == {"eigenvector", "robust", NUMPY_TRIAL, *TRIAL_VARIANTS}
         assert all(trial["evaluations"] > 0 for trial in model["trials"].values())
         assert model["trials"]["discrete 1 ms"]["evaluations"] == 4000
+        for trial in model["trials"].values():
+            assert 0 < trial["step_median_us"] <= trial["step_p99_us"] <= trial["step_worst_us"]
+        calls = model["calls_us"]
+        parts = sum(calls[f"floor: {part}"] for part in (
+            "eig of the 2N Hamiltonian (dgeev)", "M (CalcMassMatrix)", "C by 2N bias terms"))
+        assert calls["floor: eig + M + C in sequence"] > 0.5 * parts
+        # Drake's FHLQR integrates the same differential Riccati equation at its own accuracy
+        assert model["fhlqr_agreement"] < 1e-3
+    assert set(data["models"][1]["filter_options"]) == set(FILTER_OPTIONS)
     for errors in data["sddre_gain_accuracy"].values():
         assert set(errors) == {"eigenvector", "robust"} and max(errors.values()) < 1e-8
     table = format_report(data)
     for row in ("mass_matrix", "coriolis_matrix", "pd_type_gains", "peak RSS",
-                "pendulum 1-DoF", "arm 3-DoF", "arm 7-DoF", "F < K_ss"):
+                "pendulum 1-DoF", "arm 3-DoF", "arm 7-DoF", "F < K_ss",
+                "floor: eig + M + C in sequence", "fhlqr (Drake, same pair and horizon)",
+                "fhlqr vs sddre_gain", "the Ġ filter's options, arm 3-DoF",
+                *FILTER_OPTIONS):
         assert row in table
     for timed in ("care", "sddre_gain", "controller evaluation"):
         for form in ("eigenvector", "robust"):
             assert f"{timed} [{form}]" in table
-    for timed in ("evaluations / trial", "wall time / trial (s)", "real-time factor"):
-        for variant in ("eigenvector", "robust", *TRIAL_VARIANTS):
+    for timed in ("evaluations / trial", "wall time / trial (s)", "real-time factor",
+                  "controller step 99th percentile (µs)", "controller step worst (µs)"):
+        for variant in ("eigenvector", "robust", NUMPY_TRIAL, *TRIAL_VARIANTS):
             assert f"{timed} [{variant}]" in table
     for ratio in ("care robust / eigenvector", "sddre_gain robust / eigenvector",
-                  "controller evaluation robust / eigenvector", "trial robust / eigenvector"):
+                  "controller evaluation robust / eigenvector", "trial robust / eigenvector",
+                  "controller evaluation / floor [eigenvector]",
+                  f"controller evaluation / floor [{NUMPY_TRIAL}]"):
         assert ratio in table
+
+
+def test_bench_against_a_checkout_refuses_a_folder_without_the_package(tmp_path):
+    result = run_cli("bench", "--against", str(tmp_path))
+    assert result.returncode == 2
+    assert "no drake_sdre package" in result.stderr
+
+
+def test_kernels_status_says_which_path_runs():
+    result = run_cli("kernels", "--status")
+    assert result.returncode == 0, result.stderr
+    assert "kernels:" in result.stdout and "path" in result.stdout
 
 
 @pytest.mark.parametrize(("edit", "message"), [

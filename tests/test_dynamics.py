@@ -390,3 +390,14 @@ def test_unchecked_sdc_terms_are_the_checked_ones(arm, rng):
         np.testing.assert_array_equal(getattr(unchecked, name), getattr(checked, name))
     np.testing.assert_allclose(checked.mass_inverse @ checked.mass, np.eye(3), atol=1e-12)
     np.testing.assert_array_equal(arm.gravity_unchecked(q), arm.gravity(q))
+
+
+def test_end_effector_positions_are_the_pointwise_ones(arm, rng):
+    """The batch forward kinematics (repeated columns reused) equals the one-point call."""
+    columns = rng.uniform(-2, 2, (3, 5))
+    positions = np.concatenate([columns, columns[:, -1:], columns[:, -1:]], axis=1)
+    batch = arm.end_effector_positions(positions)
+    for k in range(positions.shape[1]):
+        np.testing.assert_array_equal(batch[:, k], arm.end_effector_position(positions[:, k]))
+    with pytest.raises(ValueError, match="3 x K"):
+        arm.end_effector_positions(np.zeros((2, 4)))

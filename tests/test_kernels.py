@@ -21,7 +21,7 @@ from drake_sdre.kernels import KERNELS_VARIABLE, KernelPath, path_override
 from drake_sdre.model_files import model_path
 from drake_sdre.scaling_law import NormOption, RiccatiWeight, RLaw, RLawOptions
 from drake_sdre.scenario import load_scenario
-from drake_sdre.sddre_evaluation import evaluate, scaling_dynamics
+from drake_sdre.sddre_evaluation import evaluate, filtered_dynamics, scaling_dynamics
 from drake_sdre.sddre_parameters import GainMode, SDDREParameters
 
 pytest.importorskip("numba")
@@ -274,3 +274,40 @@ def test_numpy_and_numba_settings_are_obeyed_whatever_the_cache(tmp_path):
     assert _path_in_fresh_process(str(tmp_path), "numpy")["path"] == "numpy"
     assert not (tmp_path / "drake-sdre" / "kernels").exists()  # no compilation started
     assert _path_in_fresh_process(str(tmp_path), "numba")["path"] == "numba"
+
+
+@pytest.mark.parametrize("law", [RLaw.SATURATION, RLaw.CONSTANT, RLaw.EIGENVALUE_FLOOR])
+def test_the_filtered_derivatives_equal_the_numpy_path(law, arm, rng):
+    parameters = _parameters(3, rho2_bar=0.4, r_law=RLawOptions(law=law))
+    damping = float(np.min(np.diag(arm.damping())))
+    for r in (1.3, 2.2, 2.5):  # below, at and beyond the SATURATION law's r_max = 2.2
+        state = np.r_[rng.uniform(-2, 2, 3), rng.uniform(-3, 3, 3)]
+        with path_override(KernelPath.NUMPY):
+            evaluation = evaluate(arm, state, 1.0, min(r, 2.2), parameters)
+        continuous_state = np.r_[r, rng.standard_normal(9)]
+        error = rng.standard_normal(6)
+        results = {}
+        for path in KernelPath:
+            with path_override(path):
+                results[path] = filtered_dynamics(parameters, evaluation, min(r, 2.2),
+                                                  continuous_state, error, damping, 1.0)
+        (reference, reference_terms), (compiled, terms) = (results[KernelPath.NUMPY],
+                                                           results[KernelPath.NUMBA])
+        np.testing.assert_array_equal(compiled[1:], reference[1:])  # (G - z) / tau_d
+        assert compiled[0] == pytest.approx(reference[0], rel=EQUAL, abs=1e-14)
+        assert _relative(terms, reference_terms) <= EQUAL
+        if law is RLaw.CONSTANT:
+            assert compiled[0] == 0.0 and not terms.any()
+
+
+def test_the_bench_compares_two_checkouts_alternating():
+    """The probe of ``drake-sdre bench --against``, run against this very checkout."""
+    from pathlib import Path
+
+    from drake_sdre.bench import alternating_comparison, format_comparison
+
+    root = Path(__file__).resolve().parents[1]
+    data = alternating_comparison(root, rounds=1, scenarios=("regulation",), trial_repeats=1)
+    (before, after, ratio), = [data["summary"]["regulation"]["trial_s"]]
+    assert before > 0 and after > 0 and ratio == pytest.approx(before / after)
+    assert "regulation, trial_s" in format_comparison(data)

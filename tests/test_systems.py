@@ -178,7 +178,9 @@ def test_sdre_mode_uses_the_algebraic_gain(literal_arm, rng):
     controller.get_input_port(1).FixValue(context, np.zeros(6))
     A, B = literal_arm.sdc(x[:3], x[3:])
     K = sddre_gain(A, B, Q, 1.1 * np.eye(3), 5 * Q, np.inf)
-    np.testing.assert_allclose(controller.GetEvaluation(context).riccati_gain, K, rtol=1e-12)
+    # to rounding, relative to K's scale (the compiled path's sums run in another order)
+    np.testing.assert_allclose(controller.GetEvaluation(context).riccati_gain, K, rtol=1e-12,
+                               atol=1e-12 * np.abs(K).max())
 
 
 def test_each_context_holds_its_own_parameters(literal_arm):

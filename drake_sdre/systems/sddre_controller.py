@@ -45,6 +45,7 @@ from drake_sdre.sddre_evaluation import (
     SDDREEvaluation,
     directional_factor_rate,
     evaluate,
+    filtered_dynamics,
     scaling_dynamics,
 )
 from drake_sdre.sddre_parameters import FactorRate, GainMode, SDDREParameters
@@ -336,33 +337,34 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
         """r' of [E16] + [E34] under the chosen law; z' = (G - z) / tau_d (filter mode)."""
         if self._sample_period > 0:
             return  # the sampled controller has no continuous state
-        r_rate, _, factor_rate = self._dynamics.Eval(context)
+        r_rate, _, _, derivative = self._dynamics.Eval(context)
         if self._factor_rate is FactorRate.FILTER:
-            derivatives.get_mutable_vector().SetFromVector(
-                np.concatenate([[r_rate], factor_rate.ravel()]))
+            derivatives.get_mutable_vector().SetFromVector(derivative)
         else:
             derivatives.get_mutable_vector().SetAtIndex(0, r_rate)
 
     def _CalcDynamics(self, context, value: AbstractValue) -> None:
-        """(r', [rho1 term, rho2 term], G' estimate) at a continuous-mode context."""
+        """(r', [rho1 term, rho2 term], G' estimate, the continuous state's derivative in
+        filter mode) at a continuous-mode context."""
         parameters = self.GetParameters(context)
         evaluation = self._evaluation.Eval(context)
         r = self._scaling(context, parameters)
-        e, e_dot = self._errors(context)
         if self._factor_rate is FactorRate.FILTER:
-            filtered = context.get_continuous_state_vector().CopyToVector()[1:].reshape(
-                self._size, self._size)
-            factor_rate = ((evaluation.law_factor - filtered)
-                           / parameters.derivative_time_constant)
-        else:
-            self.evaluation_count += 1
-            factor_rate = directional_factor_rate(
-                self._model, self._estimated_state.Eval(context), context.get_time(), r,
-                parameters, evaluation, evaluation.feedback_matrix @ self._error.Eval(context),
-                self._directional_step)
+            derivative, rate_terms = filtered_dynamics(
+                parameters, evaluation, r, context.get_continuous_state_vector().CopyToVector(),
+                self._error.Eval(context), self._damping_min, context.get_time())
+            value.set_value((derivative[0], rate_terms,
+                             derivative[1:].reshape(self._size, self._size), derivative))
+            return
+        e, e_dot = self._errors(context)
+        self.evaluation_count += 1  # the directional estimate's second solve
+        factor_rate = directional_factor_rate(
+            self._model, self._estimated_state.Eval(context), context.get_time(), r,
+            parameters, evaluation, evaluation.feedback_matrix @ self._error.Eval(context),
+            self._directional_step)
         r_rate, rate_terms = scaling_dynamics(parameters, evaluation, r, factor_rate, e, e_dot,
                                               self._damping_min, context.get_time())
-        value.set_value((r_rate, rate_terms, factor_rate))
+        value.set_value((r_rate, rate_terms, factor_rate, None))
 
     def CalcScalingRates(self, context, output: BasicVector) -> None:
         """Writes [rho1 term of [E16], rho2 of [E34]] (1/s) at the current state."""
