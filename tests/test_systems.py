@@ -392,10 +392,10 @@ def test_sampled_controller_matches_a_hand_rolled_sampled_loop(literal_arm, rng)
             params.r_law)), params.r_law)
         r = min(max(r + period * rate, params.r0), params.r_law.r_max_over_r0 * params.r0)
         previous = G
-    held = context.get_discrete_state_vector().value()
-    assert held[0] == pytest.approx(r, rel=1e-8)
+    assert controller.held(context, "scaling")[0] == pytest.approx(r, rel=1e-8)
     assert r > params.r0  # the test exercises the update, not just the floor
-    np.testing.assert_allclose(held[1:10].reshape(3, 3), previous, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(controller.held(context, "previous_factor").reshape(3, 3),
+                               previous, rtol=1e-8, atol=1e-10)
     # The outputs hold the last sample's u, gains and V, made at that sample's r.
     control, K_SP, K_SD = independent_pd_type_control(
         literal_arm, x, x_d, np.linalg.inv(params.R0 / r_at_sample), params.R0 / r_at_sample,
@@ -408,7 +408,7 @@ def test_sampled_controller_matches_a_hand_rolled_sampled_loop(literal_arm, rng)
     mass = literal_arm.mass_matrix(x[:3])
     assert outputs["lyapunov"][0] == pytest.approx(
         0.5 * (e_dot @ mass @ e_dot + e @ K_SP @ e), rel=1e-6)
-    assert outputs["scaling"][0] == held[0]
+    assert outputs["scaling"][0] == controller.held(context, "scaling")[0]
 
 
 def test_controllers_refuse_bad_construction_arguments(literal_arm):
@@ -585,3 +585,12 @@ def test_the_diagram_compensates_the_controller_models_gravity(rng):
             ours, reference.get_output_port_generalized_force().Eval(reference_context),
             rtol=1e-12, atol=1e-12)
         assert np.abs(ours - urdf_arm.gravity(x[:3])).max() > 1e-2
+
+
+def test_only_a_sampled_controller_holds_samples(literal_arm):
+    controller = SDDREController(literal_arm, parameters())
+    with pytest.raises(RuntimeError, match="holds no samples"):
+        controller.held(controller.CreateDefaultContext(), "scaling")
+    sampled = SDDREController(literal_arm, parameters(), sample_period=1e-3)
+    with pytest.raises(KeyError):
+        sampled.held(sampled.CreateDefaultContext(), "torque")

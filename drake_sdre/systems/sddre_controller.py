@@ -73,8 +73,9 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
     inputs, computes u_k, the gains and V, and holds them (zero-order hold) until t_{k+1};
     r advances in discrete time, r_{k+1} = r_k + h r'_k (floored at r0, which the
     continuous law never goes below, and clipped by the SATURATION law), with
-    G'_k = (G_k - G_{k-1}) / h, the backward difference (G'_0 = 0). The discrete state is
-    [r, vec G_{k-1}, t_{k-1}, u, gains, V, rates]; no output depends on an input (no direct
+    G'_k = (G_k - G_{k-1}) / h, the backward difference (G'_0 = 0). The discrete state
+    holds r, vec G_{k-1}, t_{k-1}, u, the gains, V and the rates, one group each (``held``;
+    the outputs are state output ports): no output depends on an input (no direct
     feedthrough). With a ``sample_tick`` the samples fall at the instants the Context holds
     (``SetSampleInstants``; every h by default) and h is the interval that elapsed,
     h_k = t_k - t_{k-1}, while the gains' time-to-go counts samples: the controller's clock
@@ -159,28 +160,29 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
 
     def _declare_sampled(self, tick: float) -> None:
         size = self._size
-        self._slices = {}
-        start = 0
-        for name, length in (("scaling", 1), ("previous_factor", size * size),
-                             ("previous_time", 1), ("control", size),
-                             ("gains", 2 * size * size), ("lyapunov", 1), ("scaling_rates", 2)):
-            self._slices[name] = slice(start, start + length)
-            start += length
-        self.DeclareDiscreteState(start)
-        held = {self.xd_ticket()}
+        lengths = {"scaling": 1, "previous_factor": size * size, "previous_time": 1,
+                   "control": size, "gains": 2 * size * size, "lyapunov": 1,
+                   "scaling_rates": 2}
+        # One discrete group per held quantity: Drake serves the outputs from their groups
+        # (DeclareStateOutputPort), with no Python call per output and step.
+        self._groups = {name: self.DeclareDiscreteState(length)
+                        for name, length in lengths.items()}
         for name in ("control", "gains", "scaling", "lyapunov", "scaling_rates"):
-            length = self._slices[name].stop - self._slices[name].start
-            self.DeclareVectorOutputPort(name, length, self._held_output(name),
-                                         prerequisites_of_calc=held)
+            self.DeclareStateOutputPort(name, self._groups[name])
         self._declare_sampling(self._sample_period, tick, self._Sample, self._InitializeSample)
 
-    def _held_output(self, name: str):
-        part = self._slices[name]
+    def held(self, context, name: str) -> np.ndarray:
+        """What a sampled controller holds since its last sample: ``scaling`` (r for the
+        next interval), ``previous_factor`` (vec G_k), ``previous_time`` (t_k), ``control``,
+        ``gains``, ``lyapunov`` or ``scaling_rates``.
 
-        def calc(context, output: BasicVector) -> None:
-            output.SetFromVector(context.get_discrete_state_vector().value()[part])
-
-        return calc
+        Raises:
+            RuntimeError: a continuous controller (it holds nothing).
+            KeyError: an unknown name.
+        """
+        if self._sample_period == 0:
+            raise RuntimeError("a continuous controller holds no samples")
+        return context.get_discrete_state(self._groups[name]).value()
 
     def _sample(self, context, discrete_state, r: float, previous_factor,
                 interval: float) -> None:
@@ -201,10 +203,17 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
         control = evaluation.feedback_matrix @ error
         lyapunov = lyapunov_function(e, e_dot, evaluation.mass_matrix, evaluation.position_gain,
                                      validate=False)
-        discrete_state.get_mutable_vector().SetFromVector(np.concatenate([
-            [r_next], evaluation.law_factor.ravel(), [context.get_time()], control,
-            evaluation.position_gain.ravel(), evaluation.velocity_gain.ravel(), [lyapunov],
-            rate_terms]))
+        groups = self._groups
+        discrete_state.get_mutable_vector(groups["scaling"]).SetAtIndex(0, r_next)
+        discrete_state.get_mutable_vector(groups["previous_factor"]).SetFromVector(
+            evaluation.law_factor.ravel())
+        discrete_state.get_mutable_vector(groups["previous_time"]).SetAtIndex(
+            0, context.get_time())
+        discrete_state.get_mutable_vector(groups["control"]).SetFromVector(control)
+        discrete_state.get_mutable_vector(groups["gains"]).SetFromVector(np.concatenate(
+            [evaluation.position_gain.ravel(), evaluation.velocity_gain.ravel()]))
+        discrete_state.get_mutable_vector(groups["lyapunov"]).SetAtIndex(0, lyapunov)
+        discrete_state.get_mutable_vector(groups["scaling_rates"]).SetFromVector(rate_terms)
         if self._step_times_ns is not None:
             self._step_times_ns.append(time.perf_counter_ns() - start)
 
@@ -213,12 +222,11 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
                      self._sample_period)
 
     def _Sample(self, context, discrete_state) -> None:
-        held = context.get_discrete_state_vector().value()
         size = self._size
         interval = (self._sample_period if self.sample_tick == 0
-                    else context.get_time() - held[self._slices["previous_time"]][0])
-        self._sample(context, discrete_state, held[0],
-                     held[self._slices["previous_factor"]].reshape(size, size), interval)
+                    else context.get_time() - self.held(context, "previous_time")[0])
+        self._sample(context, discrete_state, self.held(context, "scaling")[0],
+                     self.held(context, "previous_factor").reshape(size, size), interval)
 
     def _declare_continuous(self) -> None:
         size = self._size
