@@ -115,6 +115,7 @@ def write_results(directory: str | Path, scenario: Scenario, history: TrialHisto
         ``directory``.
     """
     import io
+    from concurrent.futures import ThreadPoolExecutor
 
     from drake_sdre import plots
     from drake_sdre.dynamics import ManipulatorModel
@@ -122,9 +123,12 @@ def write_results(directory: str | Path, scenario: Scenario, history: TrialHisto
     directory = prepare_output_folder(directory)
     (directory / "summary.json").unlink(missing_ok=True)
     before = {path: path.stat().st_mtime_ns for path in directory.iterdir()}
+    # history.npz is compressed while the plots are drawn (zlib releases the GIL; the
+    # history is only read meanwhile)
+    buffer = io.BytesIO()
+    compressor = ThreadPoolExecutor(max_workers=1)
+    compressed = compressor.submit(history.save, buffer, kept)
     try:
-        buffer = io.BytesIO()
-        history.save(buffer, kept)
         model = ManipulatorModel.from_file(scenario.model.source(), robot=scenario.model.robot,
                                            end_effector=scenario.model.end_effector)
         plots.write_trial_plots(directory, history, scenario.name, model)
@@ -134,12 +138,16 @@ def write_results(directory: str | Path, scenario: Scenario, history: TrialHisto
             TrialAnimator(scenario.model.source(), robot=scenario.model.robot,
                           end_effector=scenario.model.end_effector).write_html(
                 directory / "animation.html", history)
+        compressed.result()
         store_run(directory, summary(scenario, history), buffer.getvalue())
     except BaseException:
+        compressed.cancel()
+        compressor.shutdown(wait=True)  # a running save ends before the clean-up
         for path in directory.iterdir():  # what this call wrote or rewrote
             if path.is_file() and before.get(path) != path.stat().st_mtime_ns:
                 path.unlink()
         raise
+    compressor.shutdown()
     return directory
 
 

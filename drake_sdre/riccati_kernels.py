@@ -676,11 +676,15 @@ def compiled_gains(mass, coriolis, damping, riccati_weight_inverse, Q, F, weight
         take the robust form) or NOT_FINITE.
     """
     load()
-    return _evaluation_gains(
-        _writable(mass), _writable(coriolis), _read_only(damping),
-        _writable(riccati_weight_inverse), _read_only(Q), _read_only(F),
-        _writable(weight_inverse), float(time_to_go), float(law_time_to_go),
-        IMAGINARY_AXIS_MARGIN, MODAL_CONDITION_LIMIT)
+    try:
+        return _evaluation_gains(
+            _writable(mass), _writable(coriolis), _read_only(damping),
+            _writable(riccati_weight_inverse), _read_only(Q), _read_only(F),
+            _writable(weight_inverse), float(time_to_go), float(law_time_to_go),
+            IMAGINARY_AXIS_MARGIN, MODAL_CONDITION_LIMIT)
+    except SystemError as error:
+        _raise_signalled(error)
+        raise
 
 
 def scaling_rate_terms(factor, factor_rate, R0, top_singular, e, e_dot, r: float, r0: float,
@@ -707,11 +711,15 @@ def scaling_rate_terms(factor, factor_rate, R0, top_singular, e, e_dot, r: float
     """
     load()
     sigma, left, right = top_singular
-    return _scaling_rate_terms(
-        _writable(factor), _writable(factor_rate), _read_only(R0), float(sigma),
-        _writable(left), _writable(right), _writable(e), _writable(e_dot), float(r),
-        float(r0), float(rho1), float(rho2_bar), float(damping_min), float(eigenvalue_floor),
-        bool(spectral))
+    try:
+        return _scaling_rate_terms(
+            _writable(factor), _writable(factor_rate), _read_only(R0), float(sigma),
+            _writable(left), _writable(right), _writable(e), _writable(e_dot), float(r),
+            float(r0), float(rho1), float(rho2_bar), float(damping_min),
+            float(eigenvalue_floor), bool(spectral))
+    except SystemError as error:
+        _raise_signalled(error)
+        raise
 
 
 @compiled
@@ -758,11 +766,25 @@ def filtered_dynamics(law_factor, continuous_state, time_constant: float, R0, to
     """
     load()
     sigma, left, right = top_singular
-    return _filtered_dynamics(
-        _writable(law_factor), _writable(continuous_state), float(time_constant),
-        _read_only(R0), float(sigma), _writable(left), _writable(right), _writable(error),
-        float(r), float(r0), float(rho1), float(rho2_bar), float(damping_min),
-        float(eigenvalue_floor), bool(spectral), float(r_max))
+    try:
+        return _filtered_dynamics(
+            _writable(law_factor), _writable(continuous_state), float(time_constant),
+            _read_only(R0), float(sigma), _writable(left), _writable(right),
+            _writable(error), float(r), float(r0), float(rho1), float(rho2_bar),
+            float(damping_min), float(eigenvalue_floor), bool(spectral), float(r_max))
+    except SystemError as error:
+        _raise_signalled(error)
+        raise
+
+
+def _raise_signalled(error: SystemError) -> None:
+    """Raises the KeyboardInterrupt (or SystemExit) that a signal handler raised while
+    numba boxed a kernel's results: numba reports it as a SystemError caused by it."""
+    cause = error.__cause__ or error.__context__
+    while cause is not None:
+        if not isinstance(cause, Exception):
+            raise cause.with_traceback(None) from None
+        cause = cause.__cause__ or cause.__context__
 
 
 def _writable(array: np.ndarray) -> np.ndarray:

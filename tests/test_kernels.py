@@ -311,3 +311,21 @@ def test_the_bench_compares_two_checkouts_alternating():
     (before, after, ratio), = [data["summary"]["regulation"]["trial_s"]]
     assert before > 0 and after > 0 and ratio == pytest.approx(before / after)
     assert "regulation, trial_s" in format_comparison(data)
+
+
+def test_a_ctrl_c_while_numba_boxes_the_results_is_a_keyboard_interrupt():
+    """numba reports a signal handler's KeyboardInterrupt raised while it boxes a kernel's
+    results as a SystemError chained to it (seen: Ctrl-C during a run printed that chain
+    and exited 1); the wrappers raise the KeyboardInterrupt itself."""
+    def chained(cause: BaseException) -> SystemError:
+        try:
+            try:
+                raise cause
+            except BaseException as inner:
+                raise SystemError("returned a result with an exception set") from inner
+        except SystemError as error:
+            return error
+
+    with pytest.raises(KeyboardInterrupt):
+        riccati_kernels._raise_signalled(chained(KeyboardInterrupt()))
+    riccati_kernels._raise_signalled(chained(ValueError("an ordinary error")))  # no raise
