@@ -118,6 +118,7 @@ NUMPY_TRIAL = "NumPy path"  # the eigenvector form on the NumPy path (drake_sdre
 FILTER_OPTIONS = {
     "filter, runge_kutta3 (default)": {},
     "directional G'": {"factor_rate": "directional"},
+    "stepwise filter (exact between steps)": {"factor_rate": "stepwise"},
     "filter, runge_kutta5": {"simulator.integration_scheme": "runge_kutta5"},
     "filter, bogacki_shampine3": {"simulator.integration_scheme": "bogacki_shampine3"},
     "filter, radau3 (implicit)": {"simulator.integration_scheme": "radau3"},

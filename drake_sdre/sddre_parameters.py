@@ -27,6 +27,7 @@ class FactorRate(enum.StrEnum):
 
     FILTER = "filter"  # the dirty derivative z' = (G - z) / tau_d (the default)
     DIRECTIONAL = "directional"  # a difference of G along the SDC model's predicted motion
+    STEPWISE = "stepwise"  # the filter advanced exactly over each integrator step, G held
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

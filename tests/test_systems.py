@@ -11,10 +11,12 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_sdre.diagram import build_controlled_plant
 from drake_sdre.dynamics import ManipulatorModel
+from drake_sdre.experiment import build_experiment
 from drake_sdre.gains import position_factor
 from drake_sdre.model_files import model_path
 from drake_sdre.riccati import integrate_riccati_ode, sddre_gain
 from drake_sdre.scaling_law import RLawOptions, saturated_rate, scaling_rate_terms, scaling_terms
+from drake_sdre.scenario import load_scenario
 from drake_sdre.sddre_evaluation import evaluate
 from drake_sdre.sddre_parameters import FactorRate
 from drake_sdre.systems import (
@@ -534,7 +536,7 @@ def test_the_directional_estimate_is_the_derivative_of_g_along_the_model_motion(
 @pytest.mark.parametrize(("kwargs", "message"), [
     ({"factor_rate": "directional", "sample_period": 0.01},
      "factor_rate 'directional' is for the continuous controller"),
-    ({"factor_rate": "central"}, "factor_rate must be one of filter, directional; got 'central'"),
+    ({"factor_rate": "central"}, "factor_rate must be one of filter, directional, stepwise; got 'central'"),
     ({"factor_rate": "directional", "directional_step": 0.0},
      "directional_step must be finite and > 0, got 0.0"),
 ])
@@ -594,3 +596,47 @@ def test_only_a_sampled_controller_holds_samples(literal_arm):
     sampled = SDDREController(literal_arm, parameters(), sample_period=1e-3)
     with pytest.raises(KeyError):
         sampled.held(sampled.CreateDefaultContext(), "torque")
+
+
+def test_the_stepwise_filter_advances_z_by_the_exact_solution_over_each_step(literal_arm):
+    """z_{k+1} = G_k + (z_k - G_k) e^(-h / tau_d), then G_{k+1} = G(x(t_{k+1})): the filter's
+    exact solution over a step with G held, whatever the step."""
+    tau_d = 5e-3
+    controller = SDDREController(literal_arm, parameters(derivative_time_constant=tau_d),
+                                 factor_rate="stepwise")
+    context = controller.CreateDefaultContext()
+    context.get_mutable_continuous_state_vector().SetAtIndex(0, 1.1)
+    x = np.array([0.2, -0.4, 0.9, 0.3, 0.0, -0.1])
+    controller.get_input_port(0).FixValue(context, x)
+    controller.get_input_port(1).FixValue(context, np.zeros(6))
+    z_k, G_k, t_k, t = np.arange(9.0), np.linspace(-1, 1, 9), 0.25, 0.2534
+    groups = controller._stepwise
+    context.get_mutable_discrete_state(groups["filter"]).SetFromVector(z_k)
+    context.get_mutable_discrete_state(groups["factor"]).SetFromVector(G_k)
+    context.get_mutable_discrete_state(groups["time"]).SetAtIndex(0, t_k)
+    context.SetTime(t)
+    controller._StepFilter(context, context.get_mutable_state())
+    expected = G_k + (z_k - G_k) * np.exp(-(t - t_k) / tau_d)
+    np.testing.assert_allclose(context.get_discrete_state(groups["filter"]).value(), expected,
+                               rtol=1e-15)
+    G_now = controller.GetEvaluation(context).law_factor.ravel()
+    np.testing.assert_array_equal(context.get_discrete_state(groups["factor"]).value(), G_now)
+    assert context.get_discrete_state(groups["time"]).GetAtIndex(0) == t
+    # within the step: G' ~= (G - z_{k+1}) / tau_d
+    _, _, factor_rate, _ = controller._dynamics.Eval(context)
+    np.testing.assert_allclose(factor_rate.ravel(), (G_now - expected) / tau_d, rtol=1e-12)
+
+
+def test_the_stepwise_filter_frees_the_step_from_the_filter_pole():
+    """Off the continuous state, z's 5 ms pole no longer sets RK3's step: fewer evaluations
+    for the same regulation, the final error close to the filter's."""
+    records = {}
+    for option in ("filter", "stepwise"):
+        experiment = build_experiment(load_scenario("regulation", {"trials": 1,
+                                                                   "factor_rate": option}))
+        records[option], _ = experiment.runner.run_trial(
+            np.zeros((3, experiment.runner.grid.size)))
+    assert records["stepwise"].status == "ok"
+    assert records["stepwise"].evaluations < 0.6 * records["filter"].evaluations
+    assert records["stepwise"].final_ee_error_m == pytest.approx(
+        records["filter"].final_ee_error_m, rel=0.03)

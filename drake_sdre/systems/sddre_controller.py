@@ -8,7 +8,11 @@ filter state of the "dirty derivative" that estimates G' (docs/method.md §11 c)
 With ``factor_rate="directional"`` the state is [r] alone and G' is a forward difference
 of G along the motion the SDC model predicts, x' = A(x) x + B(x) u_S, over
 ``directional_step`` at fixed r: one more Riccati solve per evaluation, and no filter
-pole at -1/tau_d to bound the integrator's step.
+pole at -1/tau_d to bound the integrator's step. With ``factor_rate="stepwise"`` the
+filter leaves the continuous state: z is held in discrete state and advanced at the start
+of every integrator step by the filter's exact solution over the step just taken with G
+held at its value at that step's start, z_{k+1} = G_k + (z_k - G_k) e^(-h_k / tau_d)
+(a per-step event); within a step G' ~= (G - z_{k+1}) / tau_d.
 
 G = K12 M^-1 is taken from the Riccati gain at which the r law is evaluated (the gain
 at max(tau, tau_min) under the TIME_TO_GO_FLOOR law, the control's gain otherwise). An
@@ -101,9 +105,9 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
         if not (math.isfinite(sample_period) and sample_period >= 0):
             raise ValueError(f"sample_period must be finite and >= 0, got {sample_period}")
         self._factor_rate = _validation.choice("factor_rate", FactorRate, factor_rate)
-        if self._factor_rate is FactorRate.DIRECTIONAL and sample_period > 0:
-            raise ValueError("factor_rate 'directional' is for the continuous controller; the "
-                             "sampled one differences its samples")
+        if self._factor_rate is not FactorRate.FILTER and sample_period > 0:
+            raise ValueError(f"factor_rate {str(self._factor_rate)!r} is for the continuous "
+                             "controller; the sampled one differences its samples")
         if not (math.isfinite(directional_step) and directional_step > 0):
             raise ValueError(f"directional_step must be finite and > 0, got {directional_step}")
         self._directional_step = float(directional_step)
@@ -232,6 +236,13 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
         size = self._size
         filtered = self._factor_rate is FactorRate.FILTER
         self.DeclareContinuousState(1 + size * size if filtered else 1)
+        held = set()
+        if self._factor_rate is FactorRate.STEPWISE:
+            # z_k, G_k and t_k, advanced at the start of every integrator step
+            self._stepwise = {name: self.DeclareDiscreteState(length) for name, length in
+                              (("filter", size * size), ("factor", size * size), ("time", 1))}
+            self.DeclarePerStepUnrestrictedUpdateEvent(self._StepFilter)
+            held = {self.xd_ticket()}
         self._evaluation = self.DeclareCacheEntry(
             "SDDRE gain evaluation",
             ValueProducer(allocate=lambda: AbstractValue.Make(object()),
@@ -249,8 +260,9 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
             "r and G-dot dynamics",
             ValueProducer(allocate=lambda: AbstractValue.Make(object()),
                           calc=self._CalcDynamics),
-            prerequisites_of_calc=errors | {self.xc_ticket(), self.abstract_parameter_ticket(
-                self._parameters_index)})
+            prerequisites_of_calc=errors | held | {self.xc_ticket(),
+                                                   self.abstract_parameter_ticket(
+                                                       self._parameters_index)})
         self.DeclareVectorOutputPort("control", size, self.CalcControl,
                                      prerequisites_of_calc=errors)
         self.DeclareVectorOutputPort("gains", 2 * size * size, self.CalcGains,
@@ -365,11 +377,16 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
                              derivative[1:].reshape(self._size, self._size), derivative))
             return
         e, e_dot = self._errors(context)
-        self.evaluation_count += 1  # the directional estimate's second solve
-        factor_rate = directional_factor_rate(
-            self._model, self._estimated_state.Eval(context), context.get_time(), r,
-            parameters, evaluation, evaluation.feedback_matrix @ self._error.Eval(context),
-            self._directional_step)
+        if self._factor_rate is FactorRate.STEPWISE:
+            held = context.get_discrete_state(self._stepwise["filter"]).value()
+            factor_rate = ((evaluation.law_factor - held.reshape(self._size, self._size))
+                           / parameters.derivative_time_constant)
+        else:
+            self.evaluation_count += 1  # the directional estimate's second solve
+            factor_rate = directional_factor_rate(
+                self._model, self._estimated_state.Eval(context), context.get_time(), r,
+                parameters, evaluation, evaluation.feedback_matrix @ self._error.Eval(context),
+                self._directional_step)
         r_rate, rate_terms = scaling_dynamics(parameters, evaluation, r, factor_rate, e, e_dot,
                                               self._damping_min, context.get_time())
         value.set_value((r_rate, rate_terms, factor_rate, None))
@@ -385,5 +402,26 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
             return
         evaluation = self._evaluate(self._estimated_state.Eval(context), context.get_time(),
                                     parameters.r0, parameters)
+        factor = evaluation.law_factor.ravel()
+        if self._factor_rate is FactorRate.STEPWISE:
+            state.get_mutable_continuous_state().SetFromVector([parameters.r0])
+            self._hold_filter(state, factor, factor, context.get_time())
+            return
         state.get_mutable_continuous_state().SetFromVector(
-            np.concatenate([[parameters.r0], evaluation.law_factor.ravel()]))
+            np.concatenate([[parameters.r0], factor]))
+
+    def _hold_filter(self, state, filtered, factor, time_s: float) -> None:
+        groups = self._stepwise
+        state.get_mutable_discrete_state(groups["filter"]).SetFromVector(filtered)
+        state.get_mutable_discrete_state(groups["factor"]).SetFromVector(factor)
+        state.get_mutable_discrete_state(groups["time"]).SetAtIndex(0, time_s)
+
+    def _StepFilter(self, context, state) -> None:
+        """z_{k+1} = G_k + (z_k - G_k) e^(-h / tau_d), then G_{k+1} = G(x(t_{k+1}))."""
+        groups, now = self._stepwise, context.get_time()
+        filtered = context.get_discrete_state(groups["filter"]).value()
+        factor = context.get_discrete_state(groups["factor"]).value()
+        interval = now - context.get_discrete_state(groups["time"]).GetAtIndex(0)
+        decay = math.exp(-interval / self.GetParameters(context).derivative_time_constant)
+        self._hold_filter(state, factor + (filtered - factor) * decay,
+                          self._evaluation.Eval(context).law_factor.ravel(), now)
