@@ -536,7 +536,8 @@ def test_the_directional_estimate_is_the_derivative_of_g_along_the_model_motion(
 @pytest.mark.parametrize(("kwargs", "message"), [
     ({"factor_rate": "directional", "sample_period": 0.01},
      "factor_rate 'directional' is for the continuous controller"),
-    ({"factor_rate": "central"}, "factor_rate must be one of filter, directional, stepwise; got 'central'"),
+    ({"factor_rate": "central"},
+     "factor_rate must be one of filter, directional, stepwise; got 'central'"),
     ({"factor_rate": "directional", "directional_step": 0.0},
      "directional_step must be finite and > 0, got 0.0"),
 ])
