@@ -362,17 +362,10 @@ class ManipulatorModel:
     def _coriolis(self, v: np.ndarray) -> np.ndarray:
         """C at the q already in the model's context and ``v`` (the context's velocities
         are left changed): 2N bias terms, Drake's cheapest exact route to C."""
-        plant, context = self._plant, self._context
-        if self._subset is None:
-            set_velocities, bias = plant.SetVelocities, plant.CalcBiasTerm
-            terms = [(set_velocities(context, velocity), bias(context))[1]
-                     for velocity in v + self._steps]
-        else:
-            terms = []
-            for velocity in v + self._steps:
-                self._write_velocities(velocity)
-                terms.append(self._vector(plant.CalcBiasTerm(context)))
-        columns = np.array(terms).T
+        context, scope, vector = self._context, self._scope, self._vector
+        set_velocities, bias = self._plant.SetVelocities, self._plant.CalcBiasTerm
+        columns = np.array([vector((set_velocities(context, *scope, velocity), bias(context))[1])
+                            for velocity in v + self._steps]).T
         return 0.25 * (columns[:, : self._size] - columns[:, self._size:])
 
     def gravity(self, q) -> np.ndarray:
@@ -430,6 +423,10 @@ class ManipulatorModel:
     def end_effector_position(self, q) -> np.ndarray:
         """Returns the end effector's position in the world frame (m)."""
         self._set_positions(q)
+        return self._end_effector_at_context()
+
+    def _end_effector_at_context(self) -> np.ndarray:
+        """The end effector's world position at the q in the model's context."""
         return self._plant.CalcRelativeTransform(
             self._context, self._plant.world_frame(), self._end_effector).translation().copy()
 
@@ -441,14 +438,12 @@ class ManipulatorModel:
         if positions.ndim != 2 or positions.shape[0] != self._size:
             raise ValueError(f"positions must be {self._size} x K, got {positions.shape}")
         result = np.empty((3, positions.shape[1]))
-        plant, context, world = self._plant, self._context, self._plant.world_frame()
         for k in range(positions.shape[1]):
             if k > 0 and np.array_equal(positions[:, k], positions[:, k - 1]):
                 result[:, k] = result[:, k - 1]
                 continue
             self._write_positions(positions[:, k])
-            result[:, k] = plant.CalcRelativeTransform(context, world,
-                                                       self._end_effector).translation()
+            result[:, k] = self._end_effector_at_context()
         return result
 
     def summary(self, q=None) -> str:

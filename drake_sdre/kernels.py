@@ -1,6 +1,6 @@
 """Which path computes a controller evaluation: numba's compiled kernels or NumPy.
 
-The kernels (drake_sdre.riccati_kernels) take some ten seconds to compile; numba keeps the
+The kernels (drake_sdre.riccati_kernels) take some fifteen seconds to compile; numba keeps the
 result on disk, so a machine compiles them once. ``DRAKE_SDRE_KERNELS`` chooses:
 
 - ``auto`` (or unset): the kernels where this machine has compiled them already, NumPy

@@ -1,19 +1,20 @@
-"""Compiled kernels of one controller evaluation: the SDC Hamiltonian before its
-eigendecomposition, and after it the eigenvector-form gain [E4], [E5] and the PD-type gains
-[E15] (docs/method.md §3).
+"""Compiled kernels of one controller evaluation: the SDC Hamiltonian, its
+eigendecomposition, the eigenvector-form gain [E4], [E5], the PD-type gains [E15] and the
+r law (docs/method.md §3, "The compiled path").
 
-They compute what drake_sdre.riccati's eigenvector form, drake_sdre.dynamics' SDC pair and
-drake_sdre.gains compute with NumPy (the reference they are tested against, to 1e-12), in
-scalar loops over the small matrices instead of some seventy NumPy calls. The
-eigendecomposition itself stays LAPACK's real dgeev, called between the two kernels.
+They compute what drake_sdre.riccati's eigenvector form, drake_sdre.dynamics' SDC pair,
+drake_sdre.gains and drake_sdre.scaling_law compute with NumPy (the reference they are
+tested against, to 1e-12), in scalar loops over the small matrices instead of some seventy
+NumPy calls. The eigendecomposition stays LAPACK's real dgeev (numba's binding of the
+library scipy calls), inside the kernel.
 
-Written for a short compilation (numba compiles them once per machine, docs/method.md §12):
-scalar loops and fresh arrays only, no slice assignment, one LU (real) and one product per
-scalar type. The stable eigenvectors are kept in LAPACK's real packing Y1 (a complex pair
-v, conj v as the columns Re v, Im v): Y1 = V1 T with T block diagonal, so K_ss = Y2 Y1^-1
-and V1^-1 = T^-1 Y1^-1 come from a real LU, and the complex modes enter only Phi and W.
-Where the eigenvector form is not reliable (see drake_sdre.riccati) ``modal_gains``
-returns NOT_RELIABLE and the caller takes the NumPy path (the robust form).
+Written to compile in seconds rather than minutes: scalar loops and fresh arrays only, no
+slice assignment, one LU and one product (real). The stable eigenvectors are kept in
+LAPACK's real packing Y1 (a complex pair v, conj v as the columns Re v, Im v): Y1 = V1 T
+with T block diagonal, so K_ss = Y2 Y1^-1 and V1^-1 = T^-1 Y1^-1 come from a real LU, and
+the complex modes enter only W. Where the eigenvector form is not reliable (see
+drake_sdre.riccati) ``modal_gains`` returns NOT_RELIABLE and the caller takes the NumPy
+path (the robust form).
 
 Pure numerics: nothing here builds a Drake system.
 """
@@ -89,6 +90,16 @@ def _compiled_eigendecomposition(hamiltonian):
 
 
 @compiled
+def _swap_rows(matrix, first, second):
+    """Swaps two rows in place (nothing for one row)."""
+    if first != second:
+        for k in range(matrix.shape[1]):
+            swap = matrix[first, k]
+            matrix[first, k] = matrix[second, k]
+            matrix[second, k] = swap
+
+
+@compiled
 def _lu_factor(matrix, pivots):
     """LU with partial pivoting in place; False if the matrix is singular."""
     size = matrix.shape[0]
@@ -102,11 +113,7 @@ def _lu_factor(matrix, pivots):
         if largest == 0.0:
             return False
         pivots[column] = pivot
-        if pivot != column:
-            for k in range(size):
-                swap = matrix[column, k]
-                matrix[column, k] = matrix[pivot, k]
-                matrix[pivot, k] = swap
+        _swap_rows(matrix, column, pivot)
         for row in range(column + 1, size):
             factor = matrix[row, column] / matrix[column, column]
             matrix[row, column] = factor
@@ -121,11 +128,7 @@ def _lu_solve(factors, pivots, solution):
     size = factors.shape[0]
     columns = solution.shape[1]
     for row in range(size):
-        if pivots[row] != row:
-            for k in range(columns):
-                swap = solution[row, k]
-                solution[row, k] = solution[pivots[row], k]
-                solution[pivots[row], k] = swap
+        _swap_rows(solution, row, pivots[row])
     for row in range(size):
         for j in range(row):
             factor = factors[row, j]
@@ -182,21 +185,6 @@ def _product(left, right):
 
 
 @compiled
-def _product_transposed(left, right):
-    """left @ right^T of real matrices."""
-    rows, inner = left.shape
-    columns = right.shape[0]
-    result = np.empty((rows, columns))
-    for i in range(rows):
-        for j in range(columns):
-            total = 0.0
-            for k in range(inner):
-                total += left[i, k] * right[j, k]
-            result[i, j] = total
-    return result
-
-
-@compiled
 def _transposed(matrix):
     rows, columns = matrix.shape
     result = np.empty((columns, rows))
@@ -204,6 +192,12 @@ def _transposed(matrix):
         for j in range(columns):
             result[j, i] = matrix[i, j]
     return result
+
+
+@compiled
+def _product_transposed(left, right):
+    """left @ right^T of real matrices (the same sums, in the same order, as _product)."""
+    return _product(left, _transposed(right))
 
 
 @compiled
@@ -675,16 +669,11 @@ def compiled_gains(mass, coriolis, damping, riccati_weight_inverse, Q, F, weight
         NOT_RELIABLE (M singular, dgeev failed or the eigenvector form does not apply:
         take the robust form) or NOT_FINITE.
     """
-    load()
-    try:
-        return _evaluation_gains(
-            _writable(mass), _writable(coriolis), _read_only(damping),
-            _writable(riccati_weight_inverse), _read_only(Q), _read_only(F),
-            _writable(weight_inverse), float(time_to_go), float(law_time_to_go),
-            IMAGINARY_AXIS_MARGIN, MODAL_CONDITION_LIMIT)
-    except SystemError as error:
-        _raise_signalled(error)
-        raise
+    return _call(_evaluation_gains,
+                 _writable(mass), _writable(coriolis), _read_only(damping),
+                 _writable(riccati_weight_inverse), _read_only(Q), _read_only(F),
+                 _writable(weight_inverse), float(time_to_go), float(law_time_to_go),
+                 IMAGINARY_AXIS_MARGIN, MODAL_CONDITION_LIMIT)
 
 
 def scaling_rate_terms(factor, factor_rate, R0, top_singular, e, e_dot, r: float, r0: float,
@@ -709,17 +698,12 @@ def scaling_rate_terms(factor, factor_rate, R0, top_singular, e, e_dot, r: float
         (rho1 term, rho2 term); the first is inf where lambda_min(beta) <= 0 and its
         numerator is not 0.
     """
-    load()
     sigma, left, right = top_singular
-    try:
-        return _scaling_rate_terms(
-            _writable(factor), _writable(factor_rate), _read_only(R0), float(sigma),
-            _writable(left), _writable(right), _writable(e), _writable(e_dot), float(r),
-            float(r0), float(rho1), float(rho2_bar), float(damping_min),
-            float(eigenvalue_floor), bool(spectral))
-    except SystemError as error:
-        _raise_signalled(error)
-        raise
+    return _call(_scaling_rate_terms,
+                 _writable(factor), _writable(factor_rate), _read_only(R0), float(sigma),
+                 _writable(left), _writable(right), _writable(e), _writable(e_dot), float(r),
+                 float(r0), float(rho1), float(rho2_bar), float(damping_min),
+                 float(eigenvalue_floor), bool(spectral))
 
 
 @compiled
@@ -764,14 +748,19 @@ def filtered_dynamics(law_factor, continuous_state, time_constant: float, R0, to
     Returns:
         ([r', vec z'], rho1 term, rho2 term).
     """
-    load()
     sigma, left, right = top_singular
+    return _call(_filtered_dynamics,
+                 _writable(law_factor), _writable(continuous_state), float(time_constant),
+                 _read_only(R0), float(sigma), _writable(left), _writable(right),
+                 _writable(error), float(r), float(r0), float(rho1), float(rho2_bar),
+                 float(damping_min), float(eigenvalue_floor), bool(spectral), float(r_max))
+
+
+def _call(kernel, *arguments):
+    """``kernel(*arguments)`` after ``load``, a signal's exception raised as itself."""
+    load()
     try:
-        return _filtered_dynamics(
-            _writable(law_factor), _writable(continuous_state), float(time_constant),
-            _read_only(R0), float(sigma), _writable(left), _writable(right),
-            _writable(error), float(r), float(r0), float(rho1), float(rho2_bar),
-            float(damping_min), float(eigenvalue_floor), bool(spectral), float(r_max))
+        return kernel(*arguments)
     except SystemError as error:
         _raise_signalled(error)
         raise

@@ -102,6 +102,11 @@ class RLawOptions:
         if not (math.isfinite(self.r_max_over_r0) and self.r_max_over_r0 > 1.0):
             raise ValueError(f"r_max_over_r0 must be finite and > 1, got {self.r_max_over_r0}")
 
+    @property
+    def active_eigenvalue_floor(self) -> float:
+        """eps of the EIGENVALUE_FLOOR law, 0 (the literal lambda_min) under the others."""
+        return self.eigenvalue_floor if self.law is RLaw.EIGENVALUE_FLOOR else 0.0
+
 
 @dataclass(frozen=True)
 class ScalingTerms:
@@ -236,8 +241,7 @@ def scaling_rate_terms(r: float, r0: float, rho1: float, rho2_bar: float,
     """
     if options.law is RLaw.CONSTANT:
         return 0.0, 0.0
-    floor = options.eigenvalue_floor if options.law is RLaw.EIGENVALUE_FLOOR else 0.0
-    return (rho1_rate(r, rho1, terms, floor),
+    return (rho1_rate(r, rho1, terms, options.active_eigenvalue_floor),
             rho2_rate(r, r0, rho2_bar, terms, e, e_dot, damping_min, validate=validate))
 
 

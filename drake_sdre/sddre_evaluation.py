@@ -248,8 +248,7 @@ def scaling_dynamics(parameters: SDDREParameters, evaluation: SDDREEvaluation, r
         rate_terms = riccati_kernels.scaling_rate_terms(
             evaluation.law_factor, factor_rate, parameters.R0, evaluation.law_factor_top, e,
             e_dot, r, parameters.r0, parameters.rho1, parameters.rho2_bar, damping_min,
-            law.eigenvalue_floor if law.law is RLaw.EIGENVALUE_FLOOR else 0.0,
-            law.norm is NormOption.SPECTRAL)
+            law.active_eigenvalue_floor, law.norm is NormOption.SPECTRAL)
     else:
         terms = scaling_terms(evaluation.law_factor, factor_rate, parameters.R0, law.norm,
                               validate=False, top_singular=evaluation.law_factor_top)
@@ -296,8 +295,7 @@ def filtered_dynamics(parameters: SDDREParameters, evaluation: SDDREEvaluation, 
             evaluation.law_factor, continuous_state, parameters.derivative_time_constant,
             parameters.R0, evaluation.law_factor_top, error, r, parameters.r0,
             parameters.rho1 if active else 0.0, parameters.rho2_bar if active else 0.0,
-            damping_min, law.eigenvalue_floor if law.law is RLaw.EIGENVALUE_FLOOR else 0.0,
-            law.norm is NormOption.SPECTRAL,
+            damping_min, law.active_eigenvalue_floor, law.norm is NormOption.SPECTRAL,
             law.r_max_over_r0 * parameters.r0 if law.law is RLaw.SATURATION else math.inf)
         _check_rate(derivative[0], r, time)
         return derivative, np.array([first, second])

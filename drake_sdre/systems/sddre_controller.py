@@ -195,7 +195,7 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
         clock = (context.get_time() if self.sample_tick == 0
                  else self._sample_number(context) * self._sample_period)
         evaluation = self._evaluate(self._estimated_state.Eval(context), clock, r, parameters)
-        error = self._estimated_state.Eval(context) - self._desired_state.Eval(context)
+        error = self._tracking_error(context)
         e, e_dot = error[: self._size], error[self._size:]
         if previous_factor is None:
             previous_factor = evaluation.law_factor
@@ -319,8 +319,12 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
             raise RuntimeError("a sampled controller holds its evaluation in its state")
         return self._evaluation.Eval(context)
 
+    def _tracking_error(self, context) -> np.ndarray:
+        """x - x_d from the inputs."""
+        return self._estimated_state.Eval(context) - self._desired_state.Eval(context)
+
     def _CalcError(self, context, value: AbstractValue) -> None:
-        value.set_value(self._estimated_state.Eval(context) - self._desired_state.Eval(context))
+        value.set_value(self._tracking_error(context))
 
     def _errors(self, context) -> tuple[np.ndarray, np.ndarray]:
         """(e, e') = (q - q_d, v - v_d), from the cached error (continuous mode)."""
