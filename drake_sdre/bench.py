@@ -6,8 +6,10 @@ per-call time of the numerics and of one whole controller evaluation (the gains 
 an SDDREController, recomputed: the time is nudged between calls) on the compiled path and
 the NumPy path (drake_sdre.kernels); the floor of an evaluation, what no implementation of
 the method avoids: one eigendecomposition of the 2N Hamiltonian (LAPACK's dgeev) + M(q) +
-C(q, v) by the cheaper of the exact routes Drake offers (2N bias terms or one AutoDiffXd
-bias term), timed as one sequence, and the evaluation as a multiple of it; Drake's
+C(q, v), timed as one sequence, with the cheaper of the exact routes Drake's plant offers
+(2N bias terms or one AutoDiffXd bias term: the plant floor) and with the compiled tree
+kernels the controller uses (drake_sdre.tree_kernels: the compiled floor), and the
+evaluation as a multiple of each; Drake's
 FiniteHorizonLinearQuadraticRegulator for the same frozen pair and horizon as a peer;
 the controller evaluations, wall time and real-time factor of one 4-s regulation trial
 (median of ``trial_repeats``), also on the NumPy path, with the directional G' estimate
@@ -43,6 +45,7 @@ from pydrake.systems.controllers import (
 from pydrake.systems.primitives import LinearSystem
 from scipy.linalg import lapack
 
+from drake_sdre import tree_kernels
 from drake_sdre.experiment import build_experiment
 from drake_sdre.gains import pd_type_gains
 from drake_sdre.kernels import KernelPath, kernel_path, path_override
@@ -53,7 +56,9 @@ from drake_sdre.scenario import load_scenario
 
 __all__ = [
     "BENCH_MODELS",
+    "COMPILED_FLOOR",
     "FORMS",
+    "PLANT_FLOOR",
     "TRIAL_VARIANTS",
     "ModelBench",
     "TrialBench",
@@ -222,9 +227,14 @@ def _fhlqr_gain(A, B, Q, R, F, horizon: float) -> np.ndarray:
                                                  options).S.value(0.0)
 
 
+PLANT_FLOOR = "floor: eig + the plant's M + C, in sequence"
+COMPILED_FLOOR = "floor: eig + compiled M and C, in sequence"
+
+
 def _floor_calls(experiment, q: np.ndarray, v: np.ndarray, repeats: int) -> dict[str, float]:
     """The floor's parts and the floor itself (µs): dgeev of the Hamiltonian, M, C by each
-    exact route, and eig + M + C (the cheaper route) timed as one sequence."""
+    exact route (the plant's two and the compiled tree kernels), and eig + M + C timed as
+    one sequence with the cheaper of the plant's routes and with the tree kernels."""
     model = experiment.controlled.controller_model
     controller = experiment.controlled.controller
     parameters = controller.GetParameters(controller.CreateDefaultContext())
@@ -235,6 +245,7 @@ def _floor_calls(experiment, q: np.ndarray, v: np.ndarray, repeats: int) -> dict
     autodiff = _autodiff_coriolis(model)
     np.testing.assert_allclose(autodiff(q, v), model.coriolis_matrix(q, v), rtol=1e-10,
                                atol=1e-12)
+    tree = model.compiled_tree() if kernel_path() is KernelPath.NUMBA else None
 
     def mass():
         plant.SetPositions(context, q)
@@ -242,6 +253,9 @@ def _floor_calls(experiment, q: np.ndarray, v: np.ndarray, repeats: int) -> dict
 
     def eigendecomposition():
         return lapack.dgeev(hamiltonian, compute_vl=0)
+
+    def compiled_mass_and_coriolis():
+        return tree_kernels.mass_and_coriolis(q, v, tree)
 
     calls = {
         "floor: eig of the 2N Hamiltonian (dgeev)": eigendecomposition,
@@ -258,12 +272,21 @@ def _floor_calls(experiment, q: np.ndarray, v: np.ndarray, repeats: int) -> dict
     else:
         def cheaper():
             return mass(), autodiff(q, v)
+    compiled = "floor: M and C by the compiled tree kernels"
+    times[compiled] = (float("nan") if tree is None
+                       else median_microseconds(compiled_mass_and_coriolis, repeats))
 
-    def floor():
+    def plant_floor():
         cheaper()
         return eigendecomposition()
 
-    times["floor: eig + M + C in sequence"] = median_microseconds(floor, repeats)
+    def compiled_floor():
+        compiled_mass_and_coriolis()
+        return eigendecomposition()
+
+    times[PLANT_FLOOR] = median_microseconds(plant_floor, repeats)
+    times[COMPILED_FLOOR] = (float("nan") if tree is None
+                             else median_microseconds(compiled_floor, repeats))
     return times
 
 
@@ -385,6 +408,7 @@ if root:
 import numpy as np
 import drake_sdre
 from drake_sdre.bench import _controller_evaluation, median_microseconds
+from drake_sdre import tree_kernels
 from drake_sdre.experiment import build_experiment
 from drake_sdre.scenario import load_scenario
 if root and not os.path.realpath(drake_sdre.__file__).startswith(os.path.realpath(root)):
@@ -477,7 +501,8 @@ def format_report(data: dict) -> str:
     def row(label: str, values, form: str = "{:>16.1f}") -> str:
         return f"{label:<{width}}" + "".join(form.format(value) for value in values)
 
-    floor = "floor: eig + M + C in sequence"
+    floors = {PLANT_FLOOR: {eigenvector: "plant floor", NUMPY_TRIAL: "plant floor"},
+              COMPILED_FLOOR: {eigenvector: "compiled floor"}}
     lines = [f"per-call time (median, µs, one thread; evaluations on the "
              f"{data.get('kernel_path', KernelPath.NUMBA)} path unless [{NUMPY_TRIAL}]) "
              "and one 4-s regulation trial", header]
@@ -488,11 +513,11 @@ def format_report(data: dict) -> str:
             lines.append(row(f"{base}robust / eigenvector",
                              [m["calls_us"][name] / m["calls_us"][f"{base}[{eigenvector}]"]
                               for m in models], "{:>16.2f}"))
-        if name == floor:
-            for path in (eigenvector, NUMPY_TRIAL):
-                lines.append(row(f"controller evaluation / floor [{path}]",
+        if name in floors:
+            for path in floors[name]:
+                lines.append(row(f"controller evaluation / {floors[name][path]} [{path}]",
                                  [m["calls_us"][f"controller evaluation [{path}]"]
-                                  / m["calls_us"][floor] for m in models], "{:>16.2f}"))
+                                  / m["calls_us"][name] for m in models], "{:>16.2f}"))
     lines.append(row("fhlqr vs sddre_gain (relative, Frobenius)",
                      [m["fhlqr_agreement"] for m in models], "{:>16.1e}"))
     for form in (eigenvector, NUMPY_TRIAL, robust, *TRIAL_VARIANTS):

@@ -23,6 +23,7 @@ from pydrake.multibody.tree import BodyIndex, ModelInstanceIndex, SpatialInertia
 
 from drake_sdre import _lapack, _validation
 from drake_sdre.errors import ModelError
+from drake_sdre.kinematic_tree import KinematicTree, UnsupportedTreeError, kinematic_tree
 from drake_sdre.model_loading import (
     Actuation,
     LoadReport,
@@ -219,6 +220,7 @@ class ManipulatorModel:
         self._damping_matrix.setflags(write=False)
         self._identity = np.eye(self._size)
         self._steps = np.concatenate([self._identity, -self._identity])  # rows +-e_j
+        self._tree: KinematicTree | bool | None = False  # read by compiled_tree
         self.load_report: LoadReport | None = None  # set by from_file
 
     @classmethod
@@ -272,8 +274,51 @@ class ManipulatorModel:
 
     @property
     def context(self):
-        """The model's Context (holds the inertia and payload settings)."""
+        """The model's Context (holds the inertia and payload settings). The compiled
+        path reads its parameters once (``compiled_tree``); change them through a new
+        model."""
         return self._context
+
+    def compiled_tree(self) -> KinematicTree | None:
+        """The robot's kinematic tree for drake_sdre.tree_kernels (the compiled path's M
+        and C), read from the model's Context at the first call and checked against the
+        plant's M and C at four seeded states (to 1e-10, normwise); None where the kernels
+        do not model the plant or disagree with it (the reason is logged): the plant's
+        calls then serve. Loads numba."""
+        if self._tree is False:
+            self._tree = self._checked_tree()
+        return self._tree
+
+    def _checked_tree(self) -> KinematicTree | None:
+        try:
+            tree = kinematic_tree(self._plant, self._context, self._velocity_indices)
+        except UnsupportedTreeError as error:
+            _LOGGER.info("%s: the plant's M and C serve the compiled path (%s)",
+                         self._source, error)
+            return None
+        return tree if self.tree_agrees_with_plant(tree) else None
+
+    def tree_agrees_with_plant(self, tree: KinematicTree) -> bool:
+        """Whether drake_sdre.tree_kernels' M and C of ``tree`` equal the plant's at four
+        seeded states, to 1e-10 of ||M|| and of ||M|| ||v|| (C's scale, which holds where C
+        vanishes); a disagreement is logged. Loads numba."""
+        from drake_sdre import tree_kernels
+
+        rng = np.random.default_rng(0)
+        for _ in range(4):
+            q, v = rng.uniform(-np.pi, np.pi, self._size), rng.uniform(-2, 2, self._size)
+            mass, coriolis = self.mass_and_coriolis_unchecked(q, v)
+            scales = (np.linalg.norm(mass), np.linalg.norm(mass) * np.linalg.norm(v))
+            for name, value, reference, scale in zip(
+                    "MC", tree_kernels.mass_and_coriolis(q, v, tree), (mass, coriolis), scales,
+                    strict=True):
+                error = np.linalg.norm(value - reference) / scale
+                if not error <= 1e-10:
+                    _LOGGER.warning("%s: the tree kernels' %s is %.1e off the plant's; the "
+                                    "plant's M and C serve the compiled path", self._source,
+                                    name, error)
+                    return False
+        return True
 
     @property
     def num_coordinates(self) -> int:

@@ -1,7 +1,8 @@
 """Which path computes a controller evaluation: numba's compiled kernels or NumPy.
 
-The kernels (drake_sdre.riccati_kernels) take some fifteen seconds to compile; numba keeps the
-result on disk, so a machine compiles them once. ``DRAKE_SDRE_KERNELS`` chooses:
+The kernels (drake_sdre.riccati_kernels, drake_sdre.tree_kernels) take some twenty seconds
+to compile; numba keeps the result on disk, so a machine compiles them once.
+``DRAKE_SDRE_KERNELS`` chooses:
 
 - ``auto`` (or unset): the kernels where this machine has compiled them already, NumPy
   otherwise, while a background process compiles them for the next run (a first run is
@@ -75,14 +76,15 @@ def _processor() -> str:
 
 
 def _build_key() -> str:
-    """What numba's own cache is keyed by: the kernels' source file (path, time, size),
+    """What numba's own cache is keyed by: the kernels' source files (path, time, size),
     numba's and Python's versions and the CPU."""
-    from drake_sdre import riccati_kernels
+    from drake_sdre import riccati_kernels, tree_kernels
 
-    source = Path(riccati_kernels.__file__).resolve()
-    stat = source.stat()
-    parts = (str(source), str(stat.st_mtime_ns), str(stat.st_size), _numba.version(),
-             sys.version, platform.machine(), _processor())
+    parts = [_numba.version(), sys.version, platform.machine(), _processor()]
+    for module in (riccati_kernels, tree_kernels):
+        source = Path(module.__file__).resolve()
+        stat = source.stat()
+        parts += [str(source), str(stat.st_mtime_ns), str(stat.st_size)]
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:24]
 
 
@@ -137,10 +139,11 @@ def _decide() -> KernelPath:
 
 def _loadable() -> bool:
     """Whether this numba can hold the kernels (they use its binding of LAPACK's dgeev)."""
-    from drake_sdre import riccati_kernels
+    from drake_sdre import riccati_kernels, tree_kernels
 
     try:
         riccati_kernels.load()
+        tree_kernels.load()
     except (ImportError, AttributeError) as error:
         _LOGGER.warning("the compiled kernels do not load with numba %s (%s); the NumPy "
                         "path runs", _numba.version(), error)
@@ -188,8 +191,12 @@ def compile_kernels() -> float:
     import numpy as np
 
     from drake_sdre import riccati_kernels
+    from drake_sdre.dynamics import ManipulatorModel
 
     start = time.perf_counter()
+    # The tree kernels compile in the model's check against its plant.
+    if ManipulatorModel.from_file("vp_pendulum.urdf").compiled_tree() is None:
+        raise RuntimeError("the tree kernels' M and C disagree with the plant's")
     weight = np.diag([1.0, 1.0, 2.0, 2.0])
     weight.setflags(write=False)  # as SDDREParameters holds Q and F
     riccati_kernels.compiled_gains(2.0 * np.eye(2), np.zeros((2, 2)), 0.1 * np.eye(2),

@@ -669,7 +669,7 @@ def compiled_gains(mass, coriolis, damping, riccati_weight_inverse, Q, F, weight
         NOT_RELIABLE (M singular, dgeev failed or the eigenvector form does not apply:
         take the robust form) or NOT_FINITE.
     """
-    return _call(_evaluation_gains,
+    return _call("_evaluation_gains",
                  _writable(mass), _writable(coriolis), _read_only(damping),
                  _writable(riccati_weight_inverse), _read_only(Q), _read_only(F),
                  _writable(weight_inverse), float(time_to_go), float(law_time_to_go),
@@ -699,7 +699,7 @@ def scaling_rate_terms(factor, factor_rate, R0, top_singular, e, e_dot, r: float
         numerator is not 0.
     """
     sigma, left, right = top_singular
-    return _call(_scaling_rate_terms,
+    return _call("_scaling_rate_terms",
                  _writable(factor), _writable(factor_rate), _read_only(R0), float(sigma),
                  _writable(left), _writable(right), _writable(e), _writable(e_dot), float(r),
                  float(r0), float(rho1), float(rho2_bar), float(damping_min),
@@ -749,18 +749,19 @@ def filtered_dynamics(law_factor, continuous_state, time_constant: float, R0, to
         ([r', vec z'], rho1 term, rho2 term).
     """
     sigma, left, right = top_singular
-    return _call(_filtered_dynamics,
+    return _call("_filtered_dynamics",
                  _writable(law_factor), _writable(continuous_state), float(time_constant),
                  _read_only(R0), float(sigma), _writable(left), _writable(right),
                  _writable(error), float(r), float(r0), float(rho1), float(rho2_bar),
                  float(damping_min), float(eigenvalue_floor), bool(spectral), float(r_max))
 
 
-def _call(kernel, *arguments):
-    """``kernel(*arguments)`` after ``load``, a signal's exception raised as itself."""
+def _call(kernel: str, *arguments):
+    """The kernel named ``kernel``, called after ``load`` (looked up then: before, the name
+    holds the plain Python function), a signal's exception raised as itself."""
     load()
     try:
-        return kernel(*arguments)
+        return globals()[kernel](*arguments)
     except SystemError as error:
         _raise_signalled(error)
         raise

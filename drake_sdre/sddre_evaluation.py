@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from drake_sdre import riccati_kernels
+from drake_sdre import riccati_kernels, tree_kernels
 from drake_sdre.dynamics import ManipulatorModel, SdcTerms
 from drake_sdre.errors import RiccatiError
 from drake_sdre.gains import symmetric_gain, top_singular_triple
@@ -101,8 +101,9 @@ def evaluate(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
              parameters: SDDREParameters) -> SDDREEvaluation:
     """The gains at state x, time t and scaling r (docs/method.md §§2-5).
 
-    On the compiled path (drake_sdre.kernels) the eigenvector form runs in numba's kernels;
-    where it does not apply, and under the robust form, the NumPy path runs.
+    On the compiled path (drake_sdre.kernels) the eigenvector form runs in numba's kernels,
+    M and C included (drake_sdre.tree_kernels, where they model the plant); where the
+    eigenvector form does not apply, and under the robust form, the NumPy path runs.
 
     Args:
         model: the controller's model.
@@ -141,7 +142,10 @@ def _compiled_evaluation(model: ManipulatorModel, state: np.ndarray, time: float
     size = model.num_coordinates
     if not (math.isfinite(r) and np.isfinite(state).all()):
         return None
-    mass, coriolis = model.mass_and_coriolis_unchecked(state[:size], state[size:])
+    tree = model.compiled_tree()
+    mass, coriolis = (model.mass_and_coriolis_unchecked(state[:size], state[size:])
+                      if tree is None
+                      else tree_kernels.mass_and_coriolis(state[:size], state[size:], tree))
     weight_inverse = parameters.R0 / r
     riccati_inverse = (weight_inverse if parameters.riccati_weight is RiccatiWeight.CURRENT
                        else parameters.riccati_weight_inverse(r))

@@ -9,7 +9,14 @@ import sys
 import pytest
 
 from drake_sdre import __version__
-from drake_sdre.bench import FILTER_OPTIONS, NUMPY_TRIAL, TRIAL_VARIANTS, format_report
+from drake_sdre.bench import (
+    COMPILED_FLOOR,
+    FILTER_OPTIONS,
+    NUMPY_TRIAL,
+    PLANT_FLOOR,
+    TRIAL_VARIANTS,
+    format_report,
+)
 
 
 def run_cli(*arguments: str, cwd=None, timeout: float = 120) -> subprocess.CompletedProcess:
@@ -158,7 +165,11 @@ def test_bench_prints_its_table():
         calls = model["calls_us"]
         parts = sum(calls[f"floor: {part}"] for part in (
             "eig of the 2N Hamiltonian (dgeev)", "M (CalcMassMatrix)", "C by 2N bias terms"))
-        assert calls["floor: eig + M + C in sequence"] > 0.5 * parts
+        assert calls[PLANT_FLOOR] > 0.5 * parts
+        if data["kernel_path"] == "numba":
+            assert calls[COMPILED_FLOOR] > 0.5 * (
+                calls["floor: eig of the 2N Hamiltonian (dgeev)"]
+                + calls["floor: M and C by the compiled tree kernels"])
         # Drake's FHLQR integrates the same differential Riccati equation at its own accuracy
         assert model["fhlqr_agreement"] < 1e-3
     assert set(data["models"][1]["filter_options"]) == set(FILTER_OPTIONS)
@@ -167,7 +178,7 @@ def test_bench_prints_its_table():
     table = format_report(data)
     for row in ("mass_matrix", "coriolis_matrix", "pd_type_gains", "peak RSS",
                 "pendulum 1-DoF", "arm 3-DoF", "arm 7-DoF", "F < K_ss",
-                "floor: eig + M + C in sequence", "fhlqr (Drake, same pair and horizon)",
+                PLANT_FLOOR, COMPILED_FLOOR, "fhlqr (Drake, same pair and horizon)",
                 "fhlqr vs sddre_gain", "the Ġ filter's options, arm 3-DoF",
                 *FILTER_OPTIONS):
         assert row in table
@@ -180,8 +191,9 @@ def test_bench_prints_its_table():
             assert f"{timed} [{variant}]" in table
     for ratio in ("care robust / eigenvector", "sddre_gain robust / eigenvector",
                   "controller evaluation robust / eigenvector", "trial robust / eigenvector",
-                  "controller evaluation / floor [eigenvector]",
-                  f"controller evaluation / floor [{NUMPY_TRIAL}]"):
+                  "controller evaluation / plant floor [eigenvector]",
+                  "controller evaluation / compiled floor [eigenvector]",
+                  f"controller evaluation / plant floor [{NUMPY_TRIAL}]"):
         assert ratio in table
 
 

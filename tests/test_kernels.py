@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from drake_sdre import kernels, riccati_kernels
+from drake_sdre import kernels, riccati_kernels, tree_kernels
 from drake_sdre.dynamics import ManipulatorModel
 from drake_sdre.errors import RiccatiError
 from drake_sdre.experiment import build_experiment
@@ -207,7 +207,8 @@ def test_compile_kernels_covers_every_signature_an_evaluation_uses(arm_7dof):
     """After ``compile_kernels`` the controllers' evaluations add no signature: a run never
     stops to compile."""
     kernels.compile_kernels()
-    dispatchers = (riccati_kernels._evaluation_gains, riccati_kernels._scaling_rate_terms)
+    dispatchers = (riccati_kernels._evaluation_gains, riccati_kernels._scaling_rate_terms,
+                   riccati_kernels._filtered_dynamics, tree_kernels._mass_and_coriolis)
     before = [len(dispatcher.signatures) for dispatcher in dispatchers]
     with path_override(KernelPath.NUMBA):
         short = {"t_final": 0.0625, "grid_step": 1 / 1024}
