@@ -408,7 +408,6 @@ if root:
 import numpy as np
 import drake_sdre
 from drake_sdre.bench import _controller_evaluation, median_microseconds
-from drake_sdre import tree_kernels
 from drake_sdre.experiment import build_experiment
 from drake_sdre.scenario import load_scenario
 if root and not os.path.realpath(drake_sdre.__file__).startswith(os.path.realpath(root)):
