@@ -493,7 +493,7 @@ def run(repeats: int = 2000, trial_repeats: int = 3, batch: int = 0,
 def format_report(data: dict) -> str:
     """The printed table."""
     models = data["models"]
-    width = 44
+    width = 54
     header = f"{'':<{width}}" + "".join(f"{m['label']:>16}" for m in models)
     robust, eigenvector = str(RiccatiForm.ROBUST), str(RiccatiForm.EIGENVECTOR)
 
