@@ -1,11 +1,20 @@
-"""The ``drake-sdre`` command line (docs/method.md §12). Bad input: exit code 2 and one line."""
+"""The ``drake-sdre`` command line (docs/method.md §12).
+
+Exit codes: 0 when everything ran and every trial (every point) finished "ok"; 1 when
+something ran and failed (a failed or diverged trial, a failed sweep point, results that
+could not be written), with one line naming it and where its record is; 2 for bad input,
+refused before anything runs; 128 + the signal for an interrupt (130 Ctrl-C, 143 SIGTERM,
+129 SIGHUP), which keeps the finished work and leaves nothing unfinished.
+"""
 
 from __future__ import annotations
 
 import argparse
 import logging
 import os
+import signal
 import sys
+import warnings
 from pathlib import Path
 
 from drake_sdre import __version__
@@ -136,7 +145,46 @@ def _list() -> None:
         print(f"{name:<26} {description}")
 
 
-def _run(arguments) -> None:
+class _Signalled(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised like Ctrl-C so that every clean-up of an interrupt runs."""
+
+    def __init__(self, number: int):
+        super().__init__(signal.Signals(number).name)
+        self.number = number
+
+
+def _raise_signalled(number: int, frame) -> None:
+    raise _Signalled(number)
+
+
+def _interrupted(interrupt: KeyboardInterrupt, kept: str) -> SystemExit:
+    """The one line and the exit code (128 + the signal) of an interrupted command."""
+    number = getattr(interrupt, "number", signal.SIGINT)
+    print(f"drake-sdre: interrupted ({signal.Signals(number).name}); {kept}", file=sys.stderr)
+    return SystemExit(128 + number)
+
+
+def _write_failed(error: OSError, out: Path) -> SystemExit:
+    """The one line (the folder and the cause) and exit code 1 of a write that failed."""
+    where = error.filename or out
+    print(f"drake-sdre: cannot write the results to {out} ({where}: "
+          f"{error.strerror or error}); nothing half-written is left", file=sys.stderr)
+    return SystemExit(1)
+
+
+def _report_failures(out: Path) -> int:
+    """0, or 1 with one line naming the first failure stored under ``out`` and its record."""
+    from drake_sdre.results import stored_failures
+
+    failures = stored_failures(out)
+    if not failures:
+        return 0
+    more = f" (and {len(failures) - 1} more, in the table)" if len(failures) > 1 else ""
+    print(f"drake-sdre: {failures[0]}{more}", file=sys.stderr)
+    return 1
+
+
+def _run(arguments) -> int:
     from drake_sdre import study
     from drake_sdre.scenario import ScenarioError, parse_override, scenario_label
 
@@ -149,16 +197,18 @@ def _run(arguments) -> None:
     try:
         table = study.run_named(arguments.scenario, overrides, out, quiet=arguments.quiet,
                                 html=arguments.html, kept=arguments.logs)
-    except KeyboardInterrupt:
-        print(f"drake-sdre: interrupted; {out} holds no unfinished run (a series keeps its "
-              "finished variants)", file=sys.stderr)
-        raise SystemExit(130) from None
+    except KeyboardInterrupt as interrupt:
+        raise _interrupted(interrupt, f"{out} holds no unfinished run (a series keeps its "
+                                      "finished runs)") from None
+    except OSError as error:
+        raise _write_failed(error, out) from None
     if table is not None:
         print(table)
     print(f"results written to {out.resolve()}")
+    return _report_failures(out)
 
 
-def _sweep(arguments) -> None:
+def _sweep(arguments) -> int:
     from drake_sdre import sweep
     from drake_sdre.scenario import parse_override
 
@@ -168,12 +218,13 @@ def _sweep(arguments) -> None:
         table = sweep.run_sweep(arguments.scenario, params, base, arguments.out,
                                 workers=arguments.workers, scheduler=arguments.scheduler,
                                 quiet=arguments.quiet, kept=arguments.logs)
-    except KeyboardInterrupt:
-        print("drake-sdre: interrupted; finished points are kept, rerun to resume",
-              file=sys.stderr)
-        raise SystemExit(130) from None
+    except KeyboardInterrupt as interrupt:
+        raise _interrupted(interrupt, "finished points are kept, rerun to resume") from None
+    except OSError as error:
+        raise _write_failed(error, arguments.out) from None
     print(table)
     print(f"results written to {arguments.out.resolve()}")
+    return _report_failures(arguments.out)
 
 
 def _bench(arguments) -> None:
@@ -221,21 +272,32 @@ def _log_to_stderr() -> None:
         root.setLevel(logging.WARNING)
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A Python warning as one line, ``drake-sdre: warning: ...`` (no source line)."""
+    text = str(message).splitlines()[0] if str(message) else category.__name__
+    print(f"drake-sdre: warning: {text}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Runs the command line; returns the exit code (2 for bad input)."""
+    """Runs the command line; returns the exit code (see the module's docstring)."""
     arguments = _build_parser().parse_args(argv)
     _log_to_stderr()
+    warnings.showwarning = _show_warning
+    for number in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(number, _raise_signalled)
     limit_blas_threads()
     from drake_sdre.dynamics import ModelError
+    from drake_sdre.errors import StoreError
     from drake_sdre.scenario import ScenarioError
 
+    code = 0
     try:
         if arguments.command == "list":
             _list()
         elif arguments.command == "run":
-            _run(arguments)
+            code = _run(arguments)
         elif arguments.command == "sweep":
-            _sweep(arguments)
+            code = _sweep(arguments)
         elif arguments.command == "bench":
             _bench(arguments)
         elif arguments.command == "kernels":
@@ -243,13 +305,13 @@ def main(argv: list[str] | None = None) -> int:
         else:
             _print_model(arguments)
         sys.stdout.flush()  # a closed pipe shows here, inside the handler below
-    except (ScenarioError, ModelError) as error:
+    except (ScenarioError, ModelError, StoreError) as error:
         print(f"drake-sdre: {error}".splitlines()[0], file=sys.stderr)
         return 2
     except BrokenPipeError:  # the reader left (| head): stop quietly, as Unix tools do
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
-    return 0
+    return code
 
 
 if __name__ == "__main__":

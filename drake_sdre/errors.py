@@ -1,13 +1,14 @@
 """The exceptions drake-sdre raises for bad input, one place for all of them.
 
 Each message is one line that names the problem. ``ModelError`` and ``ScenarioError`` are
-ValueErrors (bad input at a boundary); ``RiccatiError`` is an ArithmeticError (a frozen
-Riccati problem with no stabilizing solution, or non-finite values, during a trial).
+ValueErrors (bad input at a boundary); ``StoreError`` too (a stored result that does not
+load); ``RiccatiError`` is an ArithmeticError (a frozen Riccati problem with no
+stabilizing solution, or non-finite values, during a trial).
 """
 
 from __future__ import annotations
 
-__all__ = ["ModelError", "RiccatiError", "ScenarioError"]
+__all__ = ["ModelError", "RiccatiError", "ScenarioError", "StoreError"]
 
 
 class ModelError(ValueError):
@@ -20,3 +21,8 @@ class RiccatiError(ArithmeticError):
 
 class ScenarioError(ValueError):
     """A scenario name, setting or value that cannot be used; the message names it."""
+
+
+class StoreError(ValueError):
+    """A stored result (summary.json, history.npz, failed.json, sweep.json) that does not
+    load: the message names the file and what is wrong with it."""

@@ -36,7 +36,7 @@ from drake_sdre.scenario import (
 )
 from drake_sdre.systems import PDController, PDParameters, SDDREController, SDDREParameters
 from drake_sdre.trajectory import JointTrajectory, cartesian_line
-from drake_sdre.trials import TrialHistory, TrialRunner
+from drake_sdre.trials import KeptLogs, TrialHistory, TrialRunner
 
 __all__ = [
     "Experiment",
@@ -349,6 +349,17 @@ class Experiment:
     def run(self, progress=None) -> TrialHistory:
         """Runs the scenario's trials."""
         return self.runner.run(self.scenario.trials, self.rule, progress=progress)
+
+    def results_bytes(self, kept: KeptLogs = KeptLogs.ALL) -> int:
+        """An upper bound on what ``drake_sdre.results.write_results`` writes for this
+        scenario: history.npz uncompressed (each logged trial's signals and table on the
+        grid, float64) and 16 MB for the plots, the summary and the animation."""
+        size, points = self.runner.size, self.runner.grid.size
+        per_trial = 8 * points * (7 + 9 * size + 2 * size * size)
+        trials = self.scenario.trials
+        logged = {KeptLogs.ALL: trials, KeptLogs.FIRST_LAST: min(trials, 2),
+                  KeptLogs.NONE: 0}[KeptLogs(kept)]
+        return logged * per_trial + 16_000_000
 
     def can_retune(self, scenario: Scenario) -> bool:
         """Whether ``scenario`` differs from this one in tunable settings only

@@ -3,23 +3,31 @@
 The store: a run's folder holds summary.json (docs/method.md §12), history.npz (every
 trial's logs, ``TrialHistory.load``) and the plots; both files are written atomically (a
 temporary file, then a rename), summary.json last, so a folder is finished exactly when
-its summary.json exists. Tables are built from the trials' summary records, whether they
-come from a history in memory or from a stored summary.json.
+its summary.json exists and both files load (``stored_run_problem``). A command holds an
+OS-level lock on its output folder while it runs (``output_lock``). Tables are built from
+the trials' summary records, whether they come from a history in memory or from a stored
+summary.json.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import itertools
 import json
 import math
 import os
 import re
+import shutil
 import sys
-from collections.abc import Sequence
+import zipfile
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TextIO
 
-from drake_sdre.errors import ScenarioError
+import numpy as np
+
+from drake_sdre.errors import ScenarioError, StoreError
 from drake_sdre.scenario import Scenario
 from drake_sdre.trials import KeptLogs, TrialHistory, TrialRecord
 
@@ -27,14 +35,21 @@ __all__ = [
     "TABLE_TRIALS",
     "ProgressBar",
     "atomic_write",
+    "check_free_space",
     "falls_every_trial",
     "folder_name",
     "is_finished",
     "markdown_table",
     "millimetres",
+    "output_lock",
     "prepare_output_folder",
+    "read_failure",
+    "read_summary",
+    "read_sweep_plan",
     "store_failure",
     "store_run",
+    "stored_failures",
+    "stored_run_problem",
     "summary",
     "table_row",
     "write_results",
@@ -54,8 +69,171 @@ def atomic_write(path: Path, data: bytes) -> None:
 
 
 def is_finished(folder: Path) -> bool:
-    """Whether ``folder`` holds a finished run (its summary.json exists)."""
+    """Whether ``folder`` holds a finished run (its summary.json exists; whether it loads
+    is ``stored_run_problem``'s question)."""
     return (folder / "summary.json").is_file()
+
+
+def _detail(error: BaseException) -> str:
+    if isinstance(error, OSError) and error.strerror:
+        return error.strerror
+    return str(error).splitlines()[0] if str(error) else type(error).__name__
+
+
+def _read_json(path: Path) -> object:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as error:
+        raise StoreError(f"{path}: does not load ({_detail(error)})") from None
+
+
+def read_summary(folder: Path) -> dict:
+    """The summary.json of the run in ``folder``.
+
+    Raises:
+        StoreError: it is missing, does not parse, or holds no list of trial records.
+    """
+    path = folder / "summary.json"
+    document = _read_json(path)
+    trials = document.get("trials") if isinstance(document, dict) else None
+    if not (isinstance(trials, list)
+            and all(isinstance(trial, dict) and "status" in trial for trial in trials)):
+        raise StoreError(f"{path}: not a drake-sdre summary (no list of trial records)")
+    return document
+
+
+def read_failure(folder: Path) -> str | None:
+    """The reason recorded in ``folder``'s failed.json, None where there is none.
+
+    Raises:
+        StoreError: failed.json does not load or holds no reason.
+    """
+    path = folder / "failed.json"
+    if not path.is_file():
+        return None
+    document = _read_json(path)
+    if not (isinstance(document, dict) and isinstance(document.get("reason"), str)):
+        raise StoreError(f"{path}: not a drake-sdre failure record (no reason)")
+    return document["reason"]
+
+
+def read_sweep_plan(out: Path) -> dict:
+    """OUT/sweep.json: the sweep's scenario, fixed overrides and points.
+
+    Raises:
+        StoreError: it does not load, or lists no points.
+    """
+    path = out / "sweep.json"
+    document = _read_json(path)
+    if not (isinstance(document, dict) and isinstance(document.get("points"), list)):
+        raise StoreError(f"{path}: not a drake-sdre sweep plan (no list of points)")
+    return document
+
+
+def stored_run_problem(folder: Path) -> str | None:
+    """Why ``folder`` does not hold a finished run that loads, None where it does: its
+    summary.json loads (``read_summary``), its history.npz opens as an archive whose
+    records are the summary's trials."""
+    try:
+        trials = read_summary(folder)["trials"]
+    except StoreError as error:
+        return str(error)
+    path = folder / "history.npz"
+    try:
+        with np.load(path) as archive:
+            records = json.loads(str(archive["records"]))
+    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile) as error:
+        return f"{path}: does not load ({_detail(error)})"
+    if [record.get("trial") for record in records] != [trial.get("trial") for trial in trials]:
+        return f"{path}: its trials are not summary.json's"
+    return None
+
+
+def stored_failures(out: Path) -> list[str]:
+    """One line per failure stored under ``out``: a trial of a run (or of a series' run, or
+    of a sweep's point) whose status is not "ok", a sweep's failed or missing point; each
+    names where its record is. Empty where everything finished."""
+    out = Path(out)
+    if (out / "sweep.json").is_file():
+        points = [point["point_id"] for point in read_sweep_plan(out)["points"]]
+        folders = [(f"point {point}", out / point) for point in points]
+    elif (out / "summary.json").is_file():
+        folders = [("", out)]
+    else:
+        folders = [(f"run {folder.name}", folder) for folder in sorted(out.iterdir())
+                   if (folder / "summary.json").is_file()]
+    failures = []
+    for label, folder in folders:
+        prefix = f"{label}, " if label else ""
+        reason = read_failure(folder)
+        if reason is not None:
+            failures.append(f"{label} failed: {reason} (record: {folder / 'failed.json'})")
+            continue
+        if not is_finished(folder):
+            failures.append(f"{label} did not run (no {folder / 'summary.json'})")
+            continue
+        for trial in read_summary(folder)["trials"]:
+            if trial["status"] != "ok":
+                failures.append(f"{prefix}trial {trial.get('trial')}: {trial['status']} "
+                                f"(record: {folder / 'summary.json'})")
+    return failures
+
+
+_LOCK_NAME = ".drake-sdre.lock"
+
+
+@contextlib.contextmanager
+def output_lock(folder: Path) -> Iterator[None]:
+    """Holds an OS-level lock on the output ``folder`` while the block runs: flock on its
+    .drake-sdre.lock, which dies with the process (a killed command leaves no stale lock)
+    and is removed when the block ends.
+
+    Raises:
+        ScenarioError: another process holds it; the message names its pid.
+    """
+    path = Path(folder) / _LOCK_NAME
+    while True:
+        descriptor = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(descriptor, 32, 0).decode(errors="replace").strip() or "?"
+            os.close(descriptor)
+            raise ScenarioError(f"{folder} is in use by another drake-sdre command (process "
+                                f"{holder}); wait for it to end or choose another --out"
+                                ) from None
+        try:
+            current = os.stat(path).st_ino
+        except FileNotFoundError:
+            current = None
+        if current == os.fstat(descriptor).st_ino:
+            break
+        os.close(descriptor)  # its holder removed it as we opened it: take the new one
+    try:
+        os.ftruncate(descriptor, 0)
+        os.pwrite(descriptor, f"{os.getpid()}\n".encode(), 0)
+        yield
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            path.unlink()  # still locked: a process that opened it sees it gone, retries
+        os.close(descriptor)
+
+
+def check_free_space(folder: Path, needed_bytes: int) -> None:
+    """Refuses a run whose results will not fit in the file system that holds ``folder``
+    (or its nearest existing parent, before it is made).
+
+    Raises:
+        ScenarioError: fewer than ``needed_bytes`` are free there.
+    """
+    existing = Path(folder).absolute()
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    free = shutil.disk_usage(existing).free
+    if free < needed_bytes:
+        raise ScenarioError(f"{folder} has {free / 1e6:.0f} MB free and the run's results "
+                            f"need up to {needed_bytes / 1e6:.0f} MB; free some space or "
+                            "choose another --out")
 
 
 def summary(scenario: Scenario, history: TrialHistory) -> dict:

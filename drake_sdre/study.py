@@ -8,8 +8,11 @@ from pathlib import Path
 from drake_sdre.experiment import build_experiment
 from drake_sdre.results import (
     ProgressBar,
+    atomic_write,
+    check_free_space,
     folder_name,
     markdown_table,
+    output_lock,
     prepare_output_folder,
     table_row,
     write_results,
@@ -44,9 +47,11 @@ def run_named(name: str, overrides: dict, out: Path, quiet: bool = False,
     if series is None:
         scenario = load_scenario(name, overrides)
         experiment = build_experiment(scenario)
+        check_free_space(out, experiment.results_bytes(kept))
         prepare_output_folder(out)  # after every check: bad input writes nothing
-        write_results(out, experiment.scenario,
-                      experiment.run(None if quiet else ProgressBar(name)), html, kept)
+        with output_lock(out):  # a second command aimed at OUT refuses
+            write_results(out, experiment.scenario,
+                          experiment.run(None if quiet else ProgressBar(name)), html, kept)
         return None
     base, variants = series
     scenarios = [(variant.label, load_scenario(variant.base,
@@ -54,13 +59,15 @@ def run_named(name: str, overrides: dict, out: Path, quiet: bool = False,
                  for variant in variants]
     prepare_output_folder(out)
     rows = []
-    for label, scenario in scenarios:
-        experiment = build_experiment(scenario)
-        history = experiment.run(None if quiet else ProgressBar(f"{name} {label}"))
-        write_results(out / folder_name(label), experiment.scenario, history, html, kept)
-        rows.append(table_row(label, history))
-    table = markdown_table(rows, load_series_layout(name))
-    (out / "table.md").write_text(table + "\n")
-    (out / "series.json").write_text(
-        json.dumps({"series": name, "base": base, "rows": rows}, indent=2) + "\n")
+    with output_lock(out):
+        for label, scenario in scenarios:
+            experiment = build_experiment(scenario)
+            check_free_space(out, experiment.results_bytes(kept))
+            history = experiment.run(None if quiet else ProgressBar(f"{name} {label}"))
+            write_results(out / folder_name(label), experiment.scenario, history, html, kept)
+            rows.append(table_row(label, history))
+        table = markdown_table(rows, load_series_layout(name))
+        atomic_write(out / "table.md", (table + "\n").encode())
+        atomic_write(out / "series.json", (json.dumps(
+            {"series": name, "base": base, "rows": rows}, indent=2) + "\n").encode())
     return table

@@ -28,15 +28,21 @@ from collections.abc import Callable
 from pathlib import Path
 
 from drake_sdre._threads import limit_blas_threads
+from drake_sdre.errors import StoreError
 from drake_sdre.results import (
     ProgressBar,
     atomic_write,
     folder_name,
     is_finished,
     markdown_table,
+    output_lock,
     prepare_output_folder,
+    read_failure,
+    read_summary,
+    read_sweep_plan,
     store_failure,
     store_run,
+    stored_run_problem,
     summary,
     table_row,
 )
@@ -51,6 +57,7 @@ __all__ = [
     "run_sweep",
 ]
 
+_LOGGER = logging.getLogger(__name__)
 _WORKER_EXPERIMENTS: list = []  # this process's built experiments, one per structure
 
 
@@ -140,13 +147,30 @@ def _write_plan(out: Path, scenario_name: str, points: list[SweepPoint],
                 "points": [dataclasses.asdict(point) for point in points]}
     path = out / "sweep.json"
     if path.is_file():
-        stored = json.loads(path.read_text())
+        try:
+            stored = read_sweep_plan(out)
+        except StoreError as error:
+            raise ScenarioError(f"{error}; remove it to start this sweep afresh, or choose "
+                                "another --out") from None
         if stored != json.loads(json.dumps(document)):
             raise ScenarioError(f"{out} holds another sweep (its sweep.json differs); "
                                 "choose another --out")
         return
     out.mkdir(parents=True, exist_ok=True)
     atomic_write(path, (json.dumps(document, indent=2) + "\n").encode())
+
+
+def _finished_point(folder: Path) -> bool:
+    """Whether the point in ``folder`` finished and its results load; a damaged one is
+    run again, and the log says so in one line."""
+    if not is_finished(folder):
+        return False
+    problem = stored_run_problem(folder)
+    if problem is not None:
+        _LOGGER.warning("point %s: its stored results do not load (%s); running it again",
+                        folder.name, problem)
+        return False
+    return True
 
 
 def _lost_scheduler(error: BaseException) -> bool:
@@ -252,11 +276,9 @@ def _rows(out: Path, points: list[SweepPoint]) -> list[dict]:
     for point in points:
         folder = out / point.point_id
         if is_finished(folder):
-            trials = json.loads((folder / "summary.json").read_text())["trials"]
-            row = table_row(point.point_id, trials)
+            row = table_row(point.point_id, read_summary(folder)["trials"])
         else:
-            reason = (json.loads((folder / "failed.json").read_text())["reason"]
-                      if (folder / "failed.json").is_file() else None)
+            reason = read_failure(folder)
             row = {"label": point.point_id,
                    "status": "not run" if reason is None else f"failed: {reason}"}
         rows.append({**row, **point.overrides})
@@ -338,25 +360,26 @@ def run_sweep(scenario_name: str, params: list[tuple[str, list]], base: dict, ou
     if scheduler is not None:  # reachable before anything is written
         _connect(scheduler).close()
     prepare_output_folder(out)  # after every check: bad input writes nothing
-    _write_plan(out, scenario_name, points, base)
-    pending = [point for point in points if not is_finished(out / point.point_id)]
-    done = [len(points) - len(pending)]
-    progress = None if quiet else ProgressBar(f"sweep {scenario_name}", width=20)
+    with output_lock(out):  # a second command aimed at OUT refuses
+        _write_plan(out, scenario_name, points, base)
+        pending = [point for point in points if not _finished_point(out / point.point_id)]
+        done = [len(points) - len(pending)]
+        progress = None if quiet else ProgressBar(f"sweep {scenario_name}", width=20)
 
-    def report(point: SweepPoint, status: str) -> None:
-        done[0] += 1
-        if progress is not None:
-            progress.step(done[0], len(points), f"[{done[0]}/{len(points)}] {point.point_id}: "
-                          f"{status}", keep=True)
+        def report(point: SweepPoint, status: str) -> None:
+            done[0] += 1
+            if progress is not None:
+                progress.step(done[0], len(points), f"[{done[0]}/{len(points)}] {point.point_id}: "
+                              f"{status}", keep=True)
 
-    if pending:
-        if workers == 1 and scheduler is None:
-            _run_local(scenario_name, pending, base, out, report, kept)
-        else:
-            _run_dask(scenario_name, pending, base, out, report, workers, scheduler, kept)
-    rows = _rows(out, points)
-    table = markdown_table(rows, "first_last", keys=[key for key, _ in params])
-    (out / "table.md").write_text(table + "\n")
-    if len(params) == 1:
-        _plot(out, rows, params[0][0])
-    return table
+        if pending:
+            if workers == 1 and scheduler is None:
+                _run_local(scenario_name, pending, base, out, report, kept)
+            else:
+                _run_dask(scenario_name, pending, base, out, report, workers, scheduler, kept)
+        rows = _rows(out, points)
+        table = markdown_table(rows, "first_last", keys=[key for key, _ in params])
+        (out / "table.md").write_text(table + "\n")
+        if len(params) == 1:
+            _plot(out, rows, params[0][0])
+        return table

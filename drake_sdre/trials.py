@@ -21,6 +21,7 @@ import enum
 import json
 import math
 import time
+import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import BinaryIO
@@ -30,6 +31,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import EventStatus
 
 from drake_sdre.diagram import ControlledPlant
+from drake_sdre.errors import StoreError
 from drake_sdre.learning import LearningRule
 from drake_sdre.sample_timing import SampleTiming
 from drake_sdre.trial_data import TrialData
@@ -189,7 +191,22 @@ class TrialHistory:
 
     @classmethod
     def load(cls, path: str | Path) -> TrialHistory:
-        """Reads a history written by ``save``."""
+        """Reads a history written by ``save``.
+
+        Raises:
+            StoreError: the file is missing, truncated or damaged, or is not a history;
+                the message names it and what is wrong.
+        """
+        try:
+            return cls._read(path)
+        except (OSError, EOFError, ValueError, KeyError, TypeError,
+                zipfile.BadZipFile) as error:
+            detail = (error.strerror if isinstance(error, OSError) and error.strerror
+                      else str(error).splitlines()[0] if str(error) else type(error).__name__)
+            raise StoreError(f"{path}: not a readable history ({detail})") from None
+
+    @classmethod
+    def _read(cls, path: str | Path) -> TrialHistory:
         with np.load(path) as archive:
             records = [TrialRecord.from_summary(row)
                        for row in json.loads(str(archive["records"]))]
@@ -207,6 +224,14 @@ class TrialHistory:
                                                  for name in fields
                                                  if prefix + name in archive}))
         return history
+
+
+def _largest_logged(rows: np.ndarray) -> np.ndarray:
+    """Each row's largest value but NaN (``np.nanmax``), NaN for a row of NaN only (a trial
+    that failed at its first step), without NumPy's all-NaN warning."""
+    logged = ~np.isnan(rows)
+    largest = np.max(np.where(logged, rows, -np.inf), axis=1, initial=-np.inf)
+    return np.where(logged.any(axis=1), largest, np.nan)
 
 
 def _held_from(times: np.ndarray, values: np.ndarray, instants: np.ndarray) -> np.ndarray:
@@ -389,7 +414,7 @@ class TrialRunner:
             final_velocity_error=float(np.linalg.norm(data.velocity_error[:, last])),
             rms_ee_error_m=float(np.sqrt(np.mean(distance**2))) if self.tracking else None,
             max_ee_error_m=float(np.max(distance)) if self.tracking else None,
-            max_abs_torque=np.nanmax(np.abs(data.torque), axis=1).tolist(),
+            max_abs_torque=_largest_logged(np.abs(data.torque)).tolist(),
             max_scaling=float(finite_scaling.max()) if finite_scaling.size else math.nan,
             scaling_saturation_time_s=saturation, evaluations=evaluations,
             wall_time_s=wall_time,

@@ -1,0 +1,211 @@
+"""What the command line does when something goes wrong: exit codes that tell the truth,
+signals, a write that fails, a disk too small, two commands on one folder, damaged results.
+Each runs the real command in a subprocess, as a user or a script would."""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from drake_sdre.errors import StoreError
+from drake_sdre.results import output_lock, stored_failures
+from drake_sdre.scenario import ScenarioError
+from drake_sdre.trials import TrialHistory
+
+COMMAND = [sys.executable, "-m", "drake_sdre.cli"]
+OVERFLOWING_Q = "Q=[1e300,1e300,1e300,1e300,1e300,1e300]"  # no stabilizing Riccati solution
+
+
+def cli(*arguments: str, timeout: float = 300, **options) -> subprocess.CompletedProcess:
+    return subprocess.run([*COMMAND, *arguments], capture_output=True, text=True,
+                          timeout=timeout, **options)
+
+
+def assert_one_line_each(stderr: str) -> None:
+    """Every line ours (``drake-sdre: ...``): no traceback, no Python warning."""
+    lines = stderr.strip().splitlines()
+    assert lines and all(line.startswith("drake-sdre: ") for line in lines), stderr
+    assert "Traceback" not in stderr and "Warning:" not in stderr, stderr
+
+
+def wait_for(condition, process: subprocess.Popen, timeout: float = 120) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert process.poll() is None, process.communicate()
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+
+
+def test_a_run_whose_trial_fails_exits_1_and_names_the_trial_and_its_record(tmp_path):
+    out = tmp_path / "run"
+    result = cli("run", "regulation", "--trials", "2", "--set", OVERFLOWING_Q, "--out",
+                 str(out), "--quiet")
+    assert result.returncode == 1, result.stderr
+    assert_one_line_each(result.stderr)
+    last = result.stderr.strip().splitlines()[-1]
+    assert "trial 1: failed: SDDRE gain failed" in last
+    assert str(out / "summary.json") in last
+    trials = json.loads((out / "summary.json").read_text())["trials"]
+    assert [trial["status"][:6] for trial in trials] == ["failed"]
+    assert stored_failures(out) == [last.removeprefix("drake-sdre: ")]
+
+
+def test_a_run_whose_trials_all_finish_exits_0(tmp_path):
+    result = cli("run", "vp_pendulum", "--trials", "1", "--out", str(tmp_path / "run"),
+                 "--quiet")
+    assert result.returncode == 0, result.stderr
+    assert stored_failures(tmp_path / "run") == []
+
+
+@pytest.mark.parametrize(("number", "code"), [(signal.SIGTERM, 143), (signal.SIGHUP, 129)])
+def test_sigterm_and_sighup_are_handled_like_ctrl_c(tmp_path, number, code):
+    """Nothing unfinished left (the folder is empty: no lock, no half-written file)."""
+    out = tmp_path / "run"
+    process = subprocess.Popen([*COMMAND, "run", "regulation", "--trials", "30", "--out",
+                                str(out), "--quiet"], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    wait_for(out.is_dir, process)
+    time.sleep(2.0)  # a few of the 30 trials
+    process.send_signal(number)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == code, stderr
+    assert f"interrupted ({signal.Signals(number).name})" in stderr
+    assert_one_line_each(stderr)
+    assert sorted(path.name for path in out.iterdir()) == []
+
+
+def test_a_second_command_on_the_same_folder_refuses_naming_the_holder(tmp_path):
+    out = tmp_path / "run"
+    first = subprocess.Popen([*COMMAND, "run", "regulation", "--trials", "30", "--out",
+                              str(out), "--quiet"], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for((out / ".drake-sdre.lock").is_file, first)
+        for second in (("run", "vp_pendulum", "--trials", "1"),
+                       ("sweep", "vp_pendulum", "--param", "rho1=0,1", "--set", "trials=1")):
+            result = cli(*second, "--out", str(out), timeout=120)
+            assert result.returncode == 2, result.stderr
+            assert_one_line_each(result.stderr)
+            assert f"in use by another drake-sdre command (process {first.pid})" in \
+                result.stderr
+    finally:
+        first.kill()  # SIGKILL: no clean-up runs, and the lock dies with the process
+        first.communicate()
+    with output_lock(out):
+        pass
+    assert not (out / ".drake-sdre.lock").exists()
+
+
+def test_the_lock_refuses_in_the_same_process_too(tmp_path):
+    with (output_lock(tmp_path),
+          pytest.raises(ScenarioError, match=f"process {os.getpid()}"),
+          output_lock(tmp_path)):
+        pass
+
+
+def _limit_file_size() -> None:
+    """A file system that fills: any write past 64 kB fails (EFBIG; Python ignores
+    SIGXFSZ)."""
+    resource.setrlimit(resource.RLIMIT_FSIZE, (64_000, 64_000))
+
+
+def test_a_write_that_fails_exits_1_and_leaves_nothing_half_written(tmp_path):
+    out = tmp_path / "run"
+    result = cli("run", "vp_pendulum", "--trials", "1", "--out", str(out), "--quiet",
+                 preexec_fn=_limit_file_size)
+    assert result.returncode == 1, result.stderr
+    assert_one_line_each(result.stderr)
+    assert f"cannot write the results to {out}" in result.stderr
+    assert "File too large" in result.stderr
+    assert sorted(path.name for path in out.iterdir()) == []
+
+
+def test_a_run_that_will_not_fit_is_refused_before_its_folder_is_made(tmp_path):
+    """Against the real file system's free space: one byte more than it has."""
+    import shutil
+
+    from drake_sdre.results import check_free_space
+
+    out = tmp_path / "new" / "run"
+    check_free_space(out, 1_000_000)
+    with pytest.raises(ScenarioError, match="MB free and the run's results need up to"):
+        check_free_space(out, shutil.disk_usage(tmp_path).free + 10**9)
+    assert not (tmp_path / "new").exists()
+
+
+@pytest.mark.parametrize("kept", ["all", "first_last", "none"])
+def test_the_space_a_run_asks_for_bounds_what_it_writes(tmp_path, kept):
+    from drake_sdre.experiment import build_experiment
+    from drake_sdre.results import write_results
+    from drake_sdre.scenario import load_scenario
+
+    experiment = build_experiment(load_scenario("vp_pendulum", {"trials": 3}))
+    out = write_results(tmp_path / "run", experiment.scenario, experiment.run(), kept=kept)
+    written = sum(path.stat().st_size for path in out.iterdir())
+    assert written <= experiment.results_bytes(kept)
+    history = (out / "history.npz").stat().st_size
+    assert history <= experiment.results_bytes(kept) - 16_000_000 or kept == "none"
+
+
+def _sweep(out, *extra: str) -> subprocess.CompletedProcess:
+    return cli("sweep", "vp_pendulum", "--param", "rho1=0,1.5,3", "--set", "trials=1",
+               "--out", str(out), "--quiet", *extra)
+
+
+def test_a_resumed_sweep_reruns_damaged_half_written_and_failed_points(tmp_path):
+    out = tmp_path / "store"
+    assert _sweep(out).returncode == 0
+    damaged, cut, failed = (out / name for name in ("rho1=0", "rho1=1.5", "rho1=3"))
+    (damaged / "summary.json").write_text('{"trials": [')  # cut mid-write
+    (cut / "summary.json").unlink()  # the run stopped between history.npz and summary.json
+    (failed / "summary.json").unlink()
+    (failed / "history.npz").unlink()
+    (failed / "failed.json").write_text(json.dumps({"reason": "RiccatiError: earlier"}))
+    untouched = {path: path.stat().st_mtime_ns for path in out.glob("*/*")}
+    result = _sweep(out)
+    assert result.returncode == 0, result.stderr
+    assert_one_line_each(result.stderr)
+    assert "point rho1=0: its stored results do not load" in result.stderr
+    assert result.stderr.count("running it again") == 1
+    for folder in (damaged, cut, failed):
+        trials = json.loads((folder / "summary.json").read_text())["trials"]
+        assert TrialHistory.load(folder / "history.npz").records[0].trial == trials[0]["trial"]
+        assert not (folder / "failed.json").exists()
+        assert (folder / "summary.json").stat().st_mtime_ns != untouched.get(
+            folder / "summary.json")
+
+
+def test_a_damaged_sweep_plan_is_refused_in_one_line(tmp_path):
+    out = tmp_path / "store"
+    out.mkdir()
+    (out / "sweep.json").write_text("{not json")
+    result = _sweep(out)
+    assert result.returncode == 2, result.stderr
+    assert_one_line_each(result.stderr)
+    assert f"{out / 'sweep.json'}: does not load" in result.stderr
+
+
+@pytest.mark.parametrize("damage", ["truncated", "empty", "not an archive", "missing"])
+def test_loading_a_damaged_history_raises_one_error_naming_the_file(tmp_path, damage):
+    path = tmp_path / "history.npz"
+    history = TrialHistory(grid=np.linspace(0.0, 1.0, 5))
+    history.save(path)
+    data = path.read_bytes()
+    if damage == "truncated":
+        path.write_bytes(data[: len(data) // 2])
+    elif damage == "empty":
+        path.write_bytes(b"")
+    elif damage == "not an archive":
+        path.write_text('{"trials": []}')
+    else:
+        path.unlink()
+    with pytest.raises(StoreError, match=f"{path}: not a readable history"):
+        TrialHistory.load(path)
