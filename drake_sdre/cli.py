@@ -14,6 +14,7 @@ import logging
 import os
 import signal
 import sys
+import threading
 import warnings
 from pathlib import Path
 
@@ -282,10 +283,21 @@ def main(argv: list[str] | None = None) -> int:
     """Runs the command line; returns the exit code (see the module's docstring)."""
     arguments = _build_parser().parse_args(argv)
     _log_to_stderr()
-    warnings.showwarning = _show_warning
-    for number in (signal.SIGTERM, signal.SIGHUP):
-        signal.signal(number, _raise_signalled)
     limit_blas_threads()
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = {number: signal.signal(number, _raise_signalled)
+                for number in (signal.SIGTERM, signal.SIGHUP) if in_main_thread}
+    shown, warnings.showwarning = warnings.showwarning, _show_warning
+    try:
+        return _command(arguments)
+    finally:  # as they were (main also runs inside other programs: tests, notebooks)
+        warnings.showwarning = shown
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+
+
+def _command(arguments) -> int:
+    """Runs the parsed command; returns the exit code."""
     from drake_sdre.dynamics import ModelError
     from drake_sdre.errors import StoreError
     from drake_sdre.scenario import ScenarioError

@@ -3,8 +3,9 @@
 Every example runs ``drake-sdre run`` (or ``sweep``) in this process on the VP pendulum
 with one trial of 0.125 s, after random ``--set KEY=VALUE`` for settings drawn from the
 whole Scenario schema (wrong types, huge, tiny, zero, negative, NaN, inf, empty, lists,
-nested lists, strings) and random extra argv tokens. It must exit 0 or 2, print no
-traceback, and on exit 2 write nothing. The seed and the example counts are fixed
+nested lists, strings) and random extra argv tokens. It must exit 0, 1 (a trial that
+failed, named in the last line and stored as failed) or 2, print no traceback, and on exit
+2 write nothing. The seed and the example counts are fixed
 (``derandomize``), so CI runs the same examples every time.
 """
 
@@ -19,6 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from drake_sdre.cli import main
+from drake_sdre.results import stored_failures
 from drake_sdre.scenario import load_scenario, setting_aliases
 
 SETTINGS = sorted(set(setting_aliases().values()))
@@ -79,8 +81,12 @@ def check(argv_tail: list[str], command: list[str]) -> None:
     with tempfile.TemporaryDirectory() as folder:
         target = Path(folder) / "out"
         code, output = run_cli([*command, *argv_tail, "--out", str(target)])
-        assert code in (0, 2), (code, output)
+        assert code in (0, 1, 2), (code, output)
         assert "Traceback" not in output, output
+        if code == 1:
+            failures = stored_failures(target)
+            assert failures and output.strip().splitlines()[-1].startswith(
+                f"drake-sdre: {failures[0]}"), output
         if code == 2:
             assert not target.exists() or not any(target.iterdir()), (
                 f"exit 2 wrote {sorted(p.name for p in target.iterdir())}")

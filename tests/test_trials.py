@@ -326,3 +326,40 @@ def test_effort_limits_saturate_the_plant_bound_the_table_and_are_recorded(tmp_p
     plant = experiment.controlled.plant
     context = plant.GetMyContextFromRoot(experiment.runner.simulator.get_context())
     assert np.abs(plant.get_net_actuation_output_port().Eval(context)).max() <= 5.0
+
+
+def test_the_stored_figures_are_the_logged_trials_in_metres(regulation_runs, tmp_path):
+    """summary.json's numbers against what the stored history logged, recomputed with the
+    arm's closed-form kinematics (independent of Drake's): metres, radians, N m."""
+    experiment, history, _ = regulation_runs
+    folder = write_results(tmp_path / "out", experiment.scenario, history)
+    trials = json.loads((folder / "summary.json").read_text())["trials"]
+    stored = TrialHistory.load(folder / "history.npz")
+    geometry = SphericalArmGeometry()
+    for trial, data in zip(trials, stored.data, strict=True):
+        end = data.position[:, -1]
+        target = data.desired_position[:, -1]
+        distance = np.linalg.norm(geometry.forward(end) - geometry.forward(target))
+        assert trial["final_ee_error_m"] == pytest.approx(distance, rel=1e-9)
+        assert 1e-4 < trial["final_ee_error_m"] < 0.1  # metres: the trials end mm away
+        assert trial["final_joint_error"] == pytest.approx(np.linalg.norm(end - target),
+                                                           rel=1e-12)
+        assert trial["final_velocity_error"] == pytest.approx(
+            np.linalg.norm(data.velocity[:, -1] - data.desired_velocity[:, -1]), rel=1e-12)
+        assert trial["max_abs_torque"] == pytest.approx(np.max(np.abs(data.torque), axis=1),
+                                                        rel=1e-12)
+        assert trial["max_scaling"] == pytest.approx(np.nanmax(data.scaling), rel=1e-12)
+
+
+def test_every_trial_starts_at_r0_with_the_filter_at_g(regulation_runs):
+    """r(0) = r0 and z(0) = G(x(0)) in every trial, not where the trial before ended: the
+    logged r at t = 0 is r0, and the first term of r' [E16], which the filtered G'
+    = (G - z) / tau_d drives, is exactly 0 there."""
+    experiment, history, _ = regulation_runs
+    r0 = experiment.scenario.controller.resolved_r0()
+    for data in history.data:
+        assert data.times[0] == 0.0
+        assert data.scaling[0] == r0
+        assert data.scaling_rates[0, 0] == 0.0
+    assert history.data[0].scaling[-1] != r0  # r moved during the trial: the reset matters
+    assert np.abs(history.data[0].scaling_rates[0, 1:]).max() > 0
