@@ -1,9 +1,9 @@
 """Results: the store on disk, the tables and the progress bar of run, series and sweep.
 
 The store: a run's folder holds summary.json (docs/method.md §12), history.npz (every
-trial's logs, ``TrialHistory.load``) and the plots; both files are written atomically (a
-temporary file, then a rename), summary.json last, so a folder is finished exactly when
-its summary.json exists and both files load (``stored_run_problem``). A command holds an
+trial's logs, ``TrialHistory.load``) and the plots; they are written into a staging
+folder and renamed into place, summary.json last, so a folder is finished exactly when its
+summary.json exists and both files load (``stored_run_problem``). A command holds an
 OS-level lock on its output folder while it runs (``output_lock``). Tables are built from
 the trials' summary records, whether they come from a history in memory or from a stored
 summary.json.
@@ -19,6 +19,7 @@ import math
 import os
 import re
 import shutil
+import signal
 import sys
 import zipfile
 from collections.abc import Iterator, Sequence
@@ -62,10 +63,15 @@ TABLE_TRIALS = (1, 2, 5, 10, 20, 30)
 # --- the store -----------------------------------------------------------------------------
 
 def atomic_write(path: Path, data: bytes) -> None:
-    """Writes ``data`` to ``path`` through a temporary file and a rename."""
+    """Writes ``data`` to ``path`` through a temporary file and a rename; a write that fails
+    or is interrupted leaves neither (``path`` as it was)."""
     temporary = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    temporary.write_bytes(data)
-    os.replace(temporary, path)
+    try:
+        temporary.write_bytes(data)
+        os.replace(temporary, path)
+    except BaseException:
+        temporary.unlink(missing_ok=True)
+        raise
 
 
 def is_finished(folder: Path) -> bool:
@@ -282,25 +288,28 @@ def prepare_output_folder(directory: str | Path) -> Path:
 
 def write_results(directory: str | Path, scenario: Scenario, history: TrialHistory,
                   html: bool = False, kept: KeptLogs = KeptLogs.ALL) -> Path:
-    """Stores a run (``store_run``) with its plots and (``html``) animation.html.
+    """Stores a run (summary.json, history.npz) with its plots and (``html``)
+    animation.html.
 
     ``kept`` chooses whose logs history.npz keeps (``TrialHistory.save``); the plots and
-    the animation are made from the whole history first. The folder's summary.json (an
-    earlier run's included) goes first and comes back last, so the folder is finished
-    exactly when the whole run is in it; an interruption removes what this call wrote.
+    the animation are made from the whole history first. Everything is written into a
+    staging folder inside ``directory`` first and moved into place at the end with the
+    signals held (summary.json last), so the folder holds either the run before, finished
+    and untouched, or this one, finished: an interruption or a failed write (a full disk)
+    leaves the run before as it was and removes what this call wrote.
 
     Returns:
         ``directory``.
     """
     import io
+    import tempfile
     from concurrent.futures import ThreadPoolExecutor
 
     from drake_sdre import plots
     from drake_sdre.dynamics import ManipulatorModel
 
     directory = prepare_output_folder(directory)
-    (directory / "summary.json").unlink(missing_ok=True)
-    before = {path: path.stat().st_mtime_ns for path in directory.iterdir()}
+    staging = Path(tempfile.mkdtemp(prefix=".incoming-", dir=directory))
     # history.npz is compressed while the plots are drawn (zlib releases the GIL; the
     # history is only read meanwhile)
     buffer = io.BytesIO()
@@ -309,24 +318,40 @@ def write_results(directory: str | Path, scenario: Scenario, history: TrialHisto
     try:
         model = ManipulatorModel.from_file(scenario.model.source(), robot=scenario.model.robot,
                                            end_effector=scenario.model.end_effector)
-        plots.write_trial_plots(directory, history, scenario.name, model)
+        plots.write_trial_plots(staging, history, scenario.name, model)
         if html:
             from drake_sdre.animation import TrialAnimator
 
             TrialAnimator(scenario.model.source(), robot=scenario.model.robot,
                           end_effector=scenario.model.end_effector).write_html(
-                directory / "animation.html", history)
+                staging / "animation.html", history)
         compressed.result()
-        store_run(directory, summary(scenario, history), buffer.getvalue())
-    except BaseException:
+        (staging / "history.npz").write_bytes(buffer.getvalue())
+        (staging / "summary.json").write_text(
+            json.dumps(summary(scenario, history), indent=2, allow_nan=False) + "\n")
+        _publish(staging, directory)
+    finally:
         compressed.cancel()
         compressor.shutdown(wait=True)  # a running save ends before the clean-up
-        for path in directory.iterdir():  # what this call wrote or rewrote
-            if path.is_file() and before.get(path) != path.stat().st_mtime_ns:
-                path.unlink()
-        raise
-    compressor.shutdown()
+        shutil.rmtree(staging, ignore_errors=True)
     return directory
+
+
+_HELD_SIGNALS = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
+
+
+def _publish(staging: Path, directory: Path) -> None:
+    """Moves the staged files into ``directory`` (renames within one file system), the
+    earlier run's summary.json removed first and the new one moved last; the signals wait
+    until it is done, so no interruption leaves the two runs mixed."""
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)
+    try:
+        (directory / "failed.json").unlink(missing_ok=True)
+        (directory / "summary.json").unlink(missing_ok=True)
+        for path in sorted(staging.iterdir(), key=lambda path: path.name == "summary.json"):
+            os.replace(path, directory / path.name)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
 
 
 def folder_name(label: str) -> str:

@@ -650,6 +650,9 @@ def load_scenario(name: str, overrides: dict | None = None) -> Scenario:
     choices = {}
     for path in list(flat):
         kind = types[path]
+        if typing.get_origin(kind) is dict and not isinstance(flat[path], dict):
+            raise ScenarioError(f"{path} must be a mapping (KEY: VALUE, ...), got "
+                                f"{flat[path]!r}")
         if path in MATRIX_SETTINGS:
             try:
                 flat[path] = _as_matrix_setting(path, flat[path])

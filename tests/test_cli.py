@@ -279,7 +279,7 @@ def test_ctrl_c_during_run_leaves_no_unfinished_folder_and_says_so(tmp_path):
     assert sorted(path.name for path in out.iterdir()) == []
 
 
-def test_an_interrupted_write_takes_back_what_it_wrote(tmp_path, monkeypatch):
+def test_an_interrupted_rewrite_leaves_the_run_before_untouched(tmp_path, monkeypatch):
     from drake_sdre import plots
     from drake_sdre.experiment import build_experiment
     from drake_sdre.results import is_finished, write_results
@@ -295,12 +295,13 @@ def test_an_interrupted_write_takes_back_what_it_wrote(tmp_path, monkeypatch):
         (directory / "final_error.png").write_bytes(b"half a plot")
         raise KeyboardInterrupt
 
+    before = {path.name: path.read_bytes() for path in out.iterdir()}
     monkeypatch.setattr(plots, "write_trial_plots", interrupted)
     with pytest.raises(KeyboardInterrupt):
         write_results(out, experiment.scenario, history)
-    assert not is_finished(out)
-    assert not (out / "final_error.png").exists()
-    assert (out / "notes.txt").read_text() == "the user's own file"
+    # the run before is left finished and untouched, the user's file too, nothing added
+    assert is_finished(out)
+    assert {path.name: path.read_bytes() for path in out.iterdir()} == before
 
 
 def test_an_output_folder_that_is_a_file_or_cannot_be_made_is_refused_first(tmp_path):

@@ -1,0 +1,140 @@
+"""A fuzzer of file-system and process faults under ``drake-sdre run``: a signal at a random
+moment, a file system that fills at a random size, the output folder removed at a random
+moment, a file where the folder should be; into an empty place or over a finished run.
+
+Each example ends in one line (or none, on success) and loses nothing: the command
+finishes its run, or it leaves the run before finished and untouched (or nothing, where
+there was none), no staging folder and no temporary file. The seed is fixed
+(``derandomize``), so CI runs the same examples every time.
+"""
+
+from __future__ import annotations
+
+import resource
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
+
+from drake_sdre.results import stored_run_problem
+
+COMMAND = [sys.executable, "-m", "drake_sdre.cli", "run", "vp_pendulum", "--trials", "2",
+           "--quiet"]
+
+FAULTS = st.one_of(
+    st.tuples(st.just("signal"), st.sampled_from([signal.SIGINT, signal.SIGTERM,
+                                                  signal.SIGHUP]),
+              st.floats(0.0, 4.0)),
+    st.tuples(st.just("file size"), st.integers(20_000, 3_000_000)),
+    st.tuples(st.just("vanish"), st.floats(0.0, 4.0)),
+    st.tuples(st.just("file for folder"), st.sampled_from(["itself", "its parent"])),
+)
+
+
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory) -> Path:
+    """A finished run of the same command, to be overwritten."""
+    folder = tmp_path_factory.mktemp("before") / "run"
+    result = subprocess.run([*COMMAND, "--out", str(folder)], capture_output=True,
+                            text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    return folder
+
+
+def _contents(folder: Path) -> dict[str, bytes]:
+    return {path.name: path.read_bytes() for path in folder.iterdir()}
+
+
+def _wait_for_folder(process: subprocess.Popen, folder: Path) -> None:
+    """Until the command has checked its input and made the folder (its handlers are set)."""
+    deadline = time.monotonic() + 120
+    while not (folder / ".drake-sdre.lock").exists() and process.poll() is None:
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+
+
+def _run_with(fault: tuple, out: Path) -> subprocess.CompletedProcess:
+    kind = fault[0]
+    if kind == "file for folder":
+        out.parent.mkdir(parents=True, exist_ok=True)
+        blocker = out.parent / "blocker"
+        blocker.write_text("a file")
+        target = blocker if fault[1] == "itself" else blocker / "run"
+        return subprocess.run([*COMMAND, "--out", str(target)], capture_output=True,
+                              text=True, timeout=300)
+    if kind == "file size":
+        def limit() -> None:
+            resource.setrlimit(resource.RLIMIT_FSIZE, (fault[1], fault[1]))
+        return subprocess.run([*COMMAND, "--out", str(out)], capture_output=True, text=True,
+                              timeout=300, preexec_fn=limit)
+    process = subprocess.Popen([*COMMAND, "--out", str(out)], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for_folder(process, out)
+        time.sleep(fault[-1])
+        if process.poll() is None:
+            if kind == "signal":
+                process.send_signal(fault[1])
+            else:
+                shutil.rmtree(out, ignore_errors=True)
+        stdout, stderr = process.communicate(timeout=300)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    return subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr)
+
+
+EXPECTED = {"signal": "interrupted (SIG", "file size": "cannot write the results to",
+            "vanish": "cannot write the results to",
+            ("file for folder", "itself"): "it is an existing file; choose another --out",
+            ("file for folder", "its parent"): "cannot create the output folder"}
+
+
+@settings(max_examples=14, derandomize=True, deadline=None, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(fault=FAULTS, over_a_finished_run=st.booleans())
+def test_a_fault_ends_in_one_line_and_loses_nothing(fault, over_a_finished_run, finished_run):
+    with tempfile.TemporaryDirectory() as place:
+        out = Path(place) / "run"
+        if over_a_finished_run:
+            shutil.copytree(finished_run, out)
+        before = _contents(out) if out.exists() else None
+        result = _run_with(fault, out)
+        lines = result.stderr.strip().splitlines()
+        event(f"{fault[0]}, exit {result.returncode}")
+        assert "Traceback" not in result.stderr, result.stderr
+        assert all(line.startswith("drake-sdre: ") for line in lines), result.stderr
+        kind = fault[0]
+        finished = "results written to" in result.stdout
+        if kind == "signal" and finished:  # the signal came as the finished command exited
+            assert result.returncode in (0, 128 + fault[1], -fault[1]), result.stderr
+            assert stored_run_problem(out) is None
+            return
+        if result.returncode == 0:
+            assert kind != "file for folder"
+            if kind == "vanish" and not (out / "summary.json").exists():
+                return  # the fault removed the finished run after the command wrote it
+            assert stored_run_problem(out) is None
+            return
+        allowed = {128 + fault[1]} if kind == "signal" else {
+            "file size": {1}, "vanish": {1}, "file for folder": {2}}[kind]
+        assert result.returncode in allowed, result.stderr
+        expected = EXPECTED[tuple(fault)] if kind == "file for folder" else EXPECTED[kind]
+        assert len(lines) == 1 and expected in lines[0], result.stderr
+        if not out.exists():
+            assert kind == "vanish" or before is None
+            return
+        leftovers = [path.name for path in out.iterdir()
+                     if path.name.startswith(".incoming-") or ".tmp" in path.name]
+        assert leftovers == []
+        if before is not None and kind != "vanish":
+            assert _contents(out) == before  # the run before, finished and untouched
+        else:  # nothing of this run: no summary.json (the fault removed any run before)
+            assert not (out / "summary.json").exists()
