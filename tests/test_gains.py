@@ -22,6 +22,7 @@ from drake_sdre.scaling_law import (
     NormOption,
     RLaw,
     RLawOptions,
+    effective_scaling,
     r_law_time_to_go,
     rho1_rate,
     rho2_rate,
@@ -147,6 +148,30 @@ def test_rho1_term_at_a_singular_beta():
     assert rho1_rate(1.1, 1.5, zero) == 0.0
 
 
+def test_the_eigenvalue_floor_scales_with_the_norm_of_beta():
+    """beta = diag(4, 0) (R0 = 4 I): lambda_min is floored at eps ||beta||_2 = 4 eps, and
+    the numerator ||beta' - (gamma'/gamma) beta||_2 = ||4 [[0, 1], [1, 0]]|| = 4."""
+    G, G_dot = np.diag([1.0, 0.0]), np.array([[0.0, 0.0], [1.0, 0.0]])
+    terms = scaling_terms(G, G_dot, 4.0 * np.eye(2))
+    assert rho1_rate(1.1, 1.5, terms, eigenvalue_floor=0.01) == pytest.approx(
+        1.5 * 1.1 * 4.0 / (0.01 * 4.0), rel=1e-12)
+
+
+@pytest.mark.parametrize("norm", list(NormOption))
+def test_gamma_and_its_rate_are_zero_at_a_zero_factor(norm):
+    terms = scaling_terms(np.zeros((2, 2)), np.array([[0.3, 0.1], [0.0, -0.2]]), np.eye(2),
+                          norm)
+    assert terms.gamma == 0.0 and terms.gamma_dot == 0.0
+
+
+def test_the_r_that_acts_is_capped_at_r_max_only_under_saturation():
+    saturation = RLawOptions(RLaw.SATURATION, r_max_over_r0=2.0)
+    assert effective_scaling(3.0, 1.1, saturation) == pytest.approx(2.2, rel=1e-15)
+    assert effective_scaling(1.5, 1.1, saturation) == 1.5
+    for law in (RLaw.LITERAL, RLaw.CONSTANT):
+        assert effective_scaling(3.0, 1.1, RLawOptions(law)) == 3.0
+
+
 def test_rho2_term_against_a_hand_computation():
     terms = scaling_terms(np.diag([2.0, 1.0]), np.zeros((2, 2)), np.eye(2))
     # -5 * 2 * 2 / (1 + 4) * 0.025 * 9 * (2 - 1.1) / 2 = -0.405
@@ -167,6 +192,9 @@ def test_scaling_rate_under_each_law():
     saturation = RLawOptions(RLaw.SATURATION, r_max_over_r0=2.0 / 1.1)
     assert scaling_rate(r=1.5, options=saturation, **arguments) == pytest.approx(literal)
     assert scaling_rate(r=2.0, options=saturation, **arguments) == 0.0
+    # below r_max = 2.0 (r_max_over_r0 r0), the law leaves the rate alone
+    assert scaling_rate(r=1.8, options=saturation, **arguments) == pytest.approx(
+        scaling_rate(r=1.8, options=RLawOptions(RLaw.LITERAL), **arguments))
     floored = RLawOptions(RLaw.EIGENVALUE_FLOOR, eigenvalue_floor=0.5)
     assert scaling_rate(r=1.5, options=floored, **arguments) == pytest.approx(
         rho1_rate(1.5, 1.5, terms, eigenvalue_floor=0.5))
