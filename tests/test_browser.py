@@ -36,15 +36,22 @@ def chromium() -> str:
 def screenshot(browser: str, page: Path, image: Path, budget_ms: int = 4000) -> np.ndarray:
     from matplotlib.image import imread
 
-    with tempfile.TemporaryDirectory() as profile:
-        subprocess.run(
-            [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-             "--no-first-run", "--disable-background-networking", "--disable-component-update",
-             "--disable-sync", f"--user-data-dir={profile}", "--enable-unsafe-swiftshader",
-             "--use-angle=swiftshader", f"--window-size={WIDTH},{HEIGHT}",
-             f"--virtual-time-budget={budget_ms}", f"--screenshot={image}",
-             page.resolve().as_uri()],
-            check=True, capture_output=True, timeout=180)
+    for attempt in (1, 2):  # headless Chromium now and then hangs at start-up (D-Bus)
+        with tempfile.TemporaryDirectory() as profile:
+            try:
+                subprocess.run(
+                    [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                     "--no-first-run", "--disable-background-networking",
+                     "--disable-component-update", "--disable-sync",
+                     f"--user-data-dir={profile}", "--enable-unsafe-swiftshader",
+                     "--use-angle=swiftshader", f"--window-size={WIDTH},{HEIGHT}",
+                     f"--virtual-time-budget={budget_ms}", f"--screenshot={image}",
+                     page.resolve().as_uri()],
+                    check=True, capture_output=True, timeout=120)
+                break
+            except subprocess.TimeoutExpired:
+                if attempt == 2:
+                    raise
     return imread(image)[..., :3]
 
 
