@@ -66,7 +66,9 @@ def _sites(tree: ast.Module, functions: set[str] | None) -> list[tuple[ast.AST, 
                 chosen.append((node, "constant"))
             elif isinstance(node, ast.If | ast.While):
                 chosen.append((node, "negate"))
-            elif isinstance(node, ast.Return) and node.value is not None:
+            elif isinstance(node, ast.Return) and not (
+                    node.value is None
+                    or (isinstance(node.value, ast.Constant) and node.value.value is None)):
                 chosen.append((node, "return"))
     unique = []
     for node, kind in chosen:  # a nested function's places are walked twice

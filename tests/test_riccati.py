@@ -271,3 +271,20 @@ def test_a_given_R_inverse_alone_suffices_without_validation(form, rng):
     np.testing.assert_allclose(without.steady_state, with_R.steady_state, rtol=1e-12)
     with pytest.raises(ValueError, match="R is required"):
         solve_frozen_riccati(A, B, Q, None, R_inverse=np.linalg.inv(R))
+
+
+@pytest.mark.parametrize("broken", ["A", "B"])
+def test_an_unvalidated_solve_refuses_a_non_finite_a_or_b_alone(broken, rng):
+    """The controller's hot path skips validation; one non-finite matrix of the two is
+    enough for the RiccatiError (not a LAPACK failure further on)."""
+    A, B, Q, R = random_problem(rng)
+    if broken == "A":
+        A = A.copy()
+        A[0, 0] = np.inf
+    else:
+        B = B.copy()
+        B[-1, -1] = np.nan
+    for form in FORMS:
+        with pytest.raises(RiccatiError, match="A, B have a non-finite entry"):
+            solve_frozen_riccati(A, B, Q, None, validate=False, R_inverse=np.linalg.inv(R),
+                                 form=form)
