@@ -13,7 +13,8 @@ import importlib.util
 from collections.abc import Callable
 from importlib import metadata
 
-__all__ = ["available", "compile_function", "compile_marked", "compiled", "version"]
+__all__ = ["available", "call", "compile_function", "compile_marked", "compiled",
+           "raise_signalled", "version"]
 
 _MARK = "__drake_sdre_kernel__"
 
@@ -47,3 +48,23 @@ def compile_function(function: Callable) -> Callable:
     import numba
 
     return numba.njit(cache=True)(function)
+
+
+def call(kernel: Callable, *arguments):
+    """``kernel(*arguments)``, a signal's exception raised as itself: numba reports a
+    KeyboardInterrupt (Ctrl-C, or SIGTERM/SIGHUP raised like it) that a signal handler
+    raised while it boxed a kernel's results as a SystemError chained to it."""
+    try:
+        return kernel(*arguments)
+    except SystemError as error:
+        raise_signalled(error)
+        raise
+
+
+def raise_signalled(error: SystemError) -> None:
+    """Raises the KeyboardInterrupt (or SystemExit) in ``error``'s chain of causes, if any."""
+    cause = error.__cause__ or error.__context__
+    while cause is not None:
+        if not isinstance(cause, Exception):
+            raise cause.with_traceback(None) from None
+        cause = cause.__cause__ or cause.__context__

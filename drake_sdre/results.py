@@ -186,6 +186,7 @@ def stored_failures(out: Path) -> list[str]:
 
 
 _LOCK_NAME = ".drake-sdre.lock"
+_HELD_SIGNALS = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}  # held while the store changes
 
 
 @contextlib.contextmanager
@@ -198,6 +199,23 @@ def output_lock(folder: Path) -> Iterator[None]:
         ScenarioError: another process holds it; the message names its pid.
     """
     path = Path(folder) / _LOCK_NAME
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)  # no lock file left half-made
+    try:
+        descriptor = _acquire(path, folder)
+        os.ftruncate(descriptor, 0)
+        os.pwrite(descriptor, f"{os.getpid()}\n".encode(), 0)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+    try:
+        yield
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            path.unlink()  # still locked: a process that opened it sees it gone, retries
+        os.close(descriptor)
+
+
+def _acquire(path: Path, folder: Path) -> int:
+    """The descriptor of ``path``, flock-ed, and still the file at ``path``."""
     while True:
         descriptor = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
         try:
@@ -213,16 +231,8 @@ def output_lock(folder: Path) -> Iterator[None]:
         except FileNotFoundError:
             current = None
         if current == os.fstat(descriptor).st_ino:
-            break
+            return descriptor
         os.close(descriptor)  # its holder removed it as we opened it: take the new one
-    try:
-        os.ftruncate(descriptor, 0)
-        os.pwrite(descriptor, f"{os.getpid()}\n".encode(), 0)
-        yield
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            path.unlink()  # still locked: a process that opened it sees it gone, retries
-        os.close(descriptor)
 
 
 def check_free_space(folder: Path, needed_bytes: int) -> None:
@@ -335,9 +345,6 @@ def write_results(directory: str | Path, scenario: Scenario, history: TrialHisto
         compressor.shutdown(wait=True)  # a running save ends before the clean-up
         shutil.rmtree(staging, ignore_errors=True)
     return directory
-
-
-_HELD_SIGNALS = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
 
 
 def _publish(staging: Path, directory: Path) -> None:

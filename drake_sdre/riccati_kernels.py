@@ -760,21 +760,7 @@ def _call(kernel: str, *arguments):
     """The kernel named ``kernel``, called after ``load`` (looked up then: before, the name
     holds the plain Python function), a signal's exception raised as itself."""
     load()
-    try:
-        return globals()[kernel](*arguments)
-    except SystemError as error:
-        _raise_signalled(error)
-        raise
-
-
-def _raise_signalled(error: SystemError) -> None:
-    """Raises the KeyboardInterrupt (or SystemExit) that a signal handler raised while
-    numba boxed a kernel's results: numba reports it as a SystemError caused by it."""
-    cause = error.__cause__ or error.__context__
-    while cause is not None:
-        if not isinstance(cause, Exception):
-            raise cause.with_traceback(None) from None
-        cause = cause.__cause__ or cause.__context__
+    return _numba.call(globals()[kernel], *arguments)
 
 
 def _writable(array: np.ndarray) -> np.ndarray:

@@ -240,6 +240,6 @@ def mass_and_coriolis(q: np.ndarray, v: np.ndarray, tree) -> tuple[np.ndarray, n
         (M, C), N x N each.
     """
     load()
-    return _mass_and_coriolis(np.ascontiguousarray(q, dtype=np.float64),
-                              np.ascontiguousarray(v, dtype=np.float64), tree.joints,
-                              tree.frames, tree.inertias, tree.reflected_inertia)
+    return _numba.call(_mass_and_coriolis, np.ascontiguousarray(q, dtype=np.float64),
+                       np.ascontiguousarray(v, dtype=np.float64), tree.joints, tree.frames,
+                       tree.inertias, tree.reflected_inertia)

@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from drake_sdre import kernels, riccati_kernels, tree_kernels
+from drake_sdre import _numba, kernels, riccati_kernels, tree_kernels
 from drake_sdre.dynamics import ManipulatorModel
 from drake_sdre.errors import RiccatiError
 from drake_sdre.experiment import build_experiment
@@ -328,5 +328,11 @@ def test_a_ctrl_c_while_numba_boxes_the_results_is_a_keyboard_interrupt():
             return error
 
     with pytest.raises(KeyboardInterrupt):
-        riccati_kernels._raise_signalled(chained(KeyboardInterrupt()))
-    riccati_kernels._raise_signalled(chained(ValueError("an ordinary error")))  # no raise
+        _numba.raise_signalled(chained(KeyboardInterrupt()))
+    _numba.raise_signalled(chained(ValueError("an ordinary error")))  # no raise
+
+    def interrupted_while_boxing(*arguments):
+        raise chained(KeyboardInterrupt())
+
+    with pytest.raises(KeyboardInterrupt):  # every kernel call goes through _numba.call
+        _numba.call(interrupted_while_boxing, 1.0)
