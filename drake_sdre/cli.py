@@ -167,9 +167,11 @@ def _interrupted(interrupt: KeyboardInterrupt, kept: str) -> SystemExit:
 
 def _write_failed(error: OSError, out: Path) -> SystemExit:
     """The one line (the folder and the cause) and exit code 1 of a write that failed."""
+    from drake_sdre.errors import error_detail
+
     where = error.filename or out
     print(f"drake-sdre: cannot write the results to {out} ({where}: "
-          f"{error.strerror or error}); nothing half-written is left", file=sys.stderr)
+          f"{error_detail(error)}); nothing half-written is left", file=sys.stderr)
     return SystemExit(1)
 
 

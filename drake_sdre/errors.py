@@ -1,4 +1,5 @@
-"""The exceptions drake-sdre raises for bad input, one place for all of them.
+"""The exceptions drake-sdre raises for bad input, one place for all of them, and the
+few words of an error that its one-line messages quote (``error_detail``).
 
 Each message is one line that names the problem. ``ModelError`` and ``ScenarioError`` are
 ValueErrors (bad input at a boundary); ``StoreError`` too (a stored result that does not
@@ -8,7 +9,7 @@ stabilizing solution, or non-finite values, during a trial).
 
 from __future__ import annotations
 
-__all__ = ["ModelError", "RiccatiError", "ScenarioError", "StoreError"]
+__all__ = ["ModelError", "RiccatiError", "ScenarioError", "StoreError", "error_detail"]
 
 
 class ModelError(ValueError):
@@ -26,3 +27,11 @@ class ScenarioError(ValueError):
 class StoreError(ValueError):
     """A stored result (summary.json, history.npz, failed.json, sweep.json) that does not
     load: the message names the file and what is wrong with it."""
+
+
+def error_detail(error: BaseException) -> str:
+    """What went wrong, in a few words for a one-line message: an OSError's strerror, or
+    the first line of the message, or the exception's type."""
+    if isinstance(error, OSError) and error.strerror:
+        return error.strerror
+    return str(error).splitlines()[0] if str(error) else type(error).__name__

@@ -90,7 +90,7 @@ def kinematic_tree(plant: MultibodyPlant, context, velocity_indices: np.ndarray)
 
     Raises:
         UnsupportedTreeError: a robot joint that is neither revolute nor prismatic, a body
-            reached by more than one joint, or a body not connected to the world.
+            reached by more than one joint, or joints whose parents make a loop.
     """
     coordinate_of = {int(index): place for place, index in enumerate(velocity_indices)}
     inboard = {}
@@ -101,28 +101,26 @@ def kinematic_tree(plant: MultibodyPlant, context, velocity_indices: np.ndarray)
             raise UnsupportedTreeError(f"body {joint.child_body().name()!r} has two inboard joints")
         inboard[child] = joint
 
-    def moves_with_robot(body: int) -> bool:
-        seen = set()
-        while body != 0 and body in inboard:  # a body with no joint floats: not the robot's
+    def is_robot_joint(joint) -> bool:
+        return joint.num_velocities() > 0 and joint.velocity_start() in coordinate_of
+
+    def joints_to_world(body: int) -> list:
+        """The inboard joints from ``body`` down to the world (or to a floating body, which
+        has none)."""
+        chain, seen = [], set()
+        while body != 0 and body in inboard:
             if body in seen:
                 raise UnsupportedTreeError(
                     f"body {plant.get_body(BodyIndex(body)).name()!r} is on a loop of "
                     "joints' parents")
             seen.add(body)
-            joint = inboard[body]
-            if joint.num_velocities() > 0 and joint.velocity_start() in coordinate_of:
-                return True
-            body = int(joint.parent_body().index())
-        return False
+            chain.append(inboard[body])
+            body = int(inboard[body].parent_body().index())
+        return chain
 
-    moving = [body for body in range(1, plant.num_bodies()) if moves_with_robot(body)]
-    depth = {}
-    for body in moving:
-        chain, node = 0, body
-        while node != 0 and node in inboard:
-            chain, node = chain + 1, int(inboard[node].parent_body().index())
-        depth[body] = chain
-    order = sorted(moving, key=lambda body: (depth[body], body))
+    chains = {body: joints_to_world(body) for body in range(1, plant.num_bodies())}
+    moving = [body for body, chain in chains.items() if any(map(is_robot_joint, chain))]
+    order = sorted(moving, key=lambda body: (len(chains[body]), body))  # parents first
     row_of = {body: row for row, body in enumerate(order)}
     joints = np.zeros((len(order), 3), dtype=np.int64)
     frames = np.zeros((len(order), 33))
@@ -130,8 +128,7 @@ def kinematic_tree(plant: MultibodyPlant, context, velocity_indices: np.ndarray)
     for row, body in enumerate(order):
         joint = inboard[body]
         parent = int(joint.parent_body().index())
-        robot_joint = joint.num_velocities() > 0 and joint.velocity_start() in coordinate_of
-        if robot_joint:
+        if is_robot_joint(joint):
             kind = _KINDS.get(joint.type_name())
             if kind is None or joint.num_velocities() != 1:
                 raise UnsupportedTreeError(

@@ -28,7 +28,7 @@ from typing import TextIO
 
 import numpy as np
 
-from drake_sdre.errors import ScenarioError, StoreError
+from drake_sdre.errors import ScenarioError, StoreError, error_detail
 from drake_sdre.scenario import Scenario
 from drake_sdre.trials import KeptLogs, TrialHistory, TrialRecord
 
@@ -80,17 +80,11 @@ def is_finished(folder: Path) -> bool:
     return (folder / "summary.json").is_file()
 
 
-def _detail(error: BaseException) -> str:
-    if isinstance(error, OSError) and error.strerror:
-        return error.strerror
-    return str(error).splitlines()[0] if str(error) else type(error).__name__
-
-
 def _read_json(path: Path) -> object:
     try:
         return json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, ValueError) as error:
-        raise StoreError(f"{path}: does not load ({_detail(error)})") from None
+        raise StoreError(f"{path}: does not load ({error_detail(error)})") from None
 
 
 def read_summary(folder: Path) -> dict:
@@ -149,7 +143,7 @@ def stored_run_problem(folder: Path) -> str | None:
         with np.load(path) as archive:
             records = json.loads(str(archive["records"]))
     except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile) as error:
-        return f"{path}: does not load ({_detail(error)})"
+        return f"{path}: does not load ({error_detail(error)})"
     if [record.get("trial") for record in records] != [trial.get("trial") for trial in trials]:
         return f"{path}: its trials are not summary.json's"
     return None

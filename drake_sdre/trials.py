@@ -31,7 +31,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import EventStatus
 
 from drake_sdre.diagram import ControlledPlant
-from drake_sdre.errors import StoreError
+from drake_sdre.errors import StoreError, error_detail
 from drake_sdre.learning import LearningRule
 from drake_sdre.sample_timing import SampleTiming
 from drake_sdre.trial_data import TrialData
@@ -201,9 +201,8 @@ class TrialHistory:
             return cls._read(path)
         except (OSError, EOFError, ValueError, KeyError, TypeError,
                 zipfile.BadZipFile) as error:
-            detail = (error.strerror if isinstance(error, OSError) and error.strerror
-                      else str(error).splitlines()[0] if str(error) else type(error).__name__)
-            raise StoreError(f"{path}: not a readable history ({detail})") from None
+            raise StoreError(f"{path}: not a readable history ({error_detail(error)})"
+                             ) from None
 
     @classmethod
     def _read(cls, path: str | Path) -> TrialHistory:
