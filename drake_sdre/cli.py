@@ -168,10 +168,14 @@ def _interrupted(interrupt: KeyboardInterrupt, kept: str) -> SystemExit:
 def _write_failed(error: OSError, out: Path) -> SystemExit:
     """The one line (the folder and the cause) and exit code 1 of a write that failed."""
     from drake_sdre.errors import error_detail
+    from drake_sdre.results import leftover_staging
 
-    where = error.filename or out
+    where = error.filename2 or error.filename or out  # a move: the destination refused
+    left = leftover_staging(out)
+    kept = (f"the folder refused the removal of the empty {', '.join(left)} (remove it "
+            "by hand)" if left else "nothing half-written is left")
     print(f"drake-sdre: cannot write the results to {out} ({where}: "
-          f"{error_detail(error)}); nothing half-written is left", file=sys.stderr)
+          f"{error_detail(error)}); {kept}", file=sys.stderr)
     return SystemExit(1)
 
 

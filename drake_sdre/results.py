@@ -40,6 +40,7 @@ __all__ = [
     "falls_every_trial",
     "folder_name",
     "is_finished",
+    "leftover_staging",
     "markdown_table",
     "millimetres",
     "output_lock",
@@ -203,8 +204,10 @@ def output_lock(folder: Path) -> Iterator[None]:
     try:
         yield
     finally:
-        with contextlib.suppress(FileNotFoundError):
-            path.unlink()  # still locked: a process that opened it sees it gone, retries
+        # still locked: a process that opened it sees it gone and retries; a folder that
+        # turned read-only keeps it, unlocked (the lock is the flock, not the file)
+        with contextlib.suppress(OSError):
+            path.unlink()
         os.close(descriptor)
 
 
@@ -229,16 +232,29 @@ def _acquire(path: Path, folder: Path) -> int:
         os.close(descriptor)  # its holder removed it as we opened it: take the new one
 
 
+def leftover_staging(folder: Path) -> list[str]:
+    """The staging folders a failed ``write_results`` could not remove under ``folder`` (a
+    folder that turned read-only while the run wrote), as paths relative to it."""
+    with contextlib.suppress(OSError):
+        return sorted(str(path.relative_to(folder))
+                      for path in Path(folder).glob("**/.incoming-*"))
+    return []
+
+
 def check_free_space(folder: Path, needed_bytes: int) -> None:
     """Refuses a run whose results will not fit in the file system that holds ``folder``
     (or its nearest existing parent, before it is made).
 
     Raises:
-        ScenarioError: fewer than ``needed_bytes`` are free there.
+        ScenarioError: the file system is mounted read-only, or fewer than
+            ``needed_bytes`` are free there.
     """
     existing = Path(folder).absolute()
     while not existing.exists() and existing != existing.parent:
         existing = existing.parent
+    if os.statvfs(existing).f_flag & os.ST_RDONLY:
+        raise ScenarioError(f"cannot write results to {folder}: {existing} is on a "
+                            "read-only file system; choose another --out")
     free = shutil.disk_usage(existing).free
     if free < needed_bytes:
         raise ScenarioError(f"{folder} has {free / 1e6:.0f} MB free and the run's results "
@@ -300,10 +316,14 @@ def write_results(directory: str | Path, scenario: Scenario, history: TrialHisto
     staging folder inside ``directory`` first and moved into place at the end with the
     signals held (summary.json last), so the folder holds either the run before, finished
     and untouched, or this one, finished: an interruption or a failed write (a full disk)
-    leaves the run before as it was and removes what this call wrote.
+    leaves the run before as it was and removes what this call wrote (all but the empty
+    staging folder, where ``directory`` turned read-only meanwhile: ``leftover_staging``).
 
     Returns:
         ``directory``.
+
+    Raises:
+        OSError: a write failed (no space, a quota, a folder that turned read-only).
     """
     import io
     import tempfile
@@ -312,7 +332,8 @@ def write_results(directory: str | Path, scenario: Scenario, history: TrialHisto
     from drake_sdre import plots
     from drake_sdre.dynamics import ManipulatorModel
 
-    directory = prepare_output_folder(directory)
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)  # checked before the trials, if by the CLI
     staging = Path(tempfile.mkdtemp(prefix=".incoming-", dir=directory))
     # history.npz is compressed while the plots are drawn (zlib releases the GIL; the
     # history is only read meanwhile)

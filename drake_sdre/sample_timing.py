@@ -65,8 +65,9 @@ class SampleTiming:
         trial_mean = generator.uniform(self.mean - self.trial_spread,
                                        self.mean + self.trial_spread)
         drawn = trial_mean + self.step_spread * generator.standard_normal(self.samples)
+        # tick <= min_interval: every interval is at least one tick
         ticks = np.round(np.clip(drawn, self.min_interval, self.max_interval) / self.tick)
-        return np.maximum(ticks, 1.0) * self.tick
+        return ticks * self.tick
 
     def instants(self, trial: int) -> np.ndarray:
         """Trial ``trial``'s sample instants t_0 = 0 < ... < t_samples (``samples`` + 1,)."""

@@ -9,7 +9,11 @@ equivalent mutant (one that cannot change any result), which the audit's reader 
 Usage (from the repository's root; not collected by pytest):
 
     python tests/mutation_audit.py drake_sdre/learning.py --tests tests/test_learning.py \\
-        [--functions NAME,...] [--most 40] [--seed 0] [--timeout 600] [--json OUT]
+        [--functions NAME,...] [--keyword EXPR] [--kernels numpy|numba] [--most 40] \\
+        [--seed 0] [--timeout 600] [--json OUT]
+
+The kernels are NumPy's by default (no compile per mutant); ``--kernels numba`` audits the
+branches that call the compiled kernels (they compile once, in the scratch copy).
 """
 
 from __future__ import annotations
@@ -119,13 +123,15 @@ def _scratch_copy() -> Path:
     return target
 
 
-def _run_tests(copy: Path, tests: list[str], timeout: float) -> str:
+def _run_tests(copy: Path, tests: list[str], keyword: str | None, kernels: str,
+               timeout: float) -> str:
     environment = {"PYTHONPATH": str(copy), "PATH": "/usr/bin:/bin",
                    "OPENBLAS_NUM_THREADS": "1", "HOME": str(Path.home()),
-                   "DRAKE_SDRE_KERNELS": "numpy"}
+                   "DRAKE_SDRE_KERNELS": kernels}
     try:
         result = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q",
-                                 "-p", "no:cacheprovider", *tests], cwd=copy,
+                                 "-p", "no:cacheprovider", *tests,
+                                 *(["-k", keyword] if keyword else [])], cwd=copy,
                                 capture_output=True, text=True, timeout=timeout,
                                 env=environment)
     except subprocess.TimeoutExpired:
@@ -134,14 +140,15 @@ def _run_tests(copy: Path, tests: list[str], timeout: float) -> str:
 
 
 def audit(module: str, tests: list[str], functions: set[str] | None, most: int, seed: int,
-          timeout: float) -> list[Mutant]:
-    """Runs the audit of ``module`` (a path from the root) against ``tests``."""
+          timeout: float, keyword: str | None = None, kernels: str = "numpy") -> list[Mutant]:
+    """Runs the audit of ``module`` (a path from the root) against ``tests`` (those whose
+    names match the pytest ``-k`` expression ``keyword``, when given)."""
     source = (ROOT / module).read_text()
     sites = _sites(ast.parse(source), functions)
     order = list(range(len(sites)))
     random.Random(seed).shuffle(order)
     copy = _scratch_copy()
-    if _run_tests(copy, tests, timeout) != "survived":
+    if _run_tests(copy, tests, keyword, kernels, timeout) != "survived":
         raise SystemExit("the tests fail on the unmutated code")
     mutants = []
     try:
@@ -152,7 +159,7 @@ def audit(module: str, tests: list[str], functions: set[str] | None, most: int, 
             (copy / module).write_text(ast.unparse(tree))
             start = time.perf_counter()
             mutant = Mutant(node.lineno, change)
-            mutant.verdict = _run_tests(copy, tests, timeout)
+            mutant.verdict = _run_tests(copy, tests, keyword, kernels, timeout)
             mutant.seconds = round(time.perf_counter() - start, 1)
             mutants.append(mutant)
             print(f"{module}:{mutant.line} {change}: {mutant.verdict} ({mutant.seconds} s)",
@@ -167,6 +174,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("module")
     parser.add_argument("--tests", nargs="+", required=True)
     parser.add_argument("--functions", help="comma-separated function names")
+    parser.add_argument("--keyword", help="a pytest -k expression choosing the tests")
+    parser.add_argument("--kernels", choices=["numpy", "numba"], default="numpy")
     parser.add_argument("--most", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--timeout", type=float, default=600.0)
@@ -174,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     arguments = parser.parse_args(argv)
     functions = set(arguments.functions.split(",")) if arguments.functions else None
     mutants = audit(arguments.module, arguments.tests, functions, arguments.most,
-                    arguments.seed, arguments.timeout)
+                    arguments.seed, arguments.timeout, arguments.keyword, arguments.kernels)
     killed = sum(mutant.verdict.startswith("killed") for mutant in mutants)
     print(f"{arguments.module}: {len(mutants)} mutants, {killed} killed, "
           f"{len(mutants) - killed} survived")

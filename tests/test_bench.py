@@ -27,7 +27,7 @@ from drake_sdre.systems import (
     RotorTorque,
 )
 from drake_sdre.trials import TrialHistory
-from drake_sdre.vp_hardware import PivotFriction, RotorActuator, quantize_angle
+from drake_sdre.vp_hardware import BenchEffects, PivotFriction, RotorActuator, quantize_angle
 
 ROTOR = RotorActuator()
 COUNT = 2 * math.pi / 10000  # vp_experiment's encoder: 10000 counts per revolution
@@ -75,6 +75,21 @@ def test_servo_rate_is_the_clipped_lag():
 def test_bad_rotor_settings_are_refused_by_name(field, value):
     with pytest.raises(ValueError, match=field):
         RotorActuator(**{field: value})
+
+
+def test_the_rotor_settings_edge_values_are_accepted():
+    """A full-power rotor (pwm_fraction = 1) and no zero-pitch offset are valid settings."""
+    full = RotorActuator(pwm_fraction=1.0, zero_pitch_offset=0.0)
+    assert full.rotor_speed == full.full_power_speed
+    assert full.torque(0.0) == 0.0
+
+
+def test_the_rotor_is_for_a_robot_of_one_actuated_joint():
+    BenchEffects(actuator=ROTOR).check_robot(np.eye(1))
+    BenchEffects(friction=PivotFriction()).check_robot(np.eye(3))  # no rotor: any robot
+    for actuation in (np.eye(2), np.eye(3), np.array([[0.5]])):
+        with pytest.raises(ValueError, match="one actuated joint"):
+            BenchEffects(actuator=ROTOR).check_robot(actuation)
 
 
 def simulate_servo(command: float, t_end: float, accuracy: float = 1e-10) -> float:
@@ -129,6 +144,7 @@ def test_coulomb_friction_opposes_the_velocity():
         assert friction.get_output_port().Eval(context)[0] == pytest.approx(expected, abs=1e-17)
     with pytest.raises(ValueError, match="coulomb_torque"):
         PivotFriction(-0.1)
+    assert np.array_equal(PivotFriction(0.0).torque(np.array([-1.0, 2.0])), [0.0, 0.0])
 
 
 def test_quantize_angle_rounds_to_whole_counts():
@@ -227,11 +243,43 @@ def test_trial_means_spread_about_the_mean():
     assert np.std(means) > 0.5 * timing.trial_spread / math.sqrt(3)
 
 
+def test_sample_intervals_are_the_documented_draws():
+    """The intervals against the module's rule, drawn here from the same generator: mu_i
+    uniform, then mu_i + step_spread xi clipped and rounded to ticks."""
+    timing = SampleTiming()
+    for trial in (1, 7):
+        generator = np.random.default_rng([timing.seed, trial])
+        trial_mean = generator.uniform(timing.mean - timing.trial_spread,
+                                       timing.mean + timing.trial_spread)
+        drawn = trial_mean + timing.step_spread * generator.standard_normal(timing.samples)
+        expected = np.round(np.clip(drawn, timing.min_interval, timing.max_interval)
+                            / timing.tick) * timing.tick
+        assert np.array_equal(timing.intervals(trial), expected)
+
+
+def test_the_sample_timings_edge_values_are_accepted():
+    one = SampleTiming(samples=1)
+    assert one.instants(1).shape == (2,)
+    still = SampleTiming(trial_spread=0.0, step_spread=0.0)  # every interval the mean's
+    assert np.array_equal(still.intervals(2), np.full(250, np.round(0.028 * 1024) / 1024))
+    tick = 2.0**-6
+    fixed = SampleTiming(min_interval=tick, max_interval=tick, tick=tick)  # all equal
+    assert np.array_equal(fixed.intervals(3), np.full(250, tick))
+
+
 @pytest.mark.parametrize("changes, message", [({"samples": 0}, "samples"),
+                                              ({"samples": 2.5}, "samples"),
                                               ({"mean": -0.01}, "mean"),
+                                              ({"mean": 0.0}, "mean"),
+                                              ({"mean": math.inf}, "mean"),
+                                              ({"tick": math.nan}, "tick"),
                                               ({"min_interval": 0.05}, "min_interval"),
+                                              ({"tick": 0.03}, "tick <= min_interval"),
                                               ({"trial_spread": 0.03}, "trial_spread"),
-                                              ({"step_spread": math.nan}, "step_spread")])
+                                              ({"trial_spread": 0.028}, "trial_spread"),
+                                              ({"trial_spread": -0.001}, "trial_spread"),
+                                              ({"step_spread": math.nan}, "step_spread"),
+                                              ({"step_spread": math.inf}, "step_spread")])
 def test_bad_sample_timings_are_refused(changes, message):
     with pytest.raises(ValueError, match=message):
         SampleTiming(**changes)

@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 import pytest
+from permissions import honouring_permissions, in_a_read_only_mount
 
 from drake_sdre.errors import StoreError
 from drake_sdre.results import output_lock, stored_failures
@@ -126,6 +127,78 @@ def test_a_write_that_fails_exits_1_and_leaves_nothing_half_written(tmp_path):
     assert f"cannot write the results to {out}" in result.stderr
     assert "File too large" in result.stderr
     assert sorted(path.name for path in out.iterdir()) == []
+
+
+AS_A_USER = honouring_permissions()
+needs_permissions = pytest.mark.skipif(
+    AS_A_USER is None, reason="root that cannot drop CAP_DAC_OVERRIDE (no setpriv)")
+
+
+@needs_permissions
+def test_a_read_only_folder_is_refused_before_anything_runs(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir(mode=0o555)
+    try:
+        result = subprocess.run([*AS_A_USER, *COMMAND, "run", "vp_pendulum", "--trials", "1",
+                                 "--out", str(out)], capture_output=True, text=True,
+                                timeout=300)
+    finally:
+        out.chmod(0o755)
+    assert result.returncode == 2, result.stderr
+    assert_one_line_each(result.stderr)
+    assert f"the output folder {out} is not writable" in result.stderr
+    assert "trial 1/1" not in result.stderr and list(out.iterdir()) == []  # no trial ran
+
+
+def test_a_read_only_file_system_is_refused_before_anything_runs(tmp_path):
+    mount = tmp_path / "mount"
+    mount.mkdir()
+    prefix = in_a_read_only_mount(str(mount))
+    if prefix is None:
+        pytest.skip("no private mount namespace here (unshare --mount refused)")
+    result = subprocess.run([*prefix, *COMMAND, "run", "vp_pendulum", "--trials", "1",
+                             "--out", str(mount / "run")], capture_output=True, text=True,
+                            timeout=300)
+    assert result.returncode == 2, result.stderr
+    assert_one_line_each(result.stderr)
+    assert (f"cannot write results to {mount / 'run'}: {mount} is on a read-only file "
+            "system") in result.stderr
+    assert "trial 1/1" not in result.stderr  # no trial ran (no progress bar)
+
+
+_TURNS_READ_ONLY = """
+import os, sys
+from drake_sdre import cli, plots
+drawn = plots.write_trial_plots
+def draw_then_lock_the_folder(*arguments, **options):
+    drawn(*arguments, **options)
+    os.chmod(sys.argv[1], 0o555)  # as a remount read-only would, between plots and move
+plots.write_trial_plots = draw_then_lock_the_folder
+sys.exit(cli.main(["run", "vp_pendulum", "--trials", "1", "--quiet", "--out", sys.argv[1]]))
+"""
+
+
+@needs_permissions
+def test_a_folder_that_turns_read_only_mid_write_keeps_the_run_before(tmp_path):
+    out = tmp_path / "run"
+    first = cli("run", "vp_pendulum", "--trials", "1", "--quiet", "--out", str(out))
+    assert first.returncode == 0, first.stderr
+    before = {path.name: path.read_bytes() for path in out.iterdir()}
+    try:
+        result = subprocess.run([*AS_A_USER, sys.executable, "-c", _TURNS_READ_ONLY,
+                                 str(out)], capture_output=True, text=True, timeout=300)
+        assert result.returncode == 1, result.stderr
+        assert_one_line_each(result.stderr)
+        assert f"cannot write the results to {out}" in result.stderr
+        assert "Permission denied" in result.stderr
+        left = [path for path in out.iterdir() if path.name.startswith(".incoming-")]
+        assert len(left) == 1 and not any(left[0].iterdir())  # empty: its files removed
+        assert f"refused the removal of the empty {left[0].name}" in result.stderr
+        after = {path.name: path.read_bytes() for path in out.iterdir()
+                 if path.is_file() and path.name != ".drake-sdre.lock"}
+        assert after == before  # the run before, finished and untouched
+    finally:
+        out.chmod(0o755)
 
 
 def test_a_run_that_will_not_fit_is_refused_before_its_folder_is_made(tmp_path):

@@ -155,6 +155,28 @@ def test_short_names_are_unique_and_complete():
         leaf = path.rpartition(".")[2]
         if leaf not in ("kind", "rule", "law"):
             assert aliases.get(leaf) == path, path
+    # a choice is reached by its group's name, not by its own leaf
+    assert {"controller": "controller.kind", "learning": "learning.rule",
+            "r_law": "r_law.law"}.items() <= aliases.items()
+    assert not {"kind", "rule", "law"} & set(aliases)
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("rho1", "--set takes KEY=VALUE, got 'rho1'"),
+    ("=1.5", "--set takes KEY=VALUE, got '=1.5'"),
+    ("rho2=1", "unknown setting 'rho2'"),
+    ("rho1=[1, 2", "bad YAML value for rho1: '[1, 2' (while parsing a flow sequence)"),
+])
+def test_a_bad_override_names_the_problem(text, message):
+    with pytest.raises(ScenarioError) as raised:
+        parse_override(text)
+    assert str(raised.value) == message
+
+
+def test_an_override_parses_its_value_as_yaml():
+    assert parse_override(" rho1 = 1.5") == ("rho1", 1.5)
+    assert parse_override("controller.Q=[1, 2]") == ("controller.Q", [1, 2])
+    assert parse_override("learning=none") == ("learning", "none")
 
 
 @pytest.mark.parametrize("name", [name for name in scenario_names() if load_series(name) is None])
