@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+import re
 
 import numpy as np
 import pytest
@@ -267,21 +268,22 @@ def test_the_sample_timings_edge_values_are_accepted():
     assert np.array_equal(fixed.intervals(3), np.full(250, tick))
 
 
-@pytest.mark.parametrize("changes, message", [({"samples": 0}, "samples"),
-                                              ({"samples": 2.5}, "samples"),
-                                              ({"mean": -0.01}, "mean"),
-                                              ({"mean": 0.0}, "mean"),
-                                              ({"mean": math.inf}, "mean"),
-                                              ({"tick": math.nan}, "tick"),
-                                              ({"min_interval": 0.05}, "min_interval"),
-                                              ({"tick": 0.03}, "tick <= min_interval"),
-                                              ({"trial_spread": 0.03}, "trial_spread"),
-                                              ({"trial_spread": 0.028}, "trial_spread"),
-                                              ({"trial_spread": -0.001}, "trial_spread"),
-                                              ({"step_spread": math.nan}, "step_spread"),
-                                              ({"step_spread": math.inf}, "step_spread")])
+@pytest.mark.parametrize("changes, message", [
+    ({"samples": 0}, "samples must be a whole number >= 1"),
+    ({"samples": 2.5}, "samples must be a whole number >= 1"),
+    ({"mean": -0.01}, "mean must be finite and > 0"),
+    ({"mean": 0.0}, "mean must be finite and > 0"),
+    ({"mean": math.inf}, "mean must be finite and > 0"),
+    ({"tick": math.nan}, "tick must be finite and > 0"),
+    ({"min_interval": 0.05}, "need tick <= min_interval <= max_interval"),
+    ({"tick": 0.03}, "need tick <= min_interval <= max_interval"),
+    ({"trial_spread": 0.03}, "trial_spread must be smaller than mean"),
+    ({"trial_spread": 0.028}, "trial_spread must be smaller than mean"),
+    ({"trial_spread": -0.001}, "trial_spread must be finite and >= 0"),
+    ({"step_spread": math.nan}, "step_spread must be finite and >= 0"),
+    ({"step_spread": math.inf}, "step_spread must be finite and >= 0")])
 def test_bad_sample_timings_are_refused(changes, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ValueError, match="^" + re.escape(message)):
         SampleTiming(**changes)
 
 
