@@ -10,7 +10,7 @@ Usage (from the repository's root; not collected by pytest):
 
     python tests/mutation_audit.py drake_sdre/learning.py --tests tests/test_learning.py \\
         [--functions NAME,...] [--keyword EXPR] [--kernels numpy|numba] [--most 40] \\
-        [--seed 0] [--timeout 600] [--json OUT]
+        [--lines N,...] [--seed 0] [--timeout 600] [--json OUT]
 
 The kernels are NumPy's by default (no compile per mutant); ``--kernels numba`` audits the
 branches that call the compiled kernels (they compile once, in the scratch copy).
@@ -48,9 +48,10 @@ class Mutant:
     seconds: float = 0.0
 
 
-def _sites(tree: ast.Module, functions: set[str] | None) -> list[tuple[ast.AST, str]]:
-    """The mutable places (node, kind) inside the chosen functions (all, by default);
-    docstrings and annotations excluded."""
+def _sites(tree: ast.Module, functions: set[str] | None,
+           lines: set[int] | None = None) -> list[tuple[ast.AST, str]]:
+    """The mutable places (node, kind) inside the chosen functions (all, by default), on
+    the chosen lines (all, by default); docstrings and annotations excluded."""
     chosen, seen = [], set()
     for function in ast.walk(tree):
         if not isinstance(function, ast.FunctionDef | ast.AsyncFunctionDef):
@@ -77,7 +78,7 @@ def _sites(tree: ast.Module, functions: set[str] | None) -> list[tuple[ast.AST, 
     unique = []
     for node, kind in chosen:  # a nested function's places are walked twice
         key = (node.lineno, node.col_offset, kind, type(node).__name__)
-        if key not in seen:
+        if key not in seen and (lines is None or node.lineno in lines):
             seen.add(key)
             unique.append((node, kind))
     return unique
@@ -140,11 +141,12 @@ def _run_tests(copy: Path, tests: list[str], keyword: str | None, kernels: str,
 
 
 def audit(module: str, tests: list[str], functions: set[str] | None, most: int, seed: int,
-          timeout: float, keyword: str | None = None, kernels: str = "numpy") -> list[Mutant]:
+          timeout: float, keyword: str | None = None, kernels: str = "numpy",
+          lines: set[int] | None = None) -> list[Mutant]:
     """Runs the audit of ``module`` (a path from the root) against ``tests`` (those whose
     names match the pytest ``-k`` expression ``keyword``, when given)."""
     source = (ROOT / module).read_text()
-    sites = _sites(ast.parse(source), functions)
+    sites = _sites(ast.parse(source), functions, lines)
     order = list(range(len(sites)))
     random.Random(seed).shuffle(order)
     copy = _scratch_copy()
@@ -154,7 +156,7 @@ def audit(module: str, tests: list[str], functions: set[str] | None, most: int, 
     try:
         for index in sorted(order[:most]):
             tree = ast.parse(source)
-            node, kind = _sites(tree, functions)[index]
+            node, kind = _sites(tree, functions, lines)[index]
             change = _mutate(node, kind)
             (copy / module).write_text(ast.unparse(tree))
             start = time.perf_counter()
@@ -175,6 +177,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tests", nargs="+", required=True)
     parser.add_argument("--functions", help="comma-separated function names")
     parser.add_argument("--keyword", help="a pytest -k expression choosing the tests")
+    parser.add_argument("--lines", help="comma-separated line numbers (a survivor's recheck)")
     parser.add_argument("--kernels", choices=["numpy", "numba"], default="numpy")
     parser.add_argument("--most", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
@@ -182,8 +185,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path)
     arguments = parser.parse_args(argv)
     functions = set(arguments.functions.split(",")) if arguments.functions else None
+    lines = {int(line) for line in arguments.lines.split(",")} if arguments.lines else None
     mutants = audit(arguments.module, arguments.tests, functions, arguments.most,
-                    arguments.seed, arguments.timeout, arguments.keyword, arguments.kernels)
+                    arguments.seed, arguments.timeout, arguments.keyword, arguments.kernels, lines)
     killed = sum(mutant.verdict.startswith("killed") for mutant in mutants)
     print(f"{arguments.module}: {len(mutants)} mutants, {killed} killed, "
           f"{len(mutants) - killed} survived")

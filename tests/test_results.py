@@ -3,19 +3,25 @@
 from __future__ import annotations
 
 import io
+import json
 import math
 
 import numpy as np
 import pytest
 
+from drake_sdre.errors import StoreError
 from drake_sdre.results import (
     ProgressBar,
     falls_every_trial,
     is_finished,
     markdown_table,
     millimetres,
+    read_failure,
+    read_summary,
+    read_sweep_plan,
     store_failure,
     store_run,
+    stored_run_problem,
     table_row,
 )
 from drake_sdre.trials import TrialHistory, TrialRecord
@@ -85,3 +91,70 @@ def test_progress_bar_lines():
     assert stream.getvalue().splitlines() == [
         "sweep regulation [##..] [1/2] rho2_bar=0: ok",
         "sweep regulation [####] [2/2] rho2_bar=50: ok"]
+
+
+# --- the store's readers --------------------------------------------------------------------
+
+def _write(folder, name: str, text: str) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / name).write_text(text)
+
+
+@pytest.mark.parametrize(("text", "problem"), [
+    (None, "does not load (No such file or directory)"),
+    ("{", "does not load (Expecting property name"),
+    ("[]", "not a drake-sdre summary"),
+    ('{"trials": null}', "not a drake-sdre summary"),
+    ('{"trials": {"status": "ok"}}', "not a drake-sdre summary"),
+    ('{"trials": [1]}', "not a drake-sdre summary"),
+    ('{"trials": [{"trial": 1}]}', "not a drake-sdre summary"),
+    ('{"trials": [{"status": "ok"}, 2]}', "not a drake-sdre summary")])
+def test_a_summary_that_is_not_one_is_refused_naming_the_file(tmp_path, text, problem):
+    if text is not None:
+        _write(tmp_path, "summary.json", text)
+    with pytest.raises(StoreError) as raised:
+        read_summary(tmp_path)
+    assert str(raised.value).startswith(f"{tmp_path / 'summary.json'}: {problem}")
+
+
+def test_a_summary_of_trial_records_is_read(tmp_path):
+    document = {"trials": [{"trial": 1, "status": "ok"}], "scenario": "regulation"}
+    _write(tmp_path, "summary.json", json.dumps(document))
+    assert read_summary(tmp_path) == document
+
+
+def test_a_failure_record_is_read_or_refused(tmp_path):
+    assert read_failure(tmp_path) is None
+    _write(tmp_path, "failed.json", '{"reason": "RiccatiError: no solution"}')
+    assert read_failure(tmp_path) == "RiccatiError: no solution"
+    for text in ('{"reason": 3}', "[]", '{"why": "x"}'):
+        _write(tmp_path, "failed.json", text)
+        with pytest.raises(StoreError, match="not a drake-sdre failure record"):
+            read_failure(tmp_path)
+
+
+def test_a_sweep_plan_is_read_or_refused(tmp_path):
+    _write(tmp_path, "sweep.json", '{"scenario": "regulation", "points": []}')
+    assert read_sweep_plan(tmp_path) == {"scenario": "regulation", "points": []}
+    for text in ('{"points": {}}', "[]", '{"scenario": "regulation"}'):
+        _write(tmp_path, "sweep.json", text)
+        with pytest.raises(StoreError, match="not a drake-sdre sweep plan"):
+            read_sweep_plan(tmp_path)
+
+
+def test_a_stored_run_loads_only_with_a_history_of_its_trials(tmp_path):
+    _write(tmp_path, "summary.json", '{"trials": [{"trial": 1, "status": "ok"}, '
+                                     '{"trial": 2, "status": "ok"}]}')
+    assert stored_run_problem(tmp_path).startswith(f"{tmp_path / 'history.npz'}: does not load")
+
+    def history(trials: list[int]) -> None:
+        np.savez(tmp_path / "history.npz",
+                 records=np.array(json.dumps([{"trial": trial} for trial in trials])))
+
+    history([1])
+    assert stored_run_problem(tmp_path) == (f"{tmp_path / 'history.npz'}: its trials are "
+                                            "not summary.json's")
+    history([1, 2])
+    assert stored_run_problem(tmp_path) is None
+    (tmp_path / "summary.json").write_text("{")
+    assert stored_run_problem(tmp_path).startswith(f"{tmp_path / 'summary.json'}: does not load")
