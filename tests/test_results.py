@@ -21,6 +21,7 @@ from drake_sdre.results import (
     read_sweep_plan,
     store_failure,
     store_run,
+    stored_failures,
     stored_run_problem,
     table_row,
 )
@@ -65,6 +66,40 @@ def test_trials_table_shows_convergence_and_first_saturation():
     assert cells[7:9] == ["yes", "1.866"]
 
 
+def _record(trial: int, status: str, error: float, rms: float | None, max_r: float,
+            wall: float, saturation: float | None = None) -> TrialRecord:
+    return TrialRecord(trial=trial, status=status, final_ee_error_m=error,
+                       final_joint_error=error, final_velocity_error=0.0, rms_ee_error_m=rms,
+                       max_ee_error_m=rms, max_abs_torque=[1.0], max_scaling=max_r,
+                       scaling_saturation_time_s=saturation, evaluations=None,
+                       wall_time_s=wall)
+
+
+def test_a_table_row_holds_its_trials_figures():
+    records = [_record(1, "ok", 3e-3, 4e-3, 2.2, 1.0, saturation=1.5),
+               _record(2, "diverged at t = 1 s", 2e-3, 5e-3, 3.1, 2.0),
+               _record(3, "failed: RiccatiError", 1e-3, 6e-3, 2.5, 6.0)]
+    row = table_row("x", TrialHistory(grid=np.linspace(0, 1, 3), records=records))
+    assert row["final_ee_error_m"] == {"1": 3e-3, "2": None, "5": None, "10": None,
+                                       "20": None, "30": None}  # a failed trial has none
+    assert (row["first_final_ee_error_m"], row["last_final_ee_error_m"]) == (3e-3, None)
+    assert (row["first_rms_ee_error_m"], row["last_rms_ee_error_m"]) == (4e-3, 6e-3)
+    assert row["first_saturation_time_s"] == 1.5 and row["max_scaling"] == 3.1
+    assert row["wall_time_per_trial_s"] == pytest.approx(3.0)
+    assert (row["trials_run"], row["status"]) == (3, "diverged at t = 1 s")
+    assert row["falls_every_trial"] is False
+
+
+def test_a_pd_row_has_no_r():
+    """A PD run's records carry no r (summary.json writes NaN as null)."""
+    trials = [_record(t, "ok", e, None, math.nan, 1.0).as_summary()
+              for t, e in ((1, 3e-3), (2, 1e-3))]
+    row = table_row("pd", trials)
+    assert row["max_scaling"] is None and row["falls_every_trial"] is True
+    cells = [cell.strip() for cell in markdown_table([row]).splitlines()[2].strip("|").split("|")]
+    assert cells[-3:] == ["—", "1.00", "ok"]  # max r, s/trial, status
+
+
 def test_a_sweep_table_puts_the_swept_settings_first_and_shows_unfinished_points():
     row = {**table_row("rho2_bar=0", _history([3e-3, 1e-3])), "rho2_bar": 0}
     missing = {"label": "rho2_bar=50", "status": "failed: ValueError: bad", "rho2_bar": 50}
@@ -72,6 +107,15 @@ def test_a_sweep_table_puts_the_swept_settings_first_and_shows_unfinished_points
     assert lines[0].startswith("| rho2_bar | trials | final, first | final, last |")
     assert lines[2].startswith("| 0 | 2 | 3.000 | 1.000 |")
     assert lines[3] == "| 50 | " + "— | " * 8 + "failed: ValueError: bad |"
+
+
+@pytest.mark.parametrize(("layout", "keys"), [("trials", ()), ("first_last", ("rho1", "Q"))])
+def test_every_table_row_has_the_headers_columns(layout, keys):
+    row = {**table_row("x", _history([3e-3, 1e-3])), "rho1": 1.5, "Q": [1, 2]}
+    missing = {"label": "y", "status": "not run", "rho1": 3.0, "Q": [1, 2]}
+    lines = markdown_table([row, missing], layout, keys=keys).splitlines()
+    columns = [line.count("|") - 1 for line in lines]
+    assert columns == [columns[0]] * 4 and set(lines[1]) == {"|", "-"}
 
 
 def test_store_run_writes_the_summary_last_and_atomically(tmp_path):
@@ -158,3 +202,35 @@ def test_a_stored_run_loads_only_with_a_history_of_its_trials(tmp_path):
     assert stored_run_problem(tmp_path) is None
     (tmp_path / "summary.json").write_text("{")
     assert stored_run_problem(tmp_path).startswith(f"{tmp_path / 'summary.json'}: does not load")
+
+
+def _summary(folder, statuses: list[str]) -> None:
+    _write(folder, "summary.json", json.dumps(
+        {"trials": [{"trial": index + 1, "status": status}
+                    for index, status in enumerate(statuses)]}))
+
+
+def test_the_failures_stored_in_a_run_a_series_and_a_sweep_are_named_with_their_record(
+        tmp_path):
+    run = tmp_path / "run"
+    _summary(run, ["ok", "diverged at t = 1 s"])
+    assert stored_failures(run) == [
+        f"trial 2: diverged at t = 1 s (record: {run / 'summary.json'})"]
+    _summary(run, ["ok", "ok"])
+    assert stored_failures(run) == []
+
+    series = tmp_path / "series"
+    _summary(series / "a", ["ok"])
+    _summary(series / "b", ["ok", "failed: RiccatiError"])
+    (series / "notes").mkdir()  # no summary.json: not one of the series' runs
+    assert stored_failures(series) == [
+        f"run b, trial 2: failed: RiccatiError (record: {series / 'b' / 'summary.json'})"]
+
+    sweep = tmp_path / "sweep"
+    _write(sweep, "sweep.json", json.dumps({"points": [
+        {"point_id": "rho1=1"}, {"point_id": "rho1=2"}, {"point_id": "rho1=3"}]}))
+    _summary(sweep / "rho1=1", ["ok"])
+    store_failure(sweep / "rho1=2", "ValueError: bad")
+    assert stored_failures(sweep) == [
+        f"point rho1=2 failed: ValueError: bad (record: {sweep / 'rho1=2' / 'failed.json'})",
+        f"point rho1=3 did not run (no {sweep / 'rho1=3' / 'summary.json'})"]

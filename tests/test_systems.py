@@ -222,9 +222,10 @@ def test_derivative_estimator_follows_the_rate_of_g(literal_arm):
         return position_factor(K, literal_arm.mass_matrix(x[:3]))
 
     simulator.Initialize()
+    initial = factor_at(0.0)  # z(0) = G(x(0)), to rounding on either kernel path
     np.testing.assert_allclose(
         controller_context.get_continuous_state_vector().CopyToVector()[1:],
-        factor_at(0.0).ravel(), rtol=1e-12)  # z(0) = G(x(0))
+        initial.ravel(), rtol=0, atol=1e-12 * np.linalg.norm(initial))
     for t in (0.5, 1.0, 1.5):
         simulator.AdvanceTo(t)
         z = controller_context.get_continuous_state_vector().CopyToVector()[1:].reshape(3, 3)
