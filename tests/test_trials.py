@@ -363,3 +363,28 @@ def test_every_trial_starts_at_r0_with_the_filter_at_g(regulation_runs):
         assert data.scaling_rates[0, 0] == 0.0
     assert history.data[0].scaling[-1] != r0  # r moved during the trial: the reset matters
     assert np.abs(history.data[0].scaling_rates[0, 1:]).max() > 0
+
+
+def test_a_record_counts_values_at_a_limit_as_at_it(regulation_runs):
+    """The record's limit figures on the edge itself, from the trial's data with the torque
+    and the position moved to their limits: a torque at its effort limit is at the limit,
+    a position at its joint limit is inside, one past it is outside."""
+    experiment, history, _ = regulation_runs
+    runner, model = experiment.runner, experiment.controlled.plant_model
+    data = history.data[0]
+    limits, (lower, upper) = model.effort_limits(), model.position_limits()
+    at_limit = dataclasses.replace(data, torque=np.tile(limits[:, None], data.times.size))
+    record = runner._record(1, "ok", at_limit, 1.0, None)
+    np.testing.assert_allclose(record.effort_limit_time_s, data.times[-1] - data.times[0])
+    edges = data.position.copy()
+    edges[0, 3], edges[0, 5] = lower[0], upper[0]
+    assert runner._record(1, "ok", dataclasses.replace(data, position=edges), 1.0,
+                          None).outside_joint_limits == []
+    edges[0, 5] = np.nextafter(upper[0], np.inf)
+    assert runner._record(1, "ok", dataclasses.replace(data, position=edges), 1.0,
+                          None).outside_joint_limits == [model.joint_names()[0]]
+    before = np.nextafter(lower[0], -np.inf)
+    edges[0, 5] = upper[0]
+    edges[0, 7] = before
+    assert runner._record(1, "ok", dataclasses.replace(data, position=edges), 1.0,
+                          None).outside_joint_limits == [model.joint_names()[0]]
