@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import signal
 import subprocess
@@ -20,7 +21,7 @@ from drake_sdre.bench import batch_growth
 from drake_sdre.experiment import build_experiment
 from drake_sdre.model_files import model_path
 from drake_sdre.scenario import ScenarioError, load_scenario
-from drake_sdre.sweep import SweepPoint, parse_param, plan, run_sweep
+from drake_sdre.sweep import SweepPoint, parse_param, plan, run_point, run_sweep
 from drake_sdre.trials import KeptLogs, TrialHistory
 
 
@@ -108,9 +109,36 @@ def test_a_point_that_raises_is_retried_then_recorded_as_failed(tmp_path, where)
         sweep._run_dask("vp_pendulum", points, {"trials": 1}, out, report, 1, None,
                         KeptLogs.ALL)
     statuses = dict(reports)
+    assert len(reports) == 2  # one report a point: the retry's, not the first attempt's
     assert statuses["good"] == "ok" and statuses["bad"].startswith("failed: ScenarioError")
     assert "floating base" in json.loads((out / "bad" / "failed.json").read_text())["reason"]
     assert finished_points(out) == ["good"]
+
+
+def test_a_point_that_fails_once_is_retried_and_ends_ok(tmp_path, monkeypatch):
+    """A transient failure (the first attempt raises, the retry runs): the point ends
+    finished with one "ok" report and no failure record."""
+    attempts = []
+
+    def flaky(*arguments, **options):
+        attempts.append(1)
+        if len(attempts) == 1:
+            raise OSError("transient")
+        return run_point(*arguments, **options)
+
+    monkeypatch.setattr(sweep, "run_point", flaky)
+    reports = []
+    out = tmp_path / "store"
+    sweep._run_local("vp_pendulum", [SweepPoint("flaky", {})], {"trials": 1}, out,
+                     lambda point, status: reports.append((point.point_id, status)),
+                     KeptLogs.NONE)
+    assert reports == [("flaky", "ok")] and len(attempts) == 2
+    assert finished_points(out) == ["flaky"] and not (out / "flaky" / "failed.json").exists()
+
+
+def test_a_sweeps_plot_shows_millimetres_and_gaps():
+    assert sweep._millimetre_value(2.5e-3) == pytest.approx(2.5)
+    assert math.isnan(sweep._millimetre_value(None))
 
 
 def sweep_command(out: Path, workers: int, values: str = "0,0.5,1,1.5,2,2.5"):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import time
 
 import numpy as np
 import pytest
@@ -241,6 +242,20 @@ def test_a_runner_with_its_defaults_runs_a_short_regulation_trial(regulation_run
     assert record.scaling_saturation_time_s is None  # no r limit without a scaling_limit
     assert data.times[-1] == 0.5 and data.position.shape == (3, 501)
     np.testing.assert_array_equal(data.position[:, 0], experiment.runner._initial_state[:3])
+    assert runner.run_trial(history.last_good_table)[0].trial == 1  # the default number
+
+
+def test_each_trial_counts_its_own_evaluations_and_wall_time():
+    """A controller sampled every 10 ms solves once per sample in [0, t_f): 50 in a 0.5 s
+    trial, every trial afresh; the wall time is that of the trial's own simulation."""
+    experiment = build_experiment(load_scenario("regulation", {
+        "trials": 2, "t_final": 0.5, "controller.sample_period": 0.01}))
+    start = time.perf_counter()
+    history = experiment.run()
+    elapsed = time.perf_counter() - start
+    assert [record.evaluations for record in history.records] == [50, 50]
+    walls = [record.wall_time_s for record in history.records]
+    assert all(wall > 0 for wall in walls) and sum(walls) < elapsed
 
 
 def test_the_monitor_flags_values_beyond_its_bounds_and_not_at_them(regulation_runs):
