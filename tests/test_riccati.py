@@ -288,3 +288,16 @@ def test_an_unvalidated_solve_refuses_a_non_finite_a_or_b_alone(broken, rng):
         with pytest.raises(RiccatiError, match="A, B have a non-finite entry"):
             solve_frozen_riccati(A, B, Q, None, validate=False, R_inverse=np.linalg.inv(R),
                                  form=form)
+
+
+@pytest.mark.parametrize("form", list(RiccatiForm))
+def test_weights_that_overflow_the_solve_name_the_solvers_reason(form):
+    """Q = 1e300 I on a damped double integrator: Drake's CARE returns, its closed loop
+    overflows, and the Lyapunov solve refuses; the eigenvector form falls back to the same
+    route. The error carries the solver's own first line."""
+    A, B = np.array([[0.0, 1.0], [0.0, -0.1]]), np.array([[0.0], [1.0]])
+    with pytest.raises(RiccatiError) as raised:
+        care(A, B, 1e300 * np.eye(2), np.eye(1), form=form)
+    assert str(raised.value) == (
+        "the closed loop of the algebraic Riccati solution is not stable (no stabilizing "
+        "solution): RealContinuousLyapunovEquation(): Solution is not unique!")
