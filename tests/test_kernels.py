@@ -281,7 +281,8 @@ def test_numpy_and_numba_settings_are_obeyed_whatever_the_cache(tmp_path):
 def test_the_filtered_derivatives_equal_the_numpy_path(law, arm, rng):
     parameters = _parameters(3, rho2_bar=0.4, r_law=RLawOptions(law=law))
     damping = float(np.min(np.diag(arm.damping())))
-    for r in (1.3, 2.2, 2.5):  # below, at and beyond the SATURATION law's r_max = 2.2
+    for r in (1.3, 1.9, 2.1, 2.2, 2.5):  # below, at and beyond the SATURATION law's r_max
+        # = r_max_over_r0 r0 = 2.2 (1.9 and 2.1 lie above r_max_over_r0 / r0)
         state = np.r_[rng.uniform(-2, 2, 3), rng.uniform(-3, 3, 3)]
         with path_override(KernelPath.NUMPY):
             evaluation = evaluate(arm, state, 1.0, min(r, 2.2), parameters)
@@ -336,3 +337,20 @@ def test_a_ctrl_c_while_numba_boxes_the_results_is_a_keyboard_interrupt():
 
     with pytest.raises(KeyboardInterrupt):  # every kernel call goes through _numba.call
         _numba.call(interrupted_while_boxing, 1.0)
+
+
+@pytest.mark.parametrize("path", list(KernelPath))
+def test_an_undefined_r_law_of_the_filtered_controller_names_the_time(path, arm, rng):
+    """G of rank 2 under the literal law (lambda_min(beta) = 0), with a z that makes
+    G' = (G - z) / tau_d nonzero: r' is infinite, and either path says so naming t and r."""
+    import dataclasses
+
+    parameters = _parameters(3, r_law=RLawOptions(law=RLaw.LITERAL))
+    with path_override(KernelPath.NUMPY):
+        evaluation = evaluate(arm, rng.uniform(-1, 1, 6), 2.75, 1.1, parameters)
+    singular = dataclasses.replace(evaluation, law_factor=np.diag([1.0, 2.0, 0.0]))
+    z = rng.uniform(-1, 1, 9)
+    with path_override(path), pytest.raises(
+            RiccatiError, match=r"the r law is undefined at t = 2\.75 s .*r = 1\.1\)"):
+        filtered_dynamics(parameters, singular, 1.1, np.r_[1.1, z], rng.uniform(-1, 1, 6),
+                          0.025, 2.75)
