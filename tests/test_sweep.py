@@ -218,6 +218,9 @@ def test_a_sweep_on_an_existing_dask_cluster(tmp_path):
                       dashboard_address=None) as cluster:
         table = run_sweep("vp_pendulum", [("rho1", [0.0, 1.5])], {"trials": 2},
                           tmp_path / "store", scheduler=cluster.scheduler_address, quiet=True)
+        prefixes = cluster.scheduler.task_prefixes
+        computed = prefixes["run_point"].all_durations["compute"] if "run_point" in prefixes else 0
+    assert computed > 0  # the points ran on the cluster, not here (workers is 1)
     assert table.count("| ok |") == 2
     assert finished_points(tmp_path / "store") == ["rho1=0.0", "rho1=1.5"]
 
