@@ -155,8 +155,10 @@ def test_quantize_angle_rounds_to_whole_counts():
     assert np.all(np.abs(quantized - angles) <= COUNT / 2 + 1e-15)
 
 
-def encoder_on_a_ramp(instants, tick):
-    """An encoder reading q = 0.37 t + 0.1 at ``instants``; its readings at each one."""
+def encoder_on_a_ramp(instants, tick, schedule="instants"):
+    """An encoder reading q = 0.37 t + 0.1; its readings at each of ``instants``. With a
+    tick, its samples are scheduled at ``instants``, at ``schedule`` (an array), or left
+    at the default (``schedule=None``: every h)."""
     ramp = PiecewisePolynomial.FirstOrderHold([0.0, 10.0], [[0.1, 3.8], [0.37, 0.37]])
     builder = DiagramBuilder()
     source = builder.AddSystem(TrajectorySource(ramp))
@@ -165,8 +167,9 @@ def encoder_on_a_ramp(instants, tick):
     simulator = Simulator(builder.Build())
     context = simulator.get_mutable_context()
     encoder_context = encoder.GetMyMutableContextFromRoot(context)
-    if tick > 0:
-        encoder.SetSampleInstants(encoder_context, instants)
+    if tick > 0 and schedule is not None:
+        encoder.SetSampleInstants(encoder_context,
+                                  instants if isinstance(schedule, str) else schedule)
     simulator.Initialize()
     readings, midway = [], []
     for start, end in itertools.pairwise(instants):
@@ -189,6 +192,49 @@ def test_encoder_reads_quantized_angles_and_their_backward_difference(tick):
     velocities = np.concatenate([[0.0], np.diff(angles) / np.diff(instants)])
     assert np.allclose(readings[:, 1], velocities, rtol=1e-13, atol=0)
     assert np.array_equal(midway, readings[:-1])  # held between samples
+
+
+@pytest.mark.parametrize("arguments, message", [
+    ((0, 100, 0.01), "size must be >= 1"),
+    ((1, 0, 0.01), "counts_per_revolution must be a whole number >= 1"),
+    ((1, 2.5, 0.01), "counts_per_revolution must be a whole number >= 1"),
+    ((1, 100, 0.0), "the sample period must be finite and > 0"),
+    ((1, 100, math.inf), "the sample period must be finite and > 0"),
+    ((1, 100, math.nan), "the sample period must be finite and > 0"),
+    ((1, 100, 0.01, -1e-3), "sample_tick must be finite and >= 0"),
+    ((1, 100, 0.01, math.inf), "sample_tick must be finite and >= 0"),
+    ((1, 100, 0.0105, 0.001), "the sample period 0.0105 is not a whole number of ticks"),
+    ((1, 100, 0.01 * (1 + 1e-7), 0.001), "the sample period 0.010000001")])
+def test_bad_sampled_system_settings_are_refused(arguments, message):
+    with pytest.raises(ValueError, match="^" + re.escape(message)):
+        Encoder(*arguments)
+
+
+def test_sampled_system_edge_settings_are_accepted():
+    assert Encoder(1, 1, 0.01).counts_per_revolution == 1
+    for period in (0.01, 0.01 * (1 + 1e-10)):  # a whole number of ticks, to rounding
+        assert Encoder(1, 100, period, 0.001).sample_tick == 0.001
+    encoder = Encoder(1, 4096, 2.0**-5, 2.0**-10)
+    context = encoder.CreateDefaultContext()
+    encoder.SetSampleInstants(context, [0.0])  # the sample at t = 0 alone
+    encoder.SetSampleInstants(context, [0.0, 2.0**-5 * (1 + 1e-12)])  # on a tick, rounded
+    for instants, message in (([0.0, 2.0**-5, 2.0**-5], "increase"),
+                              ([0.0, 2.0**-5 + 1e-10], "whole number of ticks"),
+                              ([], "start at 0")):
+        with pytest.raises(ValueError, match=message):
+            encoder.SetSampleInstants(context, instants)
+
+
+def test_a_scheduled_encoder_reads_at_its_instants_only():
+    """Every h by default (a tick clock), at the instants it is given otherwise, and
+    never after the last of them."""
+    tick = 2.0**-10
+    regular, _ = encoder_on_a_ramp(np.arange(5) * 2.0**-5, 0.0)
+    by_default, _ = encoder_on_a_ramp(np.arange(5) * 2.0**-5, tick, schedule=None)
+    np.testing.assert_array_equal(by_default, regular)
+    instants = np.array([0, 20, 51]) * tick
+    readings, _ = encoder_on_a_ramp(np.r_[instants, 80 * tick], tick, schedule=instants)
+    np.testing.assert_array_equal(readings[-1], readings[-2])  # no sample after 51 ticks
 
 
 def test_a_regular_system_refuses_a_schedule():

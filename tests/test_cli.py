@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import pytest
+from child_signals import with_ctrl_c
 
 from drake_sdre import __version__
 from drake_sdre.bench import (
@@ -266,7 +267,8 @@ def test_ctrl_c_during_run_leaves_no_unfinished_folder_and_says_so(tmp_path):
     out = tmp_path / "run"
     process = subprocess.Popen(
         [sys.executable, "-m", "drake_sdre.cli", "run", "regulation", "--trials", "30",
-         "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+         "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=with_ctrl_c)
     deadline = time.monotonic() + 120
     while not out.is_dir():  # made once every setting is checked, just before trial 1
         assert process.poll() is None and time.monotonic() < deadline

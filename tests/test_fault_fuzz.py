@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 
 import pytest
+from child_signals import with_ctrl_c
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from permissions import honouring_permissions
@@ -90,7 +91,8 @@ def _run_with(fault: tuple, out: Path) -> subprocess.CompletedProcess:
                               timeout=300, preexec_fn=limit)
     prefix = AS_A_USER if kind == "read-only" else []
     process = subprocess.Popen([*prefix, *COMMAND, "--out", str(out)],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=with_ctrl_c)
     try:
         _wait_for_folder(process, out)
         time.sleep(fault[-1])

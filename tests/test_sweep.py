@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import psutil
 import pytest
+from child_signals import with_ctrl_c
 
 from drake_sdre import sweep
 from drake_sdre.bench import batch_growth
@@ -166,7 +167,7 @@ def finished_points(out: Path) -> list[str]:
 def running(command):
     """A sweep in its own process, killed if the test leaves it running."""
     process = subprocess.Popen(command, stderr=subprocess.PIPE, text=True,
-                               stdout=subprocess.PIPE)
+                               stdout=subprocess.PIPE, preexec_fn=with_ctrl_c)
     try:
         yield process
     finally:
