@@ -642,3 +642,28 @@ def test_the_stepwise_filter_frees_the_step_from_the_filter_pole():
     assert records["stepwise"].evaluations < 0.6 * records["filter"].evaluations
     assert records["stepwise"].final_ee_error_m == pytest.approx(
         records["filter"].final_ee_error_m, rel=0.03)
+
+
+def test_a_sampled_controller_on_a_tick_clock_samples_every_h_by_default(literal_arm):
+    """With a sample_tick and no instants set, the controller samples every h, its clock
+    reading k h: the same control, sample for sample, as the regular sampled controller."""
+    trajectory = PiecewisePolynomial.FirstOrderHold(
+        [0.0, 1.0], np.array([[0.3, 0.5], [-0.2, 0.1], [0.4, 0.9], [0.2, 0.0],
+                              [0.3, -0.1], [0.5, 0.5]]))
+    controls = []
+    for tick in (0.0, 2.0**-10):
+        controller = SDDREController(literal_arm, parameters(), sample_period=2.0**-5,
+                                     sample_tick=tick)
+        builder = DiagramBuilder()
+        builder.AddSystem(controller)
+        source = builder.AddSystem(TrajectorySource(trajectory))
+        target = builder.AddSystem(TrajectorySource(PiecewisePolynomial(np.zeros((6, 1)))))
+        builder.Connect(source.get_output_port(), controller.get_input_port(0))
+        builder.Connect(target.get_output_port(), controller.get_input_port(1))
+        log = LogVectorOutput(controller.GetOutputPort("control"), builder,
+                              publish_period=2.0**-6)
+        simulator = Simulator(builder.Build())
+        simulator.AdvanceTo(0.25)
+        controls.append(log.FindLog(simulator.get_context()).data())
+    np.testing.assert_array_equal(controls[1], controls[0])
+    assert np.unique(controls[0][0]).size >= 8  # it did sample, 8 times in 0.25 s
