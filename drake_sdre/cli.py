@@ -158,6 +158,22 @@ def _raise_signalled(number: int, frame) -> None:
     raise _Signalled(number)
 
 
+def _redeliver_swallowed_interrupt(unraisable) -> None:
+    """A ``sys.unraisablehook``: where a signal's exception was raised inside a finalizer
+    (a weakref callback, a ``__del__``), Python swallows it and prints "Exception ignored";
+    the signal is sent again instead, 10 ms later from a thread (sent now, its handler
+    would run inside the finalizer still), so that it interrupts the command where it can;
+    swallowed again, it comes back here. Anything else goes to Python's own hook."""
+    error = unraisable.exc_value
+    if isinstance(error, KeyboardInterrupt):
+        number = getattr(error, "number", signal.SIGINT)
+        resend = threading.Timer(0.01, os.kill, args=(os.getpid(), number))
+        resend.daemon = True
+        resend.start()
+    else:
+        sys.__unraisablehook__(unraisable)
+
+
 def _interrupted(interrupt: KeyboardInterrupt, kept: str) -> SystemExit:
     """The one line and the exit code (128 + the signal) of an interrupted command."""
     number = getattr(interrupt, "number", signal.SIGINT)
@@ -294,10 +310,12 @@ def main(argv: list[str] | None = None) -> int:
     previous = {number: signal.signal(number, _raise_signalled)
                 for number in (signal.SIGTERM, signal.SIGHUP) if in_main_thread}
     shown, warnings.showwarning = warnings.showwarning, _show_warning
+    unraisable, sys.unraisablehook = sys.unraisablehook, _redeliver_swallowed_interrupt
     try:
         return _command(arguments)
     finally:  # as they were (main also runs inside other programs: tests, notebooks)
         warnings.showwarning = shown
+        sys.unraisablehook = unraisable
         for number, handler in previous.items():
             signal.signal(number, handler)
 

@@ -83,6 +83,39 @@ def test_sigterm_and_sighup_are_handled_like_ctrl_c(tmp_path, number, code):
     assert sorted(path.name for path in out.iterdir()) == []
 
 
+_SIGNAL_IN_A_FINALIZER = """
+import os, signal, sys, weakref
+from drake_sdre import cli, plots
+drawn = plots.write_trial_plots
+class Thing:
+    pass
+def finalizer(reference):
+    os.kill(os.getpid(), signal.SIGHUP)  # its handler runs here, inside the callback
+    for _ in range(10000):
+        pass
+def draw_with_a_finalizer_running(*arguments, **options):
+    thing = Thing()
+    reference = weakref.ref(thing, finalizer)
+    del thing
+    drawn(*arguments, **options)
+plots.write_trial_plots = draw_with_a_finalizer_running
+sys.exit(cli.main(["run", "vp_pendulum", "--trials", "1", "--quiet", "--out", sys.argv[1]]))
+"""
+
+
+def test_a_signal_that_lands_in_a_finalizer_still_interrupts(tmp_path):
+    """Python swallows an exception raised inside a weakref callback ("Exception ignored
+    in ..."): a signal handled there would be lost and the run go on. It is sent again and
+    interrupts the command as any other: exit 129, one line, no unfinished run."""
+    out = tmp_path / "run"
+    result = subprocess.run([sys.executable, "-c", _SIGNAL_IN_A_FINALIZER, str(out)],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 128 + signal.SIGHUP, result.stderr
+    assert_one_line_each(result.stderr)
+    assert "interrupted (SIGHUP)" in result.stderr
+    assert [path.name for path in out.iterdir()] == []
+
+
 def test_a_second_command_on_the_same_folder_refuses_naming_the_holder(tmp_path):
     out = tmp_path / "run"
     first = subprocess.Popen([*COMMAND, "run", "regulation", "--trials", "30", "--out",
