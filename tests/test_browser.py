@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -33,25 +34,39 @@ def chromium() -> str:
     return path
 
 
-def screenshot(browser: str, page: Path, image: Path, budget_ms: int = 4000) -> np.ndarray:
+def screenshot(browser: str, page: Path, image: Path, wait_ms: int = 6000) -> np.ndarray:
+    """A screenshot of ``page`` taken ``wait_ms`` of real time after it starts loading.
+
+    Chromium's ``--timeout`` stops the page's loading and takes the shot then; its
+    ``--virtual-time-budget`` (waiting for virtual time to pass) hung now and then, for
+    good, with the page drawn (2 of 3 start-ups with both cores busy, on this machine). A
+    start-up that hangs all the same is killed with its whole process group and tried again.
+    """
     from matplotlib.image import imread
 
-    for attempt in (1, 2):  # headless Chromium now and then hangs at start-up (D-Bus)
+    for attempt in (1, 2, 3):
         with tempfile.TemporaryDirectory() as profile:
-            try:
-                subprocess.run(
-                    [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                     "--no-first-run", "--disable-background-networking",
-                     "--disable-component-update", "--disable-sync",
-                     f"--user-data-dir={profile}", "--enable-unsafe-swiftshader",
-                     "--use-angle=swiftshader", f"--window-size={WIDTH},{HEIGHT}",
-                     f"--virtual-time-budget={budget_ms}", f"--screenshot={image}",
-                     page.resolve().as_uri()],
-                    check=True, capture_output=True, timeout=120)
-                break
-            except subprocess.TimeoutExpired:
-                if attempt == 2:
-                    raise
+            command = [browser, "--headless", "--no-sandbox", "--disable-gpu",
+                       "--disable-quic", "--no-first-run", "--disable-background-networking",
+                       "--disable-component-update", "--disable-sync",
+                       f"--user-data-dir={profile}", "--enable-unsafe-swiftshader",
+                       "--use-angle=swiftshader", f"--window-size={WIDTH},{HEIGHT}",
+                       f"--timeout={wait_ms}", f"--screenshot={image}", page.resolve().as_uri()]
+            with open(Path(profile) / "stderr.txt", "wb") as log:
+                process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=log,
+                                           start_new_session=True)
+                try:
+                    code = process.wait(timeout=wait_ms / 1000 + 60)
+                except subprocess.TimeoutExpired:
+                    os.killpg(process.pid, signal.SIGKILL)
+                    process.wait()
+                    if attempt == 3:
+                        raise
+                    continue
+            if code != 0:
+                raise AssertionError(f"chromium exited {code}: "
+                                     f"{(Path(profile) / 'stderr.txt').read_text()[-2000:]}")
+            break
     return imread(image)[..., :3]
 
 
@@ -124,9 +139,8 @@ def test_a_real_arms_page_shows_its_meshes(tmp_path):
     paths_only.meshcat.SetCameraPose(*framing_camera(paths_only.draw_paths(history)))
     paths_page = tmp_path / "paths_only.html"
     paths_page.write_text(paths_only.meshcat.StaticHtml())
-    # SwiftShader takes minutes to advance 4 s of virtual time through this 11 MB page's
-    # animation (measured: 1 s in 4 s of wall time, 2 s in 27 s); 1 s shows the arm.
-    arm = screenshot(browser, out / "animation.html", ARTIFACTS / "ur5_animation.png", 1000)
-    paths = screenshot(browser, paths_page, ARTIFACTS / "ur5_paths_only.png", 1000)
+    # This page is 11 MB: it is given 15 s to load and draw.
+    arm = screenshot(browser, out / "animation.html", ARTIFACTS / "ur5_animation.png", 15000)
+    paths = screenshot(browser, paths_page, ARTIFACTS / "ur5_paths_only.png", 15000)
     changed = np.abs(arm - paths).max(axis=-1) > 0.15
     assert changed.mean() > ARM_SHARE, f"the UR5 covers {changed.mean():.2%} of the view"
