@@ -42,6 +42,8 @@ __all__ = [
     "TrialHistory",
     "TrialRecord",
     "TrialRunner",
+    "trial_data",
+    "trial_record",
 ]
 
 
@@ -68,7 +70,8 @@ class TrialRecord:
 
     ``effort_limit_time_s`` is how long each joint's commanded torque sat at or beyond
     its effort limit (the plant applies at most the limit); ``outside_joint_limits`` names
-    the joints whose position left their limits during the trial.
+    the joints whose position left their limits during the trial. ``timing`` is a trial's
+    loop timing on the wire (``drake_sdre.wire.loop_timing``; None in one process).
     """
 
     trial: int
@@ -85,6 +88,7 @@ class TrialRecord:
     wall_time_s: float
     effort_limit_time_s: list[float] = dataclasses.field(default_factory=list)
     outside_joint_limits: list[str] = dataclasses.field(default_factory=list)
+    timing: dict | None = None
 
     def as_summary(self) -> dict:
         """Returns the record as a JSON-ready dict (NaN becomes None)."""
@@ -302,7 +306,6 @@ class TrialRunner:
         self._failure: str | None = None
         self._trial_times = self._grid
         self._effort_limits = controlled.plant_model.effort_limits()
-        self._position_limits = controlled.plant_model.position_limits()
         self._table_limits = controlled.controller_model.effort_limits()[:, None]
 
     @property
@@ -357,69 +360,18 @@ class TrialRunner:
 
     def _resample(self) -> TrialData:
         root = self.simulator.get_context()
-        size, grid = self.size, self._trial_times
-
-        def on_grid(name: str, rows: int) -> np.ndarray | None:
-            if name not in self.controlled.loggers:
-                return None if name in _OPTIONAL_LOGS else np.full((rows, grid.size), np.nan)
-            log = self.controlled.loggers[name].FindLog(root)
-            times, values = log.sample_times(), log.data()
-            if times.size == 0:  # the trial failed before its first step
-                return np.full((rows, grid.size), np.nan)
-            if self.sample_timing is not None and name not in _CONTINUOUS_LOGS:
-                return _held_from(times, values, grid)
-            resampled = np.array([np.interp(grid, times, row, right=np.nan) for row in values])
-            return resampled
-
-        state, desired = on_grid("state", 2 * size), on_grid("desired", 2 * size)
-        sensed = on_grid("sensed", 2 * size)
-        sensed_position, sensed_velocity = ((None, None) if sensed is None
-                                            else (sensed[:size], sensed[size:]))
-        gains = on_grid("gains", 2 * size * size)
-        gains = gains.T.reshape(grid.size, 2, size, size)
-        return TrialData(times=grid.copy(), position=state[:size], velocity=state[size:],
-                         desired_position=desired[:size], desired_velocity=desired[size:],
-                         torque=on_grid("torque", size), position_gain=gains[:, 0],
-                         velocity_gain=gains[:, 1], scaling=on_grid("scaling", 1)[0],
-                         lyapunov=on_grid("lyapunov", 1)[0],
-                         scaling_rates=on_grid("scaling_rates", 2),
-                         sensed_position=sensed_position, sensed_velocity=sensed_velocity,
-                         actuator_command=on_grid("actuator_command", size))
+        logs = {}
+        for name, logger in self.controlled.loggers.items():
+            log = logger.FindLog(root)
+            logs[name] = (log.sample_times(), log.data())
+        return trial_data(self._trial_times, logs, self.size,
+                          held=self.sample_timing is not None)
 
     def _record(self, number: int, status: str, data: TrialData, wall_time: float,
                 evaluations: int | None) -> TrialRecord:
-        model = self.controlled.plant_model
-        valid = np.all(np.isfinite(data.position), axis=0)
-        last = int(np.flatnonzero(valid)[-1]) if valid.any() else 0
-        # The end-effector error over the whole trial for tracking, at its end otherwise.
-        indices = np.flatnonzero(valid) if self.tracking else [last]
-        distance = np.linalg.norm(
-            model.end_effector_positions(data.position[:, indices])
-            - model.end_effector_positions(data.desired_position[:, indices]),
-            axis=0) if valid.any() else np.array([np.nan])
-        saturation = None
-        if self.scaling_limit is not None:
-            saturated = np.flatnonzero(data.scaling >= self.scaling_limit * (1 - 1e-9))
-            saturation = float(data.times[saturated[0]]) if saturated.size else None
-        finite_scaling = data.scaling[np.isfinite(data.scaling)]
-        at_limit = np.abs(np.nan_to_num(data.torque)) >= self._effort_limits[:, None]
-        lower, upper = self._position_limits
-        positions = data.position[:, valid]
-        outside = np.any((positions < lower[:, None]) | (positions > upper[:, None]), axis=1)
-        return TrialRecord(
-            trial=number, status=status,
-            final_ee_error_m=float(distance[-1]),
-            final_joint_error=float(np.linalg.norm(data.position_error[:, last])),
-            final_velocity_error=float(np.linalg.norm(data.velocity_error[:, last])),
-            rms_ee_error_m=float(np.sqrt(np.mean(distance**2))) if self.tracking else None,
-            max_ee_error_m=float(np.max(distance)) if self.tracking else None,
-            max_abs_torque=_largest_logged(np.abs(data.torque)).tolist(),
-            max_scaling=float(finite_scaling.max()) if finite_scaling.size else math.nan,
-            scaling_saturation_time_s=saturation, evaluations=evaluations,
-            wall_time_s=wall_time,
-            effort_limit_time_s=np.sum(np.diff(data.times) * at_limit[:, :-1], axis=1).tolist(),
-            outside_joint_limits=[name for name, out in zip(
-                model.joint_names(), outside, strict=True) if out])
+        return trial_record(self.controlled.plant_model, number, status, data, wall_time,
+                            evaluations, tracking=self.tracking,
+                            scaling_limit=self.scaling_limit)
 
     def run_trial(self, table: np.ndarray, number: int = 1) -> tuple[TrialRecord, TrialData]:
         """Runs one trial with feedforward ``table`` (N x K).
@@ -477,3 +429,96 @@ class TrialRunner:
             table = np.clip(rule.update(table, data), -self._table_limits, self._table_limits)
             history.last_good_table = table.copy()
         return history
+
+
+def trial_data(grid: np.ndarray, logs: dict[str, tuple[np.ndarray, np.ndarray]], size: int,
+               held: bool) -> TrialData:
+    """A trial's logs on its table grid.
+
+    Args:
+        grid: the times (s) of the table's columns.
+        logs: name -> (sample times (n,), values (rows x n)) for the names logged ("state",
+            "desired", "torque", "gains", "scaling", "lyapunov", "scaling_rates",
+            "sensed", "actuator_command"); a missing name is NaN (None for the optional
+            ones), a log without samples (a trial that failed at its first step) NaN.
+        size: N.
+        held: every log but the state and the desired state holds its value from each
+            sample on (read at the grid's instants); else all are interpolated linearly.
+
+    Returns:
+        The TrialData.
+    """
+    def on_grid(name: str, rows: int) -> np.ndarray | None:
+        if name not in logs:
+            return None if name in _OPTIONAL_LOGS else np.full((rows, grid.size), np.nan)
+        times, values = logs[name]
+        if times.size == 0:  # the trial failed before its first step
+            return np.full((rows, grid.size), np.nan)
+        if held and name not in _CONTINUOUS_LOGS:
+            return _held_from(times, values, grid)
+        return np.array([np.interp(grid, times, row, right=np.nan) for row in values])
+
+    state, desired = on_grid("state", 2 * size), on_grid("desired", 2 * size)
+    sensed = on_grid("sensed", 2 * size)
+    sensed_position, sensed_velocity = ((None, None) if sensed is None
+                                        else (sensed[:size], sensed[size:]))
+    gains = on_grid("gains", 2 * size * size)
+    gains = gains.T.reshape(grid.size, 2, size, size)
+    return TrialData(times=grid.copy(), position=state[:size], velocity=state[size:],
+                     desired_position=desired[:size], desired_velocity=desired[size:],
+                     torque=on_grid("torque", size), position_gain=gains[:, 0],
+                     velocity_gain=gains[:, 1], scaling=on_grid("scaling", 1)[0],
+                     lyapunov=on_grid("lyapunov", 1)[0],
+                     scaling_rates=on_grid("scaling_rates", 2),
+                     sensed_position=sensed_position, sensed_velocity=sensed_velocity,
+                     actuator_command=on_grid("actuator_command", size))
+
+
+def trial_record(model, number: int, status: str, data: TrialData, wall_time: float,
+                 evaluations: int | None, *, tracking: bool = False,
+                 scaling_limit: float | None = None, timing: dict | None = None
+                 ) -> TrialRecord:
+    """The metrics of docs/method.md §9 from a trial's data.
+
+    Args:
+        model: a ManipulatorModel of the robot (its kinematics and limits).
+        number, status, wall_time, evaluations, timing: as the record's.
+        data: the trial's TrialData.
+        tracking: the RMS and max end-effector error over the trial too.
+        scaling_limit: r_max of a saturating r law (its first saturation is recorded).
+
+    Returns:
+        The TrialRecord.
+    """
+    valid = np.all(np.isfinite(data.position), axis=0)
+    last = int(np.flatnonzero(valid)[-1]) if valid.any() else 0
+    # The end-effector error over the whole trial for tracking, at its end otherwise.
+    indices = np.flatnonzero(valid) if tracking else [last]
+    distance = np.linalg.norm(
+        model.end_effector_positions(data.position[:, indices])
+        - model.end_effector_positions(data.desired_position[:, indices]),
+        axis=0) if valid.any() else np.array([np.nan])
+    saturation = None
+    if scaling_limit is not None:
+        saturated = np.flatnonzero(data.scaling >= scaling_limit * (1 - 1e-9))
+        saturation = float(data.times[saturated[0]]) if saturated.size else None
+    finite_scaling = data.scaling[np.isfinite(data.scaling)]
+    at_limit = np.abs(np.nan_to_num(data.torque)) >= model.effort_limits()[:, None]
+    lower, upper = model.position_limits()
+    positions = data.position[:, valid]
+    outside = np.any((positions < lower[:, None]) | (positions > upper[:, None]), axis=1)
+    return TrialRecord(
+        trial=number, status=status,
+        final_ee_error_m=float(distance[-1]),
+        final_joint_error=float(np.linalg.norm(data.position_error[:, last])),
+        final_velocity_error=float(np.linalg.norm(data.velocity_error[:, last])),
+        rms_ee_error_m=float(np.sqrt(np.mean(distance**2))) if tracking else None,
+        max_ee_error_m=float(np.max(distance)) if tracking else None,
+        max_abs_torque=_largest_logged(np.abs(data.torque)).tolist(),
+        max_scaling=float(finite_scaling.max()) if finite_scaling.size else math.nan,
+        scaling_saturation_time_s=saturation, evaluations=evaluations,
+        wall_time_s=wall_time,
+        effort_limit_time_s=np.sum(np.diff(data.times) * at_limit[:, :-1], axis=1).tolist(),
+        outside_joint_limits=[name for name, out in zip(
+            model.joint_names(), outside, strict=True) if out],
+        timing=timing)
