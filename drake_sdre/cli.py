@@ -70,6 +70,31 @@ def _build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--quiet", action="store_true", help="no progress lines")
     sweep.add_argument("--logs", choices=_LOGS, default="all",
                        help="whose logs each point's history.npz keeps (as for run)")
+    serve = commands.add_parser(
+        "serve", help="run a scenario's trials with the robot on LCM (the Panda driver's "
+                      "status and torque commands)")
+    serve.add_argument("scenario", help="a shipped scenario's name, or a scenario file")
+    serve.add_argument("--lcm", metavar="URL",
+                       help="the LCM URL (default LCM's, udpm://239.255.76.67:7667?ttl=0)")
+    serve.add_argument("--trials", type=int, help="override the number of trials")
+    serve.add_argument("--out", type=Path, help="output folder (default results/SCENARIO)")
+    serve.add_argument("--resume", action="store_true",
+                       help="carry on an unfinished serve run in --out")
+    serve.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                       help="override a setting (YAML value); repeatable")
+    serve.add_argument("--quiet", action="store_true", help="no progress lines")
+    serve.add_argument("--html", action="store_true", help="also write animation.html")
+    serve.add_argument("--logs", choices=_LOGS, default="all",
+                       help="whose logs history.npz keeps (as for run)")
+    robot = commands.add_parser(
+        "sim-robot", help="the scenario's simulated robot on LCM, paced to real time")
+    robot.add_argument("scenario", help="a shipped scenario's name, or a scenario file")
+    robot.add_argument("--lcm", metavar="URL", help="the LCM URL (as for serve)")
+    robot.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                       help="override a setting (YAML value); repeatable")
+    robot.add_argument("--duration", type=float,
+                       help="stop after this much of the robot's time (s; default: run "
+                            "until interrupted)")
     model = commands.add_parser("model", help="print a model summary (bodies, masses, M(q))")
     model.add_argument("model_file", nargs="?", default="spherical_3dof.urdf",
                        help="a model file (URDF, SDFormat, MJCF), a package:// URL, or the "
@@ -231,6 +256,64 @@ def _run(arguments) -> int:
     return _report_failures(out)
 
 
+def _serve(arguments) -> int:
+    from drake_sdre.errors import WireError
+    from drake_sdre.results import ProgressBar
+    from drake_sdre.scenario import ScenarioError, load_scenario, parse_override, scenario_label
+    from drake_sdre.wire.serve import serve
+
+    overrides = dict(parse_override(text) for text in arguments.set)
+    if arguments.trials is not None:
+        if arguments.trials < 1:
+            raise ScenarioError(f"--trials must be >= 1, got {arguments.trials}")
+        overrides["trials"] = arguments.trials
+    scenario = load_scenario(arguments.scenario, overrides)
+    out = arguments.out or Path("results") / scenario_label(arguments.scenario)
+    progress = None if arguments.quiet else ProgressBar(f"serve {scenario.name}")
+    try:
+        serve(scenario, out, lcm_url=arguments.lcm, resume=arguments.resume,
+              progress=progress, html=arguments.html, kept=arguments.logs)
+    except KeyboardInterrupt as interrupt:
+        raise _interrupted(interrupt, _kept_trials(out)) from None
+    except WireError as error:
+        print(f"drake-sdre: {error}; {_kept_trials(out)}", file=sys.stderr)
+        return 1
+    except OSError as error:
+        raise _write_failed(error, out) from None
+    print(f"results written to {out.resolve()}")
+    return _report_failures(out)
+
+
+def _kept_trials(out: Path) -> str:
+    """What a stopped ``serve`` kept in ``out``, in a few words."""
+    from drake_sdre.wire.serve import ServeStore
+
+    count = len(ServeStore(out).trial_files())
+    if count == 0:
+        return f"no trial finished; {out} is as it was"
+    return (f"{out} keeps the {count} finished trial{'s' if count > 1 else ''}; "
+            "--resume carries on")
+
+
+def _sim_robot(arguments) -> int:
+    from drake_sdre.scenario import ScenarioError, load_scenario, parse_override
+    from drake_sdre.wire.serve import run_robot
+
+    if arguments.duration is not None and not arguments.duration > 0:
+        raise ScenarioError(f"--duration must be > 0, got {arguments.duration}")
+    scenario = load_scenario(arguments.scenario,
+                             dict(parse_override(text) for text in arguments.set))
+    try:
+        report = run_robot(scenario, lcm_url=arguments.lcm, duration=arguments.duration)
+    except KeyboardInterrupt as interrupt:
+        report = getattr(interrupt, "report", None)
+        if report is not None:
+            print(report.line(), file=sys.stderr)
+        raise _interrupted(interrupt, "the robot stopped") from None
+    print(report.line(), file=sys.stderr)
+    return 0
+
+
 def _sweep(arguments) -> int:
     from drake_sdre import sweep
     from drake_sdre.scenario import parse_override
@@ -334,6 +417,10 @@ def _command(arguments) -> int:
             code = _run(arguments)
         elif arguments.command == "sweep":
             code = _sweep(arguments)
+        elif arguments.command == "serve":
+            code = _serve(arguments)
+        elif arguments.command == "sim-robot":
+            code = _sim_robot(arguments)
         elif arguments.command == "bench":
             _bench(arguments)
         elif arguments.command == "kernels":

@@ -170,7 +170,7 @@ class RobotPlant(_SimulatedRobot):
     The diagram's input ``actuation`` is the joints' commanded torque (N); its outputs are
     ``state`` (the plant's [q; v]) and ``applied_torque`` (what the actuators apply: the
     rotor's torque on the bench, else the command). The bench's actuator and friction are
-    inside; its encoder is not (the robot reads it at each status, docs/method.md §13).
+    inside; its encoder is not (the robot reads it at each status, docs/method.md §14).
 
     Attributes:
         diagram: the Diagram.

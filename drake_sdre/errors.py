@@ -4,12 +4,15 @@ few words of an error that its one-line messages quote (``error_detail``).
 Each message is one line that names the problem. ``ModelError`` and ``ScenarioError`` are
 ValueErrors (bad input at a boundary); ``StoreError`` too (a stored result that does not
 load); ``RiccatiError`` is an ArithmeticError (a frozen Riccati problem with no
-stabilizing solution, or non-finite values, during a trial).
+stabilizing solution, or non-finite values, during a trial); ``WireError`` a RuntimeError
+(the controller and the robot on LCM: a message refused, a robot that went silent, a
+channel already in use).
 """
 
 from __future__ import annotations
 
-__all__ = ["ModelError", "RiccatiError", "ScenarioError", "StoreError", "error_detail"]
+__all__ = ["ModelError", "RiccatiError", "ScenarioError", "StoreError", "WireError",
+           "error_detail"]
 
 
 class ModelError(ValueError):
@@ -27,6 +30,12 @@ class ScenarioError(ValueError):
 class StoreError(ValueError):
     """A stored result (summary.json, history.npz, failed.json, sweep.json) that does not
     load: the message names the file and what is wrong with it."""
+
+
+class WireError(RuntimeError):
+    """The link between the controller and the robot failed: a status or command refused
+    (wrong joint count, non-finite values, not decodable), no status for too long, or a
+    second controller on the channel; the message says which."""
 
 
 def error_detail(error: BaseException) -> str:

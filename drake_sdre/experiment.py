@@ -9,7 +9,14 @@ import os
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_sdre.diagram import ControlledPlant, build_controlled_plant
+from drake_sdre.diagram import (
+    ControlDiagram,
+    ControlledPlant,
+    RobotPlant,
+    build_control_diagram,
+    build_controlled_plant,
+    build_robot_plant,
+)
 from drake_sdre.dynamics import (
     ManipulatorModel,
     ModelError,
@@ -26,6 +33,7 @@ from drake_sdre.learning import (
     RegulationRule,
     TrackingRule,
 )
+from drake_sdre.sample_timing import SampleTiming
 from drake_sdre.scaling_law import RLaw
 from drake_sdre.scenario import (
     ControllerKind,
@@ -40,9 +48,13 @@ from drake_sdre.trials import KeptLogs, TrialHistory, TrialRunner
 
 __all__ = [
     "Experiment",
+    "WireExperiment",
     "build_experiment",
+    "build_simulated_robot",
+    "build_wire_experiment",
     "check_scenario",
     "learning_rule",
+    "results_bytes",
     "sddre_parameters",
     "sized_to_model",
 ]
@@ -144,6 +156,18 @@ def _grid(scenario: Scenario, size: int) -> np.ndarray:
               else round(steps) + 1)
     _check_memory(scenario, size, points)
     return np.linspace(0.0, scenario.t_final, round(steps) + 1)
+
+
+def results_bytes(trials: int, size: int, points: int,
+                  kept: KeptLogs = KeptLogs.ALL) -> int:
+    """An upper bound on what ``drake_sdre.results.write_results`` writes for ``trials``
+    trials of ``size`` joints on ``points`` grid points: history.npz uncompressed (each
+    logged trial's signals and table, float64) and 16 MB for the plots, the summary and the
+    animation."""
+    per_trial = 8 * points * (7 + 9 * size + 2 * size * size)
+    logged = {KeptLogs.ALL: trials, KeptLogs.FIRST_LAST: min(trials, 2),
+              KeptLogs.NONE: 0}[KeptLogs(kept)]
+    return logged * per_trial + 16_000_000
 
 
 def history_bytes(trials: int, size: int, points: int) -> int:
@@ -351,15 +375,9 @@ class Experiment:
         return self.runner.run(self.scenario.trials, self.rule, progress=progress)
 
     def results_bytes(self, kept: KeptLogs = KeptLogs.ALL) -> int:
-        """An upper bound on what ``drake_sdre.results.write_results`` writes for this
-        scenario: history.npz uncompressed (each logged trial's signals and table on the
-        grid, float64) and 16 MB for the plots, the summary and the animation."""
-        size, points = self.runner.size, self.runner.grid.size
-        per_trial = 8 * points * (7 + 9 * size + 2 * size * size)
-        trials = self.scenario.trials
-        logged = {KeptLogs.ALL: trials, KeptLogs.FIRST_LAST: min(trials, 2),
-                  KeptLogs.NONE: 0}[KeptLogs(kept)]
-        return logged * per_trial + 16_000_000
+        """``results_bytes`` for this scenario's trials."""
+        return results_bytes(self.scenario.trials, self.runner.size, self.runner.grid.size,
+                             kept)
 
     def can_retune(self, scenario: Scenario) -> bool:
         """Whether ``scenario`` differs from this one in tunable settings only
@@ -415,25 +433,10 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
     size = model.num_coordinates
     scenario = sized_to_model(scenario, size)
     grid = _grid(scenario, size)
-    motion = scenario.motion
-    trajectory, desired_torque = None, None
-    if motion.trajectory_duration > 0:
-        if size != 3 or len(motion.start) != 3 or len(motion.target) != 3:
-            raise ScenarioError("a Cartesian trajectory needs the 3-DoF arm, start and target")
-        try:
-            trajectory = cartesian_line(model, motion.start, motion.target,
-                                        motion.trajectory_duration, grid, motion.elbow)
-        except ValueError as error:
-            raise ScenarioError(f"trajectory: {error}") from None
-        initial = trajectory.position[:, 0]
-        desired_torque = trajectory.desired_torque(model)
-    else:
-        initial, target = _joint_targets(scenario, model)
+    initial_state, desired, trajectory, desired_torque = _desired_motion(scenario, model, grid)
     rule = learning_rule(scenario, desired_torque, size)
     controller = _controller(scenario, model)
     controller.set_name("controller")
-    desired = ({"desired_trajectory": trajectory.state_trajectory()} if trajectory is not None
-               else {"desired_state": np.concatenate([target, np.zeros(size)])})
     timing = scenario.bench.timing()
     try:
         controlled = build_controlled_plant(
@@ -450,7 +453,7 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
     span = {"sample_timing": timing} if timing is not None else {
         "t_final": scenario.t_final, "grid": grid}
     try:
-        runner = TrialRunner(controlled, np.concatenate([initial, np.zeros(size)]),
+        runner = TrialRunner(controlled, initial_state,
                              simulator_config=copy.deepcopy(scenario.simulator),
                              bounds=scenario.divergence.bounds(),
                              tracking=trajectory is not None,
@@ -458,3 +461,106 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     return Experiment(scenario, controlled, runner, rule, trajectory)
+
+
+@dataclasses.dataclass
+class WireExperiment:
+    """A scenario's controller for a robot on the wire (``drake-sdre serve``).
+
+    Attributes:
+        scenario: the settings (a continuous controller sampled at wire.status_period).
+        control: the control diagram.
+        model: the controller's model.
+        initial_state: each trial's start x(0) = [q; v].
+        grid: the table grid: times (s), or sample numbers under a SampleTiming.
+        rule: the learning rule.
+        sample_period: h (s).
+        sample_timing: the bench's irregular sampling, or None.
+        tracking: whether the trials track a trajectory.
+        scaling_limit: r_max of a saturating r law, or None.
+    """
+
+    scenario: Scenario
+    control: ControlDiagram
+    model: ManipulatorModel
+    initial_state: np.ndarray
+    grid: np.ndarray
+    rule: LearningRule
+    sample_period: float
+    sample_timing: SampleTiming | None
+    tracking: bool
+    scaling_limit: float | None
+
+
+def _sampled_on_the_wire(scenario: Scenario) -> Scenario:
+    """``scenario`` with a continuous controller sampled at wire.status_period."""
+    if scenario.controller.sample_period > 0:
+        return scenario
+    return dataclasses.replace(scenario, controller=dataclasses.replace(
+        scenario.controller, sample_period=scenario.wire.status_period))
+
+
+def _desired_motion(scenario: Scenario, model: ManipulatorModel, grid: np.ndarray):
+    """(x(0), the desired-state keyword of the diagram builders, the trajectory or None,
+    S_d on the grid or None)."""
+    size = model.num_coordinates
+    motion = scenario.motion
+    if motion.trajectory_duration > 0:
+        if size != 3 or len(motion.start) != 3 or len(motion.target) != 3:
+            raise ScenarioError("a Cartesian trajectory needs the 3-DoF arm, start and target")
+        try:
+            trajectory = cartesian_line(model, motion.start, motion.target,
+                                        motion.trajectory_duration, grid, motion.elbow)
+        except ValueError as error:
+            raise ScenarioError(f"trajectory: {error}") from None
+        return (np.concatenate([trajectory.position[:, 0], np.zeros(size)]),
+                {"desired_trajectory": trajectory.state_trajectory()}, trajectory,
+                trajectory.desired_torque(model))
+    initial, target = _joint_targets(scenario, model)
+    return (np.concatenate([initial, np.zeros(size)]),
+            {"desired_state": np.concatenate([target, np.zeros(size)])}, None, None)
+
+
+def build_wire_experiment(scenario: Scenario) -> WireExperiment:
+    """Builds the controller's side of a scenario for the wire; every bad setting raises
+    ScenarioError first. A continuous controller is sampled at wire.status_period."""
+    scenario = _sampled_on_the_wire(scenario)
+    model = _controller_model(scenario)
+    size = model.num_coordinates
+    scenario = sized_to_model(scenario, size)
+    grid = _grid(scenario, size)
+    initial, desired, trajectory, desired_torque = _desired_motion(scenario, model, grid)
+    rule = learning_rule(scenario, desired_torque, size)
+    controller = _controller(scenario, model)
+    controller.set_name("controller")
+    timing = scenario.bench.timing()
+    try:
+        control = build_control_diagram(model, controller, grid,
+                                        zero_order_hold_feedforward=timing is not None,
+                                        **desired)
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None
+    if timing is not None:
+        grid = np.arange(timing.samples + 1, dtype=float)
+    return WireExperiment(scenario, control, model, initial, grid, rule,
+                          scenario.controller.sample_period, timing, trajectory is not None,
+                          _scaling_limit(scenario))
+
+
+def build_simulated_robot(scenario: Scenario) -> tuple[RobotPlant, np.ndarray]:
+    """The scenario's simulated robot (``drake-sdre sim-robot``) and its x(0); every bad
+    setting raises ScenarioError first."""
+    model = _controller_model(scenario)
+    scenario = sized_to_model(scenario, model.num_coordinates)
+    initial, _, _, _ = _desired_motion(scenario, model, _grid(scenario,
+                                                               model.num_coordinates))
+    try:
+        robot = build_robot_plant(scenario.model.source(), model,
+                                  plant_inertia_overrides=_inertia_overrides(scenario),
+                                  plant_payload_mass=scenario.mismatch.plant_payload_mass,
+                                  plant_damping=scenario.mismatch.plant_damping,
+                                  plant_time_step=scenario.model.plant_time_step,
+                                  bench=scenario.bench.effects(), robot=scenario.model.robot)
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None
+    return robot, initial

@@ -54,6 +54,7 @@ __all__ = [
     "stored_run_problem",
     "summary",
     "table_row",
+    "timing_text",
     "write_results",
     "yes_no",
 ]
@@ -516,6 +517,20 @@ class ProgressBar:
         """Reports one trial (the trial loop's progress callback)."""
         status = "" if record.status == "ok" else record.status
         error_mm = 1e3 * record.final_ee_error_m
+        timing = "" if record.timing is None else timing_text(record.timing) + " "
         self.step(record.trial, total, f"trial {record.trial}/{total} final error "
-                  f"{error_mm:.3f} mm {record.wall_time_s:.2f} s {status}",
+                  f"{error_mm:.3f} mm {record.wall_time_s:.2f} s {timing}{status}",
                   keep=record.status != "ok")
+
+
+def timing_text(timing: dict) -> str:
+    """A trial's loop timing on the wire in a few words (ms): the period's mean, 99th
+    percentile and worst, the latency's median, 99th percentile and worst, the deadlines
+    missed and the commands held over."""
+    def ms(key: str) -> str:
+        value = timing.get(key)
+        return "-" if value is None else f"{1e3 * value:.3f}"
+
+    return (f"period {ms('period_mean_s')}/{ms('period_p99_s')}/{ms('period_worst_s')} ms "
+            f"latency {ms('latency_p50_s')}/{ms('latency_p99_s')}/{ms('latency_worst_s')} ms "
+            f"missed {timing['missed_deadlines']} held {timing['held_commands']}")

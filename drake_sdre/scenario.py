@@ -2,7 +2,8 @@
 
 A ``Scenario`` holds a few top-level settings (trials, t_final, the table grid) and one
 group per concern: ``model``, ``motion``, ``controller``, ``r_law``, ``learning``,
-``mismatch``, ``simulator`` (Drake's own SimulatorConfig) and ``divergence``. Where a
+``mismatch``, ``bench``, ``simulator`` (Drake's own SimulatorConfig), ``divergence`` and
+``wire`` (``serve`` and ``sim-robot``, docs/method.md §14). Where a
 setting is also a library parameter (rho1, the r law, the divergence bounds, the
 integrator), its default is the library's, read from there. Choices are the library's
 enums; pydrake's yaml has no enum type, so they are checked and converted here and every
@@ -63,6 +64,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "Variant",
+    "WireSettings",
     "is_scenario_file",
     "load_scenario",
     "load_series",
@@ -374,6 +376,37 @@ class DivergenceSettings:
 
 
 @dataclasses.dataclass
+class WireSettings:
+    """The controller and the robot on LCM (``drake-sdre serve`` and ``sim-robot``,
+    docs/method.md §14); times in s, tolerances in the joints' units (rad, m).
+
+    ``status_period`` is the robot's period where the controller is continuous (a sampled
+    controller's period, or the bench's irregular instants, take its place). Before each
+    trial the controller's return move takes the robot to the trial's start (a quintic
+    path of ``return_duration``, PD with gravity compensation at ``return_bandwidth`` Hz)
+    and waits until every joint is within ``rest_position_tolerance`` of it and slower than
+    ``rest_velocity_tolerance`` for ``rest_time``, at most ``return_timeout`` in all. The
+    controller gives up when no status comes for ``status_timeout``; the simulated robot
+    brakes (holds its joints) when no command comes for ``watchdog_time``, and applies each
+    command ``latency`` plus a uniform draw in [0, ``latency_jitter``] after it arrives.
+    """
+
+    status_period: float = 0.001
+    status_channel: str = "PANDA_STATUS"
+    command_channel: str = "PANDA_COMMAND"
+    return_duration: float = 2.0
+    return_bandwidth: float = 1.0
+    rest_position_tolerance: float = 1e-3
+    rest_velocity_tolerance: float = 0.05
+    rest_time: float = 0.2
+    return_timeout: float = 30.0
+    status_timeout: float = 0.5
+    watchdog_time: float = 0.1
+    latency: float = 0.0
+    latency_jitter: float = 0.0
+
+
+@dataclasses.dataclass
 class Scenario:
     """Every setting of a run; SI units. ``simulator`` is Drake's SimulatorConfig with its
     own defaults (error-controlled RK3 at accuracy 1e-4, docs/method.md §11 e)."""
@@ -392,6 +425,7 @@ class Scenario:
     bench: BenchSettings = field(default_factory=BenchSettings)
     simulator: SimulatorConfig = field(default_factory=SimulatorConfig)
     divergence: DivergenceSettings = field(default_factory=DivergenceSettings, metadata=_TUNABLE)
+    wire: WireSettings = field(default_factory=WireSettings)
 
     def settings(self) -> dict[str, object]:
         """Every setting by its dotted path (enums as their values, matrices as lists)."""
@@ -712,6 +746,26 @@ def _check(scenario: Scenario) -> None:
         raise ScenarioError("motion.trajectory_duration must not exceed t_final")
     _check_bench(scenario)
     _check_step_counts(scenario)
+    _check_wire(scenario.wire)
+
+
+def _check_wire(wire: WireSettings) -> None:
+    positive = ("status_period", "return_duration", "return_bandwidth",
+                "rest_position_tolerance", "rest_velocity_tolerance", "return_timeout",
+                "status_timeout", "watchdog_time")
+    for key in positive:
+        value = getattr(wire, key)
+        if not (math.isfinite(value) and value > 0):
+            raise ScenarioError(f"wire.{key} must be > 0, got {value}")
+    for key in ("rest_time", "latency", "latency_jitter"):
+        value = getattr(wire, key)
+        if not (math.isfinite(value) and value >= 0):
+            raise ScenarioError(f"wire.{key} must be >= 0, got {value}")
+    for key in ("status_channel", "command_channel"):
+        if not getattr(wire, key).strip():
+            raise ScenarioError(f"wire.{key} must name a channel")
+    if wire.status_channel == wire.command_channel:
+        raise ScenarioError("wire.status_channel and wire.command_channel must differ")
 
 
 # The most steps a trial may take at a fixed period or step bound: beyond it a trial runs

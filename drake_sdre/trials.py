@@ -42,6 +42,7 @@ __all__ = [
     "TrialHistory",
     "TrialRecord",
     "TrialRunner",
+    "learned_table",
     "trial_data",
     "trial_record",
 ]
@@ -425,8 +426,7 @@ class TrialRunner:
                 progress(record, trials)
             if record.status != "ok":
                 break
-            # No rule winds up past the effort limits (docs/method.md §7).
-            table = np.clip(rule.update(table, data), -self._table_limits, self._table_limits)
+            table = learned_table(rule, table, data, self._table_limits[:, 0])
             history.last_good_table = table.copy()
         return history
 
@@ -522,3 +522,11 @@ def trial_record(model, number: int, status: str, data: TrialData, wall_time: fl
         outside_joint_limits=[name for name, out in zip(
             model.joint_names(), outside, strict=True) if out],
         timing=timing)
+
+
+def learned_table(rule: LearningRule, table: np.ndarray, data: TrialData,
+                  effort_limits: np.ndarray) -> np.ndarray:
+    """The next trial's table: the rule's update, clipped at the effort limits (no rule
+    winds up past them, docs/method.md §7)."""
+    limits = np.asarray(effort_limits, dtype=float)[:, None]
+    return np.clip(rule.update(table, data), -limits, limits)

@@ -1,0 +1,5 @@
+"""The controller and a simulated robot on LCM, in the Panda driver's convention
+(docs/method.md §14): ``messages`` (status and command), ``loop_timing`` (period, latency,
+missed deadlines), ``return_move`` (the move to a trial's start), ``robot`` (the
+simulated robot, paced to real time), ``controller_node`` (one command per status, the
+trial protocol) and ``serve`` (the results store and ``--resume``)."""

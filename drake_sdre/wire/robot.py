@@ -1,0 +1,259 @@
+"""The simulated robot on LCM (``drake-sdre sim-robot``, docs/method.md §14).
+
+The scenario's simulated plant (its mismatch, the bench's rotor and friction) takes torque
+commands and publishes its status once a period, paced to real time: its clock follows
+the wall clock (it integrates the plant up to the present, never ahead of it), and at
+each instant t_k it publishes the reading of x(t_k)
+(through the bench's encoder where it has one). Each command applies from when it arrives
+plus ``latency`` + U[0, ``latency_jitter``] (the transport's delay), the one before it
+held until then; the plant is integrated to each command's time as it comes and to t_k
+once the wall clock is there (a status goes out one integration, about 0.1 ms, after its
+instant). A period whose answering command did not apply before t_{k+1} held the
+previous one over; ``control_command_success_rate`` is the share of the last 100 periods
+that had theirs in time. A robot whose integration is slower than real time publishes
+late (its periods stretch; the controller's timing shows it).
+
+Watchdog: with no command for ``watchdog_time`` (and before the first), the brakes hold
+the joints where they are (the velocities zero, the plant not integrated) and the status
+says ``robot_mode`` kReflex (kIdle before the first command); a command releases them.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import itertools
+import math
+import sys
+import time
+from collections.abc import Callable, Iterator
+
+import numpy as np
+from pydrake.lcm import DrakeLcm
+from pydrake.systems.analysis import Simulator
+
+from drake_sdre.diagram import RobotPlant
+from drake_sdre.errors import WireError
+from drake_sdre.sample_timing import SampleTiming
+from drake_sdre.vp_hardware import quantize_angle
+from drake_sdre.wire.messages import RobotMode, RobotStatus, decode_command, encode_status
+
+__all__ = [
+    "RobotReport",
+    "SimulatedRobot",
+    "status_intervals",
+]
+
+SUCCESS_WINDOW = 100  # periods, libfranka's window for control_command_success_rate
+
+
+def status_intervals(period: float, timing: SampleTiming | None = None) -> Iterator[float]:
+    """The robot's intervals between statuses: ``period`` each, or under a SampleTiming
+    (the bench) blocks of its ``samples`` intervals, block b drawn like trial b's."""
+    if timing is None:
+        return itertools.repeat(float(period))
+    return itertools.chain.from_iterable(timing.intervals(block)
+                                         for block in itertools.count(1))
+
+
+@dataclasses.dataclass
+class RobotReport:
+    """What a run of the robot counted.
+
+    Attributes:
+        periods: statuses published.
+        held_commands: periods without a command in time.
+        brakings: times the watchdog braked the robot.
+        simulated_time: the robot's clock at the end (s).
+    """
+
+    periods: int = 0
+    held_commands: int = 0
+    brakings: int = 0
+    simulated_time: float = 0.0
+
+    def line(self) -> str:
+        """The one line ``sim-robot`` prints when it stops."""
+        return (f"sim-robot: {self.periods} statuses over {self.simulated_time:.3f} s, "
+                f"{self.held_commands} periods without a command in time, braked "
+                f"{self.brakings} time(s)")
+
+
+class _EncoderReading:
+    """The bench's encoder read at each status: the angles rounded to whole counts, the
+    velocities their backward difference over the interval (Encoder's readings)."""
+
+    def __init__(self, counts: int):
+        self._counts = counts
+        self._previous: tuple[np.ndarray, float] | None = None
+
+    def read(self, state: np.ndarray, t: float) -> np.ndarray:
+        size = state.size // 2
+        angles = quantize_angle(state[:size], self._counts)
+        if self._previous is None:
+            velocities = np.zeros(size)
+        else:
+            velocities = (angles - self._previous[0]) / (t - self._previous[1])
+        self._previous = (angles, t)
+        return np.concatenate([angles, velocities])
+
+
+class SimulatedRobot:
+    """The simulated robot: one RobotPlant, an LCM link and the real-time loop."""
+
+    def __init__(self, robot: RobotPlant, initial_state: np.ndarray,
+                 intervals: Iterator[float], lcm: DrakeLcm, *, status_channel: str,
+                 command_channel: str, watchdog_time: float, latency: float = 0.0,
+                 latency_jitter: float = 0.0, encoder_counts: int | None = None,
+                 seed: int = 0, say: Callable[[str], None] | None = None):
+        """Args:
+        robot: the simulated robot's diagram.
+        initial_state: x(0) = [q; v].
+        intervals: the intervals between statuses (s), ``status_intervals``.
+        lcm: the LCM link.
+        status_channel, command_channel: the channels' names.
+        watchdog_time: the time without a command after which the brakes hold (s).
+        latency, latency_jitter: the transport's delay of a command (s).
+        encoder_counts: the bench's encoder, or None (the state as it is).
+        seed: the jitter's generator seed.
+        say: where the robot's one-line reports go (default: stderr).
+        """
+        self._robot = robot
+        self._size = robot.plant_model.num_coordinates
+        self._initial_state = np.asarray(initial_state, dtype=float)
+        self._intervals = intervals
+        self._lcm = lcm
+        self._status_channel = status_channel
+        self._watchdog_time = float(watchdog_time)
+        self._latency = float(latency)
+        self._jitter = float(latency_jitter)
+        self._random = np.random.default_rng(seed)
+        self._encoder = None if encoder_counts is None else _EncoderReading(encoder_counts)
+        self._say = say or (lambda text: print(text, file=sys.stderr, flush=True))
+        self._inbox: list[tuple[float, int, np.ndarray]] = []  # (arrival, answers, torque)
+        self._pending: list[tuple[float, np.ndarray]] = []  # (robot time it applies, torque)
+        self._command = np.zeros(self._size)
+        self._mode, self._last_command, self._start = RobotMode.IDLE, -math.inf, 0.0
+        lcm.Subscribe(command_channel, self._on_command)
+        self._simulator = Simulator(robot.diagram)
+        self._context = self._simulator.get_mutable_context()
+        self._plant_context = robot.plant.GetMyMutableContextFromRoot(self._context)
+        self._actuation = robot.diagram.get_input_port(0)
+        self._state_port = robot.diagram.GetOutputPort("state")
+        self._applied_port = robot.diagram.GetOutputPort("applied_torque")
+        self.report = RobotReport()
+
+    def _on_command(self, data: bytes) -> None:
+        try:
+            answered, torque = decode_command(data, self._size)
+        except WireError as error:
+            self._say(f"sim-robot: refused {error}")
+            return
+        self._inbox.append((time.monotonic(), answered, torque))
+
+    def run(self, duration: float | None = None) -> RobotReport:
+        """Runs the robot until ``duration`` of its time (None: until interrupted).
+
+        Returns:
+            The RobotReport (also kept as ``report``).
+        """
+        robot, context = self._robot, self._context
+        robot.apply_plant_settings(context)
+        robot.reset_plant_state(self._plant_context, self._initial_state)
+        self._command = np.zeros(self._size)
+        self._actuation.FixValue(context, self._command)
+        self._simulator.Initialize()
+        in_time = collections.deque(maxlen=SUCCESS_WINDOW)
+        self._pending.clear()
+        self._mode, self._last_command = RobotMode.IDLE, -math.inf
+        t, self._start = 0.0, time.monotonic()
+        report = self.report
+        while duration is None or t < duration - 1e-12:
+            interval = next(self._intervals)
+            robot_utime = round(t * 1e6)
+            self._publish(t, robot_utime, in_time)
+            report.periods += 1
+            answered = self._run_period(t + interval, robot_utime)
+            in_time.append(answered)
+            if not answered:
+                report.held_commands += 1
+            t += interval
+            report.simulated_time = t
+        return report
+
+    def _run_period(self, t_next: float, robot_utime: int) -> bool:
+        """Integrates the plant to ``t_next`` as the wall clock passes (never ahead of it):
+        to each command's time when it applies (its arrival plus the transport's delay),
+        then to ``t_next`` once the wall clock is there. Returns whether the command
+        answering the status of ``robot_utime`` applied within the period."""
+        answered = False
+        while True:
+            for arrival, answer, torque in self._inbox:
+                applies = arrival - self._start + self._delay()
+                self._pending.append((applies, torque))
+                self._last_command = arrival
+                answered |= answer == robot_utime and applies < t_next
+            self._inbox.clear()
+            now = time.monotonic()
+            self._watch(now)
+            present = now - self._start
+            if present >= t_next:
+                self._advance_to(t_next)
+                return answered
+            if any(applies <= present for applies, _ in self._pending):
+                self._advance_to(present)
+            remaining = t_next - (time.monotonic() - self._start)
+            if remaining > 1.2e-3:
+                self._lcm.HandleSubscriptions(1)  # ms: LCM's resolution
+            elif not self._lcm.HandleSubscriptions(0):
+                time.sleep(min(5e-5, max(remaining, 0.0)))
+
+    def _watch(self, now: float) -> None:
+        """Releases the brakes at a command; brakes after watchdog_time without one."""
+        t = self._context.get_time()
+        if self._mode is not RobotMode.MOVE and self._pending:
+            if self._mode is RobotMode.REFLEX:
+                self._say(f"sim-robot: commands again at t = {t:.3f} s: brakes released")
+            self._mode = RobotMode.MOVE
+            self._simulator.Initialize()
+        elif (self._mode is RobotMode.MOVE
+              and now - self._last_command > self._watchdog_time):
+            self._mode = RobotMode.REFLEX
+            self.report.brakings += 1
+            self._pending.clear()
+            self._say(f"sim-robot: no command for {now - self._last_command:.3f} s at t = "
+                      f"{t:.3f} s: brakes on, joints held (robot_mode kReflex)")
+
+    def _delay(self) -> float:
+        if self._jitter == 0:
+            return self._latency
+        return self._latency + self._random.uniform(0.0, self._jitter)
+
+    def _publish(self, t: float, robot_utime: int, in_time: collections.deque) -> None:
+        state = self._state_port.Eval(self._context)
+        reading = state if self._encoder is None else self._encoder.read(state, t)
+        applied = self._applied_port.Eval(self._context)
+        rate = float(np.mean(in_time)) if in_time else 1.0
+        self._lcm.Publish(self._status_channel, encode_status(RobotStatus(
+            time.time_ns() // 1000, robot_utime, reading[:self._size], reading[self._size:],
+            np.asarray(applied, dtype=float), self._command, self._mode, rate)))
+
+    def _advance_to(self, target: float) -> None:
+        """Integrates the plant to ``target``, the pending commands applied when they
+        apply (braked: the joints held, the clock moved on)."""
+        context = self._context
+        if target <= context.get_time():
+            return
+        if self._mode is not RobotMode.MOVE:
+            state = self._state_port.Eval(context)
+            self._robot.reset_plant_state(self._plant_context, np.concatenate(
+                [state[:self._size], np.zeros(self._size)]))
+            context.SetTime(target)
+            return
+        self._pending.sort(key=lambda item: item[0])
+        while self._pending and self._pending[0][0] <= target:
+            applies, self._command = self._pending.pop(0)
+            if applies > context.get_time():
+                self._simulator.AdvanceTo(applies)
+            self._actuation.FixValue(context, self._command)
+        self._simulator.AdvanceTo(target)

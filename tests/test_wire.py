@@ -1,0 +1,233 @@
+"""The controller and the simulated robot as two processes on LCM over UDP multicast,
+inside a network namespace each test makes and deletes (docs/method.md §14): the two
+cases of issue 24 and the faults. Every packet stays inside the namespace."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from child_signals import with_ctrl_c
+from network_namespace import private_network
+
+from drake_sdre.results import read_summary
+
+PEERS = str(Path(__file__).resolve().parent / "wire_peers.py")
+# 100 Hz: the fastest rate at which this machine missed no deadline over a trial (its
+# latency median is 1.2-1.9 ms; docs/method.md §14 has the table from 1 kHz down).
+ARM_RATE = {"wire.status_period": 0.01}
+
+
+def _command(*arguments: str) -> list[str]:
+    return [sys.executable, "-m", "drake_sdre.cli", *arguments]
+
+
+def _settings(settings: dict) -> list[str]:
+    return [item for key, value in settings.items() for item in ("--set", f"{key}={value}")]
+
+
+@contextlib.contextmanager
+def simulated_robot(namespace: list[str], scenario: str, log: Path, settings: dict | None = None):
+    """The sim-robot process inside ``namespace``; stopped with Ctrl-C at the end."""
+    with open(log, "w") as stream:
+        process = subprocess.Popen([*namespace, *_command("sim-robot", scenario,
+                                                          *_settings(settings or {}))],
+                                   stdout=subprocess.DEVNULL, stderr=stream,
+                                   preexec_fn=with_ctrl_c)
+    try:
+        yield process
+    finally:
+        if process.poll() is None:
+            process.send_signal(signal.SIGINT)
+            try:
+                process.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+
+
+def _serve(namespace: list[str], scenario: str, out: Path, *extra: str,
+           settings: dict | None = None, timeout: float = 600) -> subprocess.CompletedProcess:
+    return subprocess.run([*namespace, *_command("serve", scenario, "--out", str(out),
+                                                 "--quiet", *_settings(settings or {}),
+                                                 *extra)],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def _in_process(scenario: str, trials: int, out: Path, settings: dict) -> list[dict]:
+    result = subprocess.run(_command("run", scenario, "--trials", str(trials), "--out",
+                                     str(out), "--quiet", *_settings(settings)),
+                            capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    return read_summary(out)["trials"]
+
+
+def test_the_vp_bench_learns_on_the_wire_as_in_process(tmp_path):
+    """vp_experiment, 10 trials at the bench's irregular ~28 ms sampling: every trial ok
+    with its timing recorded; the first trial's final error (no table yet) within 1.5
+    encoder counts of the in-process run's (the wire reads the pendulum through the
+    encoder, the in-process record the plant itself, and the trial starts at rest within
+    the tolerance), and the error falling over the ten trials by the in-process run's
+    factor to within a factor of 2 (the two runs' sample instants differ: the robot's
+    clock runs on through the returns)."""
+    with (private_network() as namespace,
+          simulated_robot(namespace, "vp_experiment", tmp_path / "robot.log")):
+        result = _serve(namespace, "vp_experiment", tmp_path / "wire", "--trials", "10")
+    assert result.returncode == 0, result.stderr
+    wire = read_summary(tmp_path / "wire")["trials"]
+    assert [trial["status"] for trial in wire] == ["ok"] * 10
+    for trial in wire:
+        timing = trial["timing"]
+        assert timing["statuses"] == 251 + timing["superseded_statuses"]
+        assert 0.020 <= timing["period_mean_s"] <= 0.036  # the draws' range, their mean 0.028
+    in_process = _in_process("vp_experiment", 10, tmp_path / "in_process", {})
+    count = 2 * np.pi / 10000 * 0.29  # one encoder count at the pendulum's tip (m)
+    errors = np.array([[trial["final_ee_error_m"] for trial in run]
+                       for run in (wire, in_process)])
+    assert abs(errors[0, 0] - errors[1, 0]) <= 1.5 * count
+    falls = errors[:, -1] / errors[:, 0]
+    assert np.all(falls < 0.5), falls
+    assert 0.5 <= falls[0] / falls[1] <= 2.0, falls
+    print("vp_experiment on the wire:", json.dumps([t["timing"] for t in wire]))
+
+
+def test_the_arm_regulates_on_the_wire_within_ten_percent_of_in_process(tmp_path):
+    """regulation at 100 Hz, 3 trials: each final error within 10 % of the in-process run
+    sampled at the same rate, falling trial after trial, and (almost) no deadline missed:
+    at most 0.5 % of a trial's statuses (none, measured here; a loaded machine's pauses
+    are allowed for)."""
+    with (private_network() as namespace,
+          simulated_robot(namespace, "regulation", tmp_path / "robot.log", ARM_RATE)):
+        result = _serve(namespace, "regulation", tmp_path / "wire", "--trials", "3",
+                        settings=ARM_RATE)
+    assert result.returncode == 0, result.stderr
+    wire = read_summary(tmp_path / "wire")["trials"]
+    in_process = _in_process("regulation", 3, tmp_path / "in_process",
+                             {"controller.sample_period": ARM_RATE["wire.status_period"]})
+    errors = np.array([[trial["final_ee_error_m"] for trial in run]
+                       for run in (wire, in_process)])
+    np.testing.assert_allclose(errors[0], errors[1], rtol=0.10)
+    assert np.all(np.diff(errors[0]) < 0)
+    for trial in wire:
+        timing = trial["timing"]
+        assert timing["period_mean_s"] == pytest.approx(0.01, rel=0.02)
+        assert timing["held_commands"] <= 0.005 * timing["statuses"], timing
+    print("regulation on the wire:", json.dumps([t["timing"] for t in wire]))
+
+
+# Short VP trials for the faults: 40 samples of h (1.05 s), a 1 s return.
+SHORT_VP = {"t_final": 1.0546875, "wire.return_duration": 1.0}
+LAST_LINE_OF_A_LOST_ROBOT = ("no status on PANDA_STATUS for 0.5 s: the robot stopped or is "
+                             "not there; {out} keeps the 1 finished trial; --resume carries on")
+
+
+def _wait_for(path: Path, process: subprocess.Popen, timeout: float = 120) -> None:
+    end = time.monotonic() + timeout
+    while not path.exists():
+        assert process.poll() is None, process.communicate()
+        assert time.monotonic() < end, f"{path} did not appear"
+        time.sleep(0.05)
+
+
+def _serve_process(namespace: list[str], scenario: str, out: Path, *extra: str,
+                   settings: dict) -> subprocess.Popen:
+    return subprocess.Popen([*namespace, *_command("serve", scenario, "--out", str(out),
+                                                   "--quiet", *_settings(settings), *extra)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=with_ctrl_c)
+
+
+def test_a_robot_that_stops_mid_trial_ends_the_run_in_one_line_and_resume_carries_on(tmp_path):
+    out = tmp_path / "out"
+    with private_network() as namespace:
+        with simulated_robot(namespace, "vp_pendulum", tmp_path / "robot.log",
+                             SHORT_VP) as robot:
+            serve = _serve_process(namespace, "vp_pendulum", out, "--trials", "3",
+                                   settings=SHORT_VP)
+            _wait_for(out / ".serve" / "trial-0001.npz", serve)
+            time.sleep(1.0 + 0.2 + 0.5)  # the return and half the second trial
+            robot.kill()
+            _, stderr = serve.communicate(timeout=60)
+        assert serve.returncode == 1
+        assert stderr.strip().splitlines() == [
+            "drake-sdre: " + LAST_LINE_OF_A_LOST_ROBOT.format(out=out)]
+        kept = read_summary(out)["trials"]
+        assert [trial["trial"] for trial in kept] == [1]
+        with simulated_robot(namespace, "vp_pendulum", tmp_path / "robot2.log", SHORT_VP):
+            resumed = _serve(namespace, "vp_pendulum", out, "--trials", "3", "--resume",
+                             settings=SHORT_VP)
+    assert resumed.returncode == 0, resumed.stderr
+    trials = read_summary(out)["trials"]
+    assert [trial["trial"] for trial in trials] == [1, 2, 3]
+    assert trials[0] == kept[0]
+    assert all(trial["status"] == "ok" for trial in trials)
+    assert not (out / ".serve").exists()
+
+
+def test_a_controller_that_stops_leaves_the_robot_braked_and_its_status_says_so(tmp_path):
+    """serve stopped by SIGTERM mid-run: exit 143 with the finished trial kept; the robot's
+    watchdog brakes it and its statuses say kReflex."""
+    out = tmp_path / "out"
+    log = tmp_path / "robot.log"
+    with private_network() as namespace, simulated_robot(namespace, "vp_pendulum", log,
+                                                         SHORT_VP):
+        serve = _serve_process(namespace, "vp_pendulum", out, "--trials", "3",
+                               settings=SHORT_VP)
+        _wait_for(out / ".serve" / "trial-0001.npz", serve)
+        serve.send_signal(signal.SIGTERM)
+        _, stderr = serve.communicate(timeout=60)
+        heard = subprocess.run([*namespace, sys.executable, PEERS, "listen", "1.0"],
+                               capture_output=True, text=True, timeout=60)
+    assert serve.returncode == 143
+    assert stderr.strip().splitlines()[-1] == (
+        f"drake-sdre: interrupted (SIGTERM); {out} keeps the 1 finished trial; --resume "
+        "carries on")
+    assert [trial["trial"] for trial in read_summary(out)["trials"]] == [1]
+    assert json.loads(heard.stdout)["modes"] == [4]  # lcmt_panda_status.kReflex
+    assert "brakes on, joints held (robot_mode kReflex)" in log.read_text()
+
+
+@pytest.mark.parametrize("peer, words", [
+    (["bad-status", "2", "6"], "a status with 2 joints; the controller's model has 3"),
+    (["bad-status", "3", "6", "--nan"], "non-finite joint_position [nan, 0.0, 0.0]"),
+])
+def test_a_bad_status_is_refused_in_one_line_and_no_command_is_sent(tmp_path, peer, words):
+    out = tmp_path / "out"
+    with private_network() as namespace:
+        robot = subprocess.Popen([*namespace, sys.executable, PEERS, *peer],
+                                 stdout=subprocess.PIPE, text=True)
+        result = _serve(namespace, "regulation", out, settings=ARM_RATE, timeout=120)
+        commands, _ = robot.communicate(timeout=60)
+    assert result.returncode == 1
+    lines = [line for line in result.stderr.splitlines() if "inertias" not in line]
+    assert len(lines) == 1 and words in lines[0], result.stderr
+    assert lines[0].endswith(f"no trial finished; {out} is as it was")
+    assert int(commands) == 0
+    assert not (out / "summary.json").exists() and not (out / ".serve").exists()
+
+
+def test_a_second_controller_on_the_channel_refuses_to_start(tmp_path):
+    with private_network() as namespace, simulated_robot(namespace, "vp_pendulum",
+                                                         tmp_path / "robot.log", SHORT_VP):
+        first = _serve_process(namespace, "vp_pendulum", tmp_path / "first", "--trials", "3",
+                               settings=SHORT_VP)
+        _wait_for(tmp_path / "first" / ".serve" / "trial-0001.npz", first)
+        second = _serve(namespace, "vp_pendulum", tmp_path / "second", settings=SHORT_VP,
+                        timeout=120)
+        first.communicate(timeout=120)
+    assert second.returncode == 1
+    assert second.stderr.strip().splitlines() == [
+        "drake-sdre: another controller publishes on PANDA_COMMAND ("
+        + second.stderr.split("PANDA_COMMAND (")[1].split(")")[0]
+        + "); stop it, or give each controller its own channels (wire.command_channel); "
+        f"no trial finished; {tmp_path / 'second'} is as it was"]
+    assert first.returncode == 0
+    assert [trial["status"] for trial in read_summary(tmp_path / "first")["trials"]] == [
+        "ok"] * 3

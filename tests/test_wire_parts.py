@@ -1,0 +1,269 @@
+"""The wire's parts, each alone: the messages, the loop timing, the return move, the store
+of unfinished trials, the settings, and the controller node's commands against the
+in-process sampled controller's (docs/method.md §14)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import re
+
+import numpy as np
+import pytest
+from pydrake.lcm import DrakeLcm
+from pydrake.systems.analysis import Simulator
+
+from drake_sdre.errors import ScenarioError, WireError
+from drake_sdre.experiment import build_experiment, build_simulated_robot, build_wire_experiment
+from drake_sdre.learning import NoLearning
+from drake_sdre.scenario import load_scenario
+from drake_sdre.wire.controller_node import ControllerNode
+from drake_sdre.wire.loop_timing import LoopTiming
+from drake_sdre.wire.messages import (
+    RobotMode,
+    RobotStatus,
+    decode_command,
+    decode_status,
+    encode_command,
+    encode_status,
+)
+from drake_sdre.wire.return_move import ReturnMove, at_rest, quintic_path
+from drake_sdre.wire.serve import ServeStore
+
+SHORT_REGULATION = {"controller.sample_period": 0.002, "t_final": 0.2, "trials": 1}
+
+
+def _status(joints: int = 3, **changes) -> RobotStatus:
+    values = dict(utime=1_700_000_000_000_000, robot_utime=123_456,
+                  position=np.array([0.1, -0.2, 0.3][:joints]),
+                  velocity=np.array([1.0, 2.0, -3.0][:joints]),
+                  applied_torque=np.array([4.0, 5.0, 6.0][:joints]),
+                  commanded_torque=np.array([7.0, 8.0, 9.0][:joints]),
+                  mode=RobotMode.MOVE, command_success_rate=0.97)
+    values.update(changes)
+    return RobotStatus(**values)
+
+
+def test_a_status_and_a_command_come_back_as_they_were_sent():
+    status = _status()
+    decoded = decode_status(encode_status(status), 3)
+    for field in dataclasses.fields(RobotStatus):
+        np.testing.assert_array_equal(getattr(decoded, field.name), getattr(status, field.name))
+    np.testing.assert_array_equal(decoded.state, np.r_[status.position, status.velocity])
+    answered, torque = decode_command(encode_command(123_456, np.array([1.5, -2.5, 0.0])), 3)
+    assert answered == 123_456
+    np.testing.assert_array_equal(torque, [1.5, -2.5, 0.0])
+
+
+@pytest.mark.parametrize("data, size, words", [
+    (encode_status(_status(joints=2)), 3, "a status with 2 joints; the controller's model has 3"),
+    (encode_status(_status(position=np.array([0.0, np.nan, 0.0]))), 3,
+     "non-finite joint_position"),
+    (encode_status(_status(velocity=np.array([0.0, np.inf, 0.0]))), 3,
+     "non-finite joint_velocity"),
+    (b"not a status", 3, "a status message that does not decode (12 bytes)"),
+])
+def test_a_bad_status_is_refused_by_name(data, size, words):
+    with pytest.raises(WireError, match=re.escape(words)):
+        decode_status(data, size)
+
+
+def test_a_bad_command_is_refused_by_name():
+    with pytest.raises(WireError, match="2 torques for a robot of 3 joints"):
+        decode_command(encode_command(0, np.zeros(2)), 3)
+    with pytest.raises(WireError, match="non-finite torque"):
+        decode_command(encode_command(0, np.array([0.0, np.nan, 0.0])), 3)
+    with pytest.raises(WireError, match="does not decode"):
+        decode_command(b"\x00" * 5, 3)
+
+
+def test_the_loop_timing_counts_against_hand_worked_numbers():
+    """Four answered statuses 1 ms apart on the robot's clock, one answered after 1.8 ms
+    (a missed deadline: its period was 1 ms), and two superseded ones between them."""
+    timing = LoopTiming()
+    arrivals = [10.0, 10.001, 10.0025, 10.0035]
+    latencies = [0.0002, 0.0018, 0.0003, 0.0004]
+    for k, (arrival, latency) in enumerate(zip(arrivals, latencies, strict=True)):
+        timing.add(arrival, arrival + latency, k * 0.001, [1.0, 0.99, 0.98, 1.0][k])
+    timing.supersede(10.0005)
+    timing.supersede(10.003)
+    summary = timing.summary()
+    periods = np.diff(sorted([*arrivals, 10.0005, 10.003]))
+    assert summary["statuses"] == 6
+    assert summary["period_mean_s"] == pytest.approx(0.0035 / 5)
+    assert summary["period_worst_s"] == pytest.approx(0.0015)
+    assert summary["period_p99_s"] == pytest.approx(np.percentile(periods, 99))
+    assert summary["latency_p50_s"] == pytest.approx(0.00035)
+    assert summary["latency_worst_s"] == pytest.approx(0.0018)
+    assert (summary["missed_deadlines"], summary["superseded_statuses"],
+            summary["held_commands"]) == (1, 2, 3)
+    assert summary["min_command_success_rate"] == 0.98
+    assert LoopTiming().summary()["period_mean_s"] is None
+
+
+def test_the_quintic_path_rests_at_both_ends_and_its_rate_is_its_derivative():
+    start, goal, duration = np.array([0.5, -1.0]), np.array([-0.25, 2.0]), 1.5
+    np.testing.assert_array_equal(quintic_path(start, goal, duration, 0.0)[0], start)
+    np.testing.assert_allclose(quintic_path(start, goal, duration, duration)[0], goal)
+    for t in (0.0, duration, 2 * duration):
+        np.testing.assert_allclose(quintic_path(start, goal, duration, t)[1], 0.0, atol=1e-15)
+    np.testing.assert_array_equal(quintic_path(start, goal, duration, 3.0)[0], goal)
+    step = 1e-6
+    for t in (0.1, 0.6, 0.75, 1.3):
+        ahead = quintic_path(start, goal, duration, t + step)[0]
+        behind = quintic_path(start, goal, duration, t - step)[0]
+        np.testing.assert_allclose(quintic_path(start, goal, duration, t)[1],
+                                   (ahead - behind) / (2 * step), rtol=1e-7)
+    middle = quintic_path(start, goal, duration, duration / 2)[0]
+    np.testing.assert_allclose(middle, (start + goal) / 2)  # s(1/2) = 1/2, by symmetry
+
+
+def test_rest_is_within_the_tolerances_inclusive():
+    goal = np.array([1.0, 2.0])
+    assert at_rest(np.array([1.001, 1.999, 0.05, -0.05]), goal, 0.001 + 1e-15, 0.05)
+    assert not at_rest(np.array([1.0011, 2.0, 0.0, 0.0]), goal, 0.001, 0.05)
+    assert not at_rest(np.array([1.0, 2.0, 0.0, 0.051]), goal, 0.001, 0.05)
+
+
+def test_the_return_move_brings_the_simulated_arm_to_rest_at_the_start():
+    """On the regulation scenario's simulated plant (the literal inertias), sampled every
+    2 ms with the command held: from 0.3 rad off on every joint to rest within the
+    default tolerances after the path's 2 s."""
+    scenario = load_scenario("regulation")
+    setup = build_wire_experiment(scenario)
+    robot, start = build_simulated_robot(scenario)
+    simulator = Simulator(robot.diagram)
+    context = simulator.get_mutable_context()
+    robot.apply_plant_settings(context)
+    offset = start.copy()
+    offset[:3] += 0.3
+    robot.reset_plant_state(robot.plant.GetMyMutableContextFromRoot(context), offset)
+    actuation, state_port = robot.diagram.get_input_port(0), robot.diagram.GetOutputPort("state")
+    actuation.FixValue(context, np.zeros(3))
+    simulator.Initialize()
+    wire, h = scenario.wire, 0.002
+    move = ReturnMove(setup.model, offset[:3], start[:3], wire.return_duration,
+                      wire.return_bandwidth)
+    for k in range(round(4.0 / h)):
+        actuation.FixValue(context, move.torque(k * h, state_port.Eval(context)))
+        simulator.AdvanceTo((k + 1) * h)
+    state = state_port.Eval(context)
+    assert at_rest(state, start[:3], wire.rest_position_tolerance, wire.rest_velocity_tolerance)
+    assert not at_rest(offset, start[:3], wire.rest_position_tolerance,
+                       wire.rest_velocity_tolerance)
+
+
+def test_the_return_move_refuses_a_bad_duration_or_bandwidth(literal_arm):
+    with pytest.raises(ValueError, match="duration must be > 0"):
+        ReturnMove(literal_arm, np.zeros(3), np.zeros(3), 0.0, 1.0)
+    with pytest.raises(ValueError, match="bandwidth must be > 0"):
+        ReturnMove(literal_arm, np.zeros(3), np.zeros(3), 1.0, float("nan"))
+
+
+@pytest.mark.parametrize("override, words", [
+    ({"wire.status_period": 0.0}, "wire.status_period must be > 0"),
+    ({"wire.latency": -1e-3}, "wire.latency must be >= 0"),
+    ({"wire.command_channel": "PANDA_STATUS"},
+     "wire.status_channel and wire.command_channel must differ"),
+    ({"wire.status_channel": " "}, "wire.status_channel must name a channel"),
+])
+def test_bad_wire_settings_are_refused_by_name(override, words):
+    with pytest.raises(ScenarioError, match=words):
+        load_scenario("regulation", override)
+
+
+def test_a_continuous_controller_is_sampled_at_the_status_period():
+    setup = build_wire_experiment(load_scenario("regulation", {"wire.status_period": 0.004}))
+    assert setup.sample_period == 0.004 == setup.control.controller.sample_period
+    sampled = build_wire_experiment(load_scenario("vp_pendulum"))
+    assert sampled.sample_period == load_scenario("vp_pendulum").controller.sample_period
+
+
+def test_the_node_commands_what_the_sampled_controller_computes_in_process():
+    """Given the in-process trial's states at its samples, the node's control diagram
+    gives the in-process controller's u_S and r at each sample (the same systems)."""
+    scenario = load_scenario("regulation", SHORT_REGULATION)
+    experiment = build_experiment(scenario)
+    experiment.rule = NoLearning()
+    experiment.run()
+    root = experiment.runner.simulator.get_context()
+    state_log = experiment.controlled.loggers["state"].FindLog(root)
+    feedback_log = experiment.controlled.loggers["feedback"].FindLog(root)
+    setup = build_wire_experiment(scenario)
+    node = ControllerNode(setup, DrakeLcm("memq://"))
+    feedback = setup.control.diagram.GetOutputPort("feedback")
+    scaling_log = experiment.controlled.loggers["scaling"].FindLog(root)
+    table = np.zeros((3, experiment.runner.grid.size))
+    node._set_table(experiment.runner.grid, table)
+    instants = []
+    for k in range(round(0.2 / 0.002)):
+        t = k * 0.002
+        instants.append(t)
+        at = np.flatnonzero(np.isclose(state_log.sample_times(), t, rtol=0, atol=1e-12))
+        state = state_log.data()[:, at[-1]]
+        node._command(t, state, instants, table)
+        after = np.searchsorted(feedback_log.sample_times(), t + 1e-12)  # held from t_k
+        np.testing.assert_allclose(feedback.Eval(node._context),
+                                   feedback_log.data()[:, after], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(node._outputs["scaling"].Eval(node._context),
+                                   scaling_log.data()[:, after], rtol=1e-12)
+
+
+def test_on_the_bench_clock_the_node_commands_what_the_controller_computes_in_process():
+    """vp_experiment's trial 1 (irregular instants, the encoder): given the encoder's
+    readings at the trial's instants, the node gives the in-process controller's u_S at
+    each, and its total command holds the table's column of the sample."""
+    scenario = load_scenario("vp_experiment", {"trials": 1})
+    experiment = build_experiment(scenario)
+    experiment.rule = NoLearning()
+    rng = np.random.default_rng(3)
+    table = rng.normal(0.0, 0.05, (1, experiment.runner.grid.size))
+    experiment.runner.run(1, NoLearning(), initial_table=table)
+    root = experiment.runner.simulator.get_context()
+    sensed_log = experiment.controlled.loggers["sensed"].FindLog(root)
+    feedback_log = experiment.controlled.loggers["feedback"].FindLog(root)
+    setup = build_wire_experiment(scenario)
+    node = ControllerNode(setup, DrakeLcm("memq://"))
+    feedback = setup.control.diagram.GetOutputPort("feedback")
+    instants = experiment.runner.trial_times(1)
+    model = setup.model
+    for k, t in enumerate(instants[:120]):
+        after = np.searchsorted(sensed_log.sample_times(), t + 1e-12)
+        reading = sensed_log.data()[:, after]
+        command = node._command(t, reading, list(instants[:k + 1]), table)
+        held = np.searchsorted(feedback_log.sample_times(), t + 1e-12)
+        u_s = feedback.Eval(node._context)
+        np.testing.assert_allclose(u_s, feedback_log.data()[:, held], rtol=1e-12,
+                                   atol=1e-12)
+        np.testing.assert_allclose(command, u_s + model.gravity(reading[:1]) + table[:, k],
+                                   rtol=1e-12, atol=1e-12)
+
+
+def test_the_store_keeps_a_trial_and_refuses_what_it_cannot_carry_on(tmp_path):
+    scenario = load_scenario("regulation", SHORT_REGULATION)
+    experiment = build_experiment(scenario)
+    history = experiment.run()
+    store = ServeStore(tmp_path)
+    grid = experiment.runner.grid
+    assert store.begin(scenario, grid, resume=False).records == []
+    table = history.tables[0]
+    store.save_trial(history.records[0], table, history.data[0], 2 * table)
+    with pytest.raises(ScenarioError, match=re.escape("holds an unfinished serve run "
+                                                      "(1 trials); give --resume")):
+        store.begin(scenario, grid, resume=False)
+    resumed = store.begin(scenario, grid, resume=True)
+    assert [r.as_summary() for r in resumed.records] == [history.records[0].as_summary()]
+    for name, value in history.data[0].arrays().items():
+        np.testing.assert_array_equal(resumed.data[0].arrays()[name], value)
+    np.testing.assert_array_equal(resumed.last_good_table, 2 * table)
+    other = load_scenario("regulation", {**SHORT_REGULATION, "rho1": 2.0})
+    with pytest.raises(ScenarioError, match=re.escape("controller.rho1 = 1.5, this one 2.0")):
+        store.begin(other, grid, resume=True)
+    more_trials = load_scenario("regulation", {**SHORT_REGULATION, "trials": 5})
+    assert len(store.begin(more_trials, grid, resume=True).records) == 1
+    assert json.loads((tmp_path / ".serve" / "plan.json").read_text())["scenario"] == (
+        "regulation")
+    store.finish()
+    assert not (tmp_path / ".serve").exists()
+    with pytest.raises(ScenarioError, match="nothing to resume"):
+        store.begin(scenario, grid, resume=True)
