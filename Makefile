@@ -24,7 +24,7 @@ demo: $(VENV)/.installed
 # pytest exits 5 when it collects no tests; like any non-zero exit it fails the target.
 test: $(VENV)/.installed
 	$(BIN)/ruff check drake_sdre tests
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest --durations=30
 
 clean:
 	rm -rf $(VENV) build *.egg-info results

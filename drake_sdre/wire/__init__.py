@@ -3,3 +3,17 @@
 missed deadlines), ``return_move`` (the move to a trial's start), ``robot`` (the
 simulated robot, paced to real time), ``controller_node`` (one command per status, the
 trial protocol) and ``serve`` (the results store and ``--resume``)."""
+
+from drake_sdre.wire.controller_node import ControllerNode
+from drake_sdre.wire.messages import RobotMode, RobotStatus
+from drake_sdre.wire.robot import SimulatedRobot
+from drake_sdre.wire.serve import run_robot, serve
+
+__all__ = [
+    "ControllerNode",
+    "RobotMode",
+    "RobotStatus",
+    "SimulatedRobot",
+    "run_robot",
+    "serve",
+]
