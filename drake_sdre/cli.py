@@ -232,15 +232,23 @@ def _report_failures(out: Path) -> int:
     return 1
 
 
-def _run(arguments) -> int:
-    from drake_sdre import study
-    from drake_sdre.scenario import ScenarioError, parse_override, scenario_label
+def _overrides(arguments) -> dict:
+    """The settings ``--set`` and ``--trials`` override."""
+    from drake_sdre.scenario import ScenarioError, parse_override
 
     overrides = dict(parse_override(text) for text in arguments.set)
     if arguments.trials is not None:
         if arguments.trials < 1:
             raise ScenarioError(f"--trials must be >= 1, got {arguments.trials}")
         overrides["trials"] = arguments.trials
+    return overrides
+
+
+def _run(arguments) -> int:
+    from drake_sdre import study
+    from drake_sdre.scenario import scenario_label
+
+    overrides = _overrides(arguments)
     out = arguments.out or Path("results") / scenario_label(arguments.scenario)
     try:
         table = study.run_named(arguments.scenario, overrides, out, quiet=arguments.quiet,
@@ -259,15 +267,10 @@ def _run(arguments) -> int:
 def _serve(arguments) -> int:
     from drake_sdre.errors import WireError
     from drake_sdre.results import ProgressBar
-    from drake_sdre.scenario import ScenarioError, load_scenario, parse_override, scenario_label
+    from drake_sdre.scenario import load_scenario, scenario_label
     from drake_sdre.wire.serve import serve
 
-    overrides = dict(parse_override(text) for text in arguments.set)
-    if arguments.trials is not None:
-        if arguments.trials < 1:
-            raise ScenarioError(f"--trials must be >= 1, got {arguments.trials}")
-        overrides["trials"] = arguments.trials
-    scenario = load_scenario(arguments.scenario, overrides)
+    scenario = load_scenario(arguments.scenario, _overrides(arguments))
     out = arguments.out or Path("results") / scenario_label(arguments.scenario)
     progress = None if arguments.quiet else ProgressBar(f"serve {scenario.name}")
     try:

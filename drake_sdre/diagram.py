@@ -221,12 +221,9 @@ def build_robot_plant(model_file: str | Path | ModelSource, controller_model: Ma
         The RobotPlant.
     """
     builder = DiagramBuilder()
-    plant, _, plant_model, instance = _add_simulated_plant(
+    plant, _, plant_model, instance, bench = _add_simulated_plant(
         builder, model_file, controller_model, plant_time_step, robot,
-        plant_inertia_overrides, plant_payload_mass, plant_damping, payload_body)
-    bench = bench or BenchEffects()
-    if instance is not None and bench != BenchEffects():
-        raise ValueError("the bench's effects need a plant that holds the robot alone")
+        plant_inertia_overrides, plant_payload_mass, plant_damping, payload_body, bench)
     size = controller_model.num_coordinates
     command = builder.AddNamedSystem("actuation", PassThrough(size))
     _, applied = _add_actuation(builder, bench, plant, plant_model, instance,
@@ -254,16 +251,10 @@ def build_control_diagram(controller_model: ManipulatorModel, controller: LeafSy
     """
     if (desired_state is None) == (desired_trajectory is None):
         raise ValueError("give exactly one of desired_state and desired_trajectory")
-    size = controller_model.num_coordinates
     builder = DiagramBuilder()
-    builder.AddSystem(controller)
-    gravity = builder.AddNamedSystem("gravity_compensation",
-                                     _gravity_compensation(controller_model))
-    feedforward = builder.AddNamedSystem("feedforward", FeedforwardSource(
-        size, feedforward_times, zero_order_hold=zero_order_hold_feedforward))
-    desired_source = builder.AddNamedSystem("desired_state", _desired_source(
-        size, desired_state, desired_trajectory))
-    adder = builder.AddNamedSystem("torque_sum", Adder(3, size))
+    gravity, feedforward, desired_source, adder = _add_control(
+        builder, controller, controller_model, feedforward_times,
+        zero_order_hold_feedforward, desired_state, desired_trajectory)
     builder.ExportInput(controller.get_input_port_estimated_state(), "estimated_state")
     builder.ConnectInput("estimated_state", gravity.get_input_port_estimated_state())
     builder.Connect(desired_source.get_output_port(), controller.get_input_port_desired_state())
@@ -321,22 +312,13 @@ def build_controlled_plant(model_file: str | Path | ModelSource, controller_mode
         raise ValueError("give exactly one of desired_state and desired_trajectory")
     size = controller_model.num_coordinates
     builder = DiagramBuilder()
-    plant, scene_graph, plant_model, instance = _add_simulated_plant(
+    plant, scene_graph, plant_model, instance, bench = _add_simulated_plant(
         builder, model_file, controller_model, plant_time_step, robot,
-        plant_inertia_overrides, plant_payload_mass, plant_damping, payload_body)
-    bench = bench or BenchEffects()
-    if instance is not None and bench != BenchEffects():
-        raise ValueError("the bench's effects need a plant that holds the robot alone")
+        plant_inertia_overrides, plant_payload_mass, plant_damping, payload_body, bench)
 
-    builder.AddSystem(controller)
-    gravity = builder.AddNamedSystem("gravity_compensation",
-                                     _gravity_compensation(controller_model))
-    feedforward = builder.AddNamedSystem("feedforward", FeedforwardSource(
-        size, feedforward_times, zero_order_hold=zero_order_hold_feedforward))
-    desired_source = builder.AddNamedSystem("desired_state", _desired_source(
-        size, desired_state, desired_trajectory))
-
-    adder = builder.AddNamedSystem("torque_sum", Adder(3, size))
+    gravity, feedforward, desired_source, adder = _add_control(
+        builder, controller, controller_model, feedforward_times,
+        zero_order_hold_feedforward, desired_state, desired_trajectory)
     state = plant.get_state_output_port(*instance_scope(instance))
     encoder = _add_encoder(builder, bench, controller, state, size)
     sensed = state if encoder is None else encoder.get_output_port_measured_state()
@@ -393,12 +375,14 @@ def _add_encoder(builder: DiagramBuilder, bench: BenchEffects, controller: LeafS
 
 def _add_simulated_plant(builder: DiagramBuilder, model_file, controller_model: ManipulatorModel,
                          plant_time_step: float, robot: str | None, inertia_overrides,
-                         payload_mass: float | None, damping, payload_body: str):
+                         payload_mass: float | None, damping, payload_body: str,
+                         bench: BenchEffects | None):
     """The simulated MultibodyPlant (+ SceneGraph) from ``model_file``, checked against the
-    controller's model, and a ManipulatorModel of its own settings.
+    controller's model and the bench's effects, and a ManipulatorModel of its own settings.
 
     Returns:
-        (plant, scene_graph, plant_model, the robot's model instance or None).
+        (plant, scene_graph, plant_model, the robot's model instance or None, the bench's
+        effects: BenchEffects() for None).
     """
     if not (math.isfinite(plant_time_step) and plant_time_step >= 0):
         raise ValueError(f"plant_time_step must be finite and >= 0, got {plant_time_step}")
@@ -419,7 +403,10 @@ def _add_simulated_plant(builder: DiagramBuilder, model_file, controller_model: 
                                              inertia_overrides=dict(inertia_overrides or {}),
                                              payload_body=payload_body, damping=damping,
                                              robot=robot)
-    return plant, scene_graph, plant_model, instance
+    bench = bench or BenchEffects()
+    if instance is not None and bench != BenchEffects():
+        raise ValueError("the bench's effects need a plant that holds the robot alone")
+    return plant, scene_graph, plant_model, instance, bench
 
 
 def _damping_setting(damping, plant_model: ManipulatorModel) -> np.ndarray | None:
@@ -436,6 +423,27 @@ def _gravity_compensation(controller_model: ManipulatorModel) -> LeafSystem:
                                InverseDynamics.InverseDynamicsMode.kGravityCompensation,
                                controller_model.context)
     return GravityCompensation(controller_model)
+
+
+def _add_control(builder: DiagramBuilder, controller: LeafSystem,
+                 controller_model: ManipulatorModel, feedforward_times,
+                 zero_order_hold_feedforward: bool, desired_state, desired_trajectory):
+    """Adds the controller, the gravity compensation, the FeedforwardSource, the desired
+    state's source and the torque sum, in this order (unconnected).
+
+    Returns:
+        (gravity compensation, feedforward, desired source, adder).
+    """
+    size = controller_model.num_coordinates
+    builder.AddSystem(controller)
+    gravity = builder.AddNamedSystem("gravity_compensation",
+                                     _gravity_compensation(controller_model))
+    feedforward = builder.AddNamedSystem("feedforward", FeedforwardSource(
+        size, feedforward_times, zero_order_hold=zero_order_hold_feedforward))
+    desired_source = builder.AddNamedSystem("desired_state", _desired_source(
+        size, desired_state, desired_trajectory))
+    adder = builder.AddNamedSystem("torque_sum", Adder(3, size))
+    return gravity, feedforward, desired_source, adder
 
 
 def _desired_source(size: int, desired_state, desired_trajectory: Trajectory | None):

@@ -429,23 +429,16 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
     """
     model_file = scenario.model.source()
     overrides = _inertia_overrides(scenario)
-    model = _controller_model(scenario)
-    size = model.num_coordinates
-    scenario = sized_to_model(scenario, size)
-    grid = _grid(scenario, size)
-    initial_state, desired, trajectory, desired_torque = _desired_motion(scenario, model, grid)
-    rule = learning_rule(scenario, desired_torque, size)
-    controller = _controller(scenario, model)
-    controller.set_name("controller")
-    timing = scenario.bench.timing()
+    side = _controller_side(scenario)
+    scenario, model, grid, timing = side.scenario, side.model, side.grid, side.timing
     try:
         controlled = build_controlled_plant(
-            model_file, model, controller, grid, plant_inertia_overrides=overrides,
+            model_file, model, side.controller, grid, plant_inertia_overrides=overrides,
             plant_payload_mass=scenario.mismatch.plant_payload_mass,
             plant_damping=scenario.mismatch.plant_damping,
             plant_time_step=scenario.model.plant_time_step,
             bench=scenario.bench.effects(), zero_order_hold_feedforward=timing is not None,
-            robot=scenario.model.robot, meshcat=meshcat, **desired)
+            robot=scenario.model.robot, meshcat=meshcat, **side.desired)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     # Under irregular sampling each trial has its own instants and the table is indexed
@@ -453,14 +446,14 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
     span = {"sample_timing": timing} if timing is not None else {
         "t_final": scenario.t_final, "grid": grid}
     try:
-        runner = TrialRunner(controlled, initial_state,
+        runner = TrialRunner(controlled, side.initial_state,
                              simulator_config=copy.deepcopy(scenario.simulator),
                              bounds=scenario.divergence.bounds(),
-                             tracking=trajectory is not None,
+                             tracking=side.trajectory is not None,
                              scaling_limit=_scaling_limit(scenario), **span)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
-    return Experiment(scenario, controlled, runner, rule, trajectory)
+    return Experiment(scenario, controlled, runner, side.rule, side.trajectory)
 
 
 @dataclasses.dataclass
@@ -521,10 +514,24 @@ def _desired_motion(scenario: Scenario, model: ManipulatorModel, grid: np.ndarra
             {"desired_state": np.concatenate([target, np.zeros(size)])}, None, None)
 
 
-def build_wire_experiment(scenario: Scenario) -> WireExperiment:
-    """Builds the controller's side of a scenario for the wire; every bad setting raises
-    ScenarioError first. A continuous controller is sampled at wire.status_period."""
-    scenario = _sampled_on_the_wire(scenario)
+@dataclasses.dataclass
+class _ControllerSide:
+    """What both builders make of a scenario before the diagram: the scenario sized to
+    the model, the controller's model, the table grid (s), x(0), the desired-state keyword,
+    the trajectory (or None), the learning rule, the named controller, the bench's timing."""
+
+    scenario: Scenario
+    model: ManipulatorModel
+    grid: np.ndarray
+    initial_state: np.ndarray
+    desired: dict
+    trajectory: JointTrajectory | None
+    rule: LearningRule
+    controller: object
+    timing: SampleTiming | None
+
+
+def _controller_side(scenario: Scenario) -> _ControllerSide:
     model = _controller_model(scenario)
     size = model.num_coordinates
     scenario = sized_to_model(scenario, size)
@@ -533,18 +540,25 @@ def build_wire_experiment(scenario: Scenario) -> WireExperiment:
     rule = learning_rule(scenario, desired_torque, size)
     controller = _controller(scenario, model)
     controller.set_name("controller")
-    timing = scenario.bench.timing()
+    return _ControllerSide(scenario, model, grid, initial, desired, trajectory, rule,
+                           controller, scenario.bench.timing())
+
+
+def build_wire_experiment(scenario: Scenario) -> WireExperiment:
+    """Builds the controller's side of a scenario for the wire; every bad setting raises
+    ScenarioError first. A continuous controller is sampled at wire.status_period."""
+    side = _controller_side(_sampled_on_the_wire(scenario))
+    scenario, timing = side.scenario, side.timing
     try:
-        control = build_control_diagram(model, controller, grid,
+        control = build_control_diagram(side.model, side.controller, side.grid,
                                         zero_order_hold_feedforward=timing is not None,
-                                        **desired)
+                                        **side.desired)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
-    if timing is not None:
-        grid = np.arange(timing.samples + 1, dtype=float)
-    return WireExperiment(scenario, control, model, initial, grid, rule,
-                          scenario.controller.sample_period, timing, trajectory is not None,
-                          _scaling_limit(scenario))
+    grid = side.grid if timing is None else np.arange(timing.samples + 1, dtype=float)
+    return WireExperiment(scenario, control, side.model, side.initial_state, grid, side.rule,
+                          scenario.controller.sample_period, timing,
+                          side.trajectory is not None, _scaling_limit(scenario))
 
 
 def build_simulated_robot(scenario: Scenario) -> tuple[RobotPlant, np.ndarray]:
