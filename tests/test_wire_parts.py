@@ -28,7 +28,7 @@ from drake_sdre.wire.messages import (
     encode_status,
 )
 from drake_sdre.wire.return_move import ReturnMove, at_rest, quintic_path
-from drake_sdre.wire.serve import ServeStore
+from drake_sdre.wire.serve import ServeStore, lcm_link
 
 SHORT_REGULATION = {"controller.sample_period": 0.002, "t_final": 0.2, "trials": 1}
 
@@ -170,6 +170,18 @@ def test_the_return_move_refuses_a_bad_duration_or_bandwidth(literal_arm):
 def test_bad_wire_settings_are_refused_by_name(override, words):
     with pytest.raises(ScenarioError, match=words):
         load_scenario("regulation", override)
+
+
+def test_an_lcm_url_without_a_provider_is_refused_before_anything_runs(tmp_path):
+    from drake_sdre.cli import main
+
+    with pytest.raises(ScenarioError, match="--lcm bogus://x: LCM has no such provider"):
+        lcm_link("bogus://x")
+    assert lcm_link("memq://").get_lcm_url() == "memq://"
+    assert main(["serve", "regulation", "--lcm", "bogus://x", "--out",
+                 str(tmp_path / "out")]) == 2
+    assert not (tmp_path / "out").exists()
+    assert main(["sim-robot", "regulation", "--duration", "-1"]) == 2
 
 
 def test_a_continuous_controller_is_sampled_at_the_status_period():

@@ -45,6 +45,7 @@ __all__ = [
 ]
 
 _PLAN = "plan.json"
+LCM_PROVIDERS = ("udpm", "mpudpm", "memq", "tcpq", "file")  # the URL schemes LCM knows
 LISTEN_PERIODS, LISTEN_MIN = 5, 0.3  # how long serve listens for another controller (s)
 
 
@@ -52,8 +53,11 @@ def lcm_link(url: str | None) -> DrakeLcm:
     """Drake's LCM at ``url`` (None: LCM's default, udpm://239.255.76.67:7667?ttl=0).
 
     Raises:
-        ScenarioError: LCM refuses the URL.
+        ScenarioError: the URL names no LCM provider, or LCM refuses it.
     """
+    if url is not None and url.partition("://")[0] not in LCM_PROVIDERS:
+        raise ScenarioError(f"--lcm {url}: LCM has no such provider (a URL starts "
+                            f"{', '.join(name + '://' for name in LCM_PROVIDERS)})")
     try:
         return DrakeLcm() if url is None else DrakeLcm(url)
     except RuntimeError as error:
@@ -166,10 +170,10 @@ def serve(scenario: Scenario, out: Path, *, lcm_url: str | None = None, resume: 
     """
     setup = build_wire_experiment(scenario)
     scenario = setup.scenario
+    lcm = lcm_link(lcm_url)
     check_free_space(out, results_bytes(scenario.trials, setup.model.num_coordinates,
                                         setup.grid.size, kept))
-    prepare_output_folder(out)
-    lcm = lcm_link(lcm_url)
+    prepare_output_folder(out)  # after every check: bad input writes nothing
     with output_lock(out):
         store = ServeStore(out)
         history = store.begin(scenario, setup.grid, resume)
