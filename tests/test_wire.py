@@ -19,6 +19,8 @@ from network_namespace import private_network
 
 from drake_sdre.results import read_summary
 
+pytestmark = pytest.mark.realtime  # their timing needs the machine to themselves
+
 PEERS = str(Path(__file__).resolve().parent / "wire_peers.py")
 # 100 Hz: the fastest rate at which this machine missed no deadline over a trial (its
 # latency median is 1.2-1.9 ms; docs/method.md §14 has the table from 1 kHz down).
