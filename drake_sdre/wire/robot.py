@@ -10,8 +10,9 @@ held until then; the plant is integrated to each command's time as it comes and 
 once the wall clock is there (a status goes out one integration, about 0.1 ms, after its
 instant). A period whose answering command did not apply before t_{k+1} held the
 previous one over; ``control_command_success_rate`` is the share of the last 100 periods
-that had theirs in time. A robot whose integration is slower than real time publishes
-late (its periods stretch; the controller's timing shows it).
+under commands (not braked, not idle) that had theirs in time. A robot whose integration
+is slower than real time publishes late (its periods stretch; the controller's timing
+shows it).
 
 Watchdog: with no command for ``watchdog_time`` (and before the first), the brakes hold
 the joints where they are (the velocities zero, the plant not integrated) and the status
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import gc
 import itertools
 import math
 import sys
@@ -62,7 +64,7 @@ class RobotReport:
 
     Attributes:
         periods: statuses published.
-        held_commands: periods without a command in time.
+        held_commands: periods under commands (not braked) without one in time.
         brakings: times the watchdog braked the robot.
         simulated_time: the robot's clock at the end (s).
     """
@@ -75,7 +77,7 @@ class RobotReport:
     def line(self) -> str:
         """The one line ``sim-robot`` prints when it stops."""
         return (f"sim-robot: {self.periods} statuses over {self.simulated_time:.3f} s, "
-                f"{self.held_commands} periods without a command in time, braked "
+                f"{self.held_commands} periods under commands without one in time, braked "
                 f"{self.brakings} time(s)")
 
 
@@ -163,6 +165,7 @@ class SimulatedRobot:
         self._command = np.zeros(self._size)
         self._actuation.FixValue(context, self._command)
         self._simulator.Initialize()
+        gc.freeze()  # what is built stays out of the collector's way (no long pauses)
         in_time = collections.deque(maxlen=SUCCESS_WINDOW)
         self._pending.clear()
         self._mode, self._last_command = RobotMode.IDLE, -math.inf
@@ -174,9 +177,9 @@ class SimulatedRobot:
             self._publish(t, robot_utime, in_time)
             report.periods += 1
             answered = self._run_period(t + interval, robot_utime)
-            in_time.append(answered)
-            if not answered:
-                report.held_commands += 1
+            if self._mode is RobotMode.MOVE:  # braked or idle, no command is awaited
+                in_time.append(answered)
+                report.held_commands += not answered
             t += interval
             report.simulated_time = t
         return report

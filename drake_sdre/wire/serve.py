@@ -12,6 +12,7 @@ trial with the last table. A run that ends (every trial, or one that diverged) l
 
 from __future__ import annotations
 
+import gc
 import io
 import json
 import shutil
@@ -187,6 +188,7 @@ def serve(scenario: Scenario, out: Path, *, lcm_url: str | None = None, resume: 
         ended = False
         try:
             node.warm_up()
+            gc.freeze()  # what is built stays out of the collector's way (no long pauses)
             node.wait_for_robot(scenario.wire.return_timeout)
             node.check_channel_free(max(LISTEN_MIN, LISTEN_PERIODS * setup.sample_period))
             for number in range(len(history.records) + 1, scenario.trials + 1):
