@@ -23,11 +23,10 @@ demo: $(VENV)/.installed
 
 # pytest exits 5 when it collects no tests; like any non-zero exit it fails the target.
 # The tests paced to the wall clock (the wire's two processes) run first, alone on the
-# machine; then the rest, two at a time (pytest-xdist). Those marked unstable (README,
-# "On the wire") are left out.
+# machine; then the rest, two at a time (pytest-xdist).
 test: $(VENV)/.installed
 	$(BIN)/ruff check drake_sdre tests
-	$(BIN)/python -m pytest -m "realtime and not unstable" --durations=10
+	$(BIN)/python -m pytest -m realtime --durations=10
 	$(BIN)/python -m pytest -n 2 -m "not realtime" --durations=30
 
 clean:

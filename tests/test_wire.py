@@ -71,7 +71,6 @@ def _in_process(scenario: str, trials: int, out: Path, settings: dict) -> list[d
     return read_summary(out)["trials"]
 
 
-@pytest.mark.unstable  # 2 runs of the last 5 lost the fall: issue 24 stays open for it
 def test_the_vp_bench_learns_on_the_wire_as_in_process(tmp_path):
     """vp_experiment, 10 trials at the bench's irregular ~28 ms sampling: every trial ok
     with its timing recorded; the first trial's final error (no table yet) within 1.5
@@ -79,7 +78,9 @@ def test_the_vp_bench_learns_on_the_wire_as_in_process(tmp_path):
     encoder, the in-process record the plant itself, and the trial starts at rest within
     the tolerance), and the error falling over the ten trials by the in-process run's
     factor to within a factor of 2 (the two runs' sample instants differ: the robot's
-    clock runs on through the returns)."""
+    clock runs on through the returns). The fall is the mean final error of the last three
+    trials over the first's: the last trials end 1 to 4 encoder counts (0.18 mm each) off,
+    so one trial's error alone moves by a count in 25 % or more."""
     with (private_network() as namespace,
           simulated_robot(namespace, "vp_experiment", tmp_path / "robot.log")):
         result = _serve(namespace, "vp_experiment", tmp_path / "wire", "--trials", "10")
@@ -95,7 +96,7 @@ def test_the_vp_bench_learns_on_the_wire_as_in_process(tmp_path):
     errors = np.array([[trial["final_ee_error_m"] for trial in run]
                        for run in (wire, in_process)])
     assert abs(errors[0, 0] - errors[1, 0]) <= 1.5 * count
-    falls = errors[:, -1] / errors[:, 0]
+    falls = errors[:, -3:].mean(axis=1) / errors[:, 0]
     assert np.all(falls < 0.5), falls
     assert 0.5 <= falls[0] / falls[1] <= 2.0, falls
     print("vp_experiment on the wire:", json.dumps([t["timing"] for t in wire]))

@@ -28,6 +28,7 @@ from drake_sdre.wire.messages import (
     encode_status,
 )
 from drake_sdre.wire.return_move import ReturnMove, at_rest, quintic_path
+from drake_sdre.wire.robot import SimulatedRobot, status_intervals
 from drake_sdre.wire.serve import ServeStore, lcm_link
 
 SHORT_REGULATION = {"controller.sample_period": 0.002, "t_final": 0.2, "trials": 1}
@@ -279,3 +280,77 @@ def test_the_store_keeps_a_trial_and_refuses_what_it_cannot_carry_on(tmp_path):
     assert not (tmp_path / ".serve").exists()
     with pytest.raises(ScenarioError, match="nothing to resume"):
         store.begin(scenario, grid, resume=True)
+
+
+class _ScriptedController:
+    """A clock for SimulatedRobot that steps 50 us a reading and, as it passes each
+    scripted instant, publishes that command on the robot's own memq link: the controller
+    of the test, on the robot's clock and nothing else."""
+
+    def __init__(self, lcm: DrakeLcm, script: list[tuple[float, float, np.ndarray]]):
+        self._lcm, self._script, self.now = lcm, sorted(script, key=lambda item: item[0]), 0.0
+
+    def __call__(self) -> float:
+        self.now += 5e-5
+        while self._script and self._script[0][0] <= self.now:
+            _, answered, torque = self._script.pop(0)
+            self._lcm.Publish("COMMAND", encode_command(round(answered * 1e6), torque))
+        return self.now
+
+
+def test_the_robot_integrates_a_period_ahead_and_back_again_when_another_command_comes():
+    """The arm at 10 ms: each status answered 2 ms after it, and the fourth period's answer
+    overridden by a second command 5 ms after the status (after the robot integrated that
+    period ahead). The statuses equal an offline simulation of the same torques applied at
+    the same instants, and differ from one where the second command applied only at the
+    period's end (what integrating ahead without going back would give)."""
+    robot, initial_state = build_simulated_robot(load_scenario("regulation"))
+    period, count = 0.01, 8
+    torques = [np.array([0.3 * k, -0.2, 0.1 * (k % 3)]) for k in range(count)]
+    script = [(k * period + 0.002, k * period, torques[k]) for k in range(count)]
+    override = (3 * period + 0.005, 3 * period, np.array([2.0, 1.5, -1.0]))
+    lcm = DrakeLcm("memq://")
+    clock = _ScriptedController(lcm, [*script, override])
+    statuses = []
+    lcm.Subscribe("STATUS", lambda data: statuses.append(decode_status(data, 3)))
+    simulated = SimulatedRobot(robot, initial_state, status_intervals(period), lcm,
+                               status_channel="STATUS", command_channel="COMMAND",
+                               watchdog_time=1.0, clock=clock)
+    report = simulated.run(count * period)
+    lcm.HandleSubscriptions(0)
+    assert report.periods == count and report.held_commands == 0
+
+    def offline(schedule):
+        reference, state = build_simulated_robot(load_scenario("regulation"))
+        simulator = Simulator(reference.diagram)
+        context = simulator.get_mutable_context()
+        reference.apply_plant_settings(context)
+        reference.reset_plant_state(reference.plant.GetMyMutableContextFromRoot(context),
+                                    state)
+        actuation, port = reference.diagram.get_input_port(0), reference.diagram.GetOutputPort(
+            "state")
+        actuation.FixValue(context, np.zeros(3))
+        simulator.Initialize()
+        states = []
+        for k in range(count):
+            states.append(port.Eval(context).copy())
+            for applies, torque in schedule:
+                if k * period <= applies < (k + 1) * period:
+                    simulator.AdvanceTo(applies)
+                    actuation.FixValue(context, torque)
+            simulator.AdvanceTo((k + 1) * period)
+        return np.array(states)
+
+    published = np.array([np.concatenate([status.position, status.velocity])
+                          for status in statuses[:count]])
+    schedule = [(applies, torque) for applies, _, torque in script]
+    right = offline(sorted([*schedule, (override[0], override[2])], key=lambda item: item[0]))
+    wrong = offline(sorted([*schedule, (4 * period - 1e-9, override[2])],
+                           key=lambda item: item[0]))
+    assert [status.robot_utime for status in statuses[:count]] == [
+        round(k * period * 1e6) for k in range(count)]
+    # Both integrate with the error-controlled RK3 at accuracy 1e-4, their steps cut at
+    # other instants: 7e-4 apart here; the second command 5 ms late moves v by 0.065.
+    mismatch = np.abs(published - right).max()
+    assert mismatch <= 2e-3
+    assert np.abs(published[4:] - wrong[4:]).max() > 10 * mismatch

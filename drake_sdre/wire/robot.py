@@ -6,9 +6,15 @@ the wall clock (it integrates the plant up to the present, never ahead of it), a
 each instant t_k it publishes the reading of x(t_k)
 (through the bench's encoder where it has one). Each command applies from when it arrives
 plus ``latency`` + U[0, ``latency_jitter``] (the transport's delay), the one before it
-held until then; the plant is integrated to each command's time as it comes and to t_k
-once the wall clock is there (a status goes out one integration, about 0.1 ms, after its
-instant). A period whose answering command did not apply before t_{k+1} held the
+held until then. The plant is integrated to each command's time as it comes; once the
+command answering the period's status has come (nothing more is awaited before t_{k+1}),
+on to t_{k+1} at once, ahead of the wall clock, and the status waits for its instant: a
+robot that integrated the period only when the wall clock got there would send each status
+late by that integration (milliseconds on the bench) and add it to every command's delay.
+A command that comes after all (another controller's, a late one) takes the plant back to
+where it was, and the period is integrated again. A period without its command is
+integrated once the wall clock is at t_{k+1}. The report gives how late the statuses went
+out. A period whose answering command did not apply before t_{k+1} held the
 previous one over; ``control_command_success_rate`` is the share of the last 100 periods
 under commands (not braked, not idle) that had theirs in time. A robot whose integration
 is slower than real time publishes late (its periods stretch; the controller's timing
@@ -32,7 +38,7 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 from pydrake.lcm import DrakeLcm
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import InitializeParams, Simulator
 
 from drake_sdre.diagram import RobotPlant
 from drake_sdre.errors import WireError
@@ -46,7 +52,9 @@ __all__ = [
     "status_intervals",
 ]
 
+_CARRY_ON = InitializeParams(suppress_initialization_events=True)  # a moved clock, no reset
 SUCCESS_WINDOW = 100  # periods, libfranka's window for control_command_success_rate
+LAG_WINDOW = 10000  # statuses whose lateness the report's quantiles cover
 
 
 def status_intervals(period: float, timing: SampleTiming | None = None) -> Iterator[float]:
@@ -67,18 +75,27 @@ class RobotReport:
         held_commands: periods under commands (not braked) without one in time.
         brakings: times the watchdog braked the robot.
         simulated_time: the robot's clock at the end (s).
+        lateness: how long after its instant each of the last LAG_WINDOW statuses went
+            out (wall clock, s).
     """
 
     periods: int = 0
     held_commands: int = 0
     brakings: int = 0
     simulated_time: float = 0.0
+    lateness: collections.deque = dataclasses.field(
+        default_factory=lambda: collections.deque(maxlen=LAG_WINDOW))
 
     def line(self) -> str:
         """The one line ``sim-robot`` prints when it stops."""
+        late = ""
+        if self.lateness:
+            p50, p99, worst = 1e3 * np.percentile(self.lateness, [50, 99, 100])
+            late = (f", statuses late by {p50:.2f}/{p99:.2f}/{worst:.2f} ms (median/p99/"
+                    f"worst of the last {len(self.lateness)})")
         return (f"sim-robot: {self.periods} statuses over {self.simulated_time:.3f} s, "
                 f"{self.held_commands} periods under commands without one in time, braked "
-                f"{self.brakings} time(s)")
+                f"{self.brakings} time(s){late}")
 
 
 class _EncoderReading:
@@ -107,7 +124,8 @@ class SimulatedRobot:
                  intervals: Iterator[float], lcm: DrakeLcm, *, status_channel: str,
                  command_channel: str, watchdog_time: float, latency: float = 0.0,
                  latency_jitter: float = 0.0, encoder_counts: int | None = None,
-                 seed: int = 0, say: Callable[[str], None] | None = None):
+                 seed: int = 0, say: Callable[[str], None] | None = None,
+                 clock: Callable[[], float] = time.monotonic):
         """Args:
         robot: the simulated robot's diagram.
         initial_state: x(0) = [q; v].
@@ -119,8 +137,10 @@ class SimulatedRobot:
         encoder_counts: the bench's encoder, or None (the state as it is).
         seed: the jitter's generator seed.
         say: where the robot's one-line reports go (default: stderr).
+        clock: the wall clock (s), monotonic.
         """
         self._robot = robot
+        self._clock = clock
         self._size = robot.plant_model.num_coordinates
         self._initial_state = np.asarray(initial_state, dtype=float)
         self._intervals = intervals
@@ -143,6 +163,7 @@ class SimulatedRobot:
         self._actuation = robot.diagram.get_input_port(0)
         self._state_port = robot.diagram.GetOutputPort("state")
         self._applied_port = robot.diagram.GetOutputPort("applied_torque")
+        self._saved = self._context.Clone()  # the plant before a period integrated ahead
         self.report = RobotReport()
 
     def _on_command(self, data: bytes) -> None:
@@ -151,7 +172,7 @@ class SimulatedRobot:
         except WireError as error:
             self._say(f"sim-robot: refused {error}")
             return
-        self._inbox.append((time.monotonic(), answered, torque))
+        self._inbox.append((self._clock(), answered, torque))
 
     def run(self, duration: float | None = None) -> RobotReport:
         """Runs the robot until ``duration`` of its time (None: until interrupted).
@@ -169,11 +190,12 @@ class SimulatedRobot:
         in_time = collections.deque(maxlen=SUCCESS_WINDOW)
         self._pending.clear()
         self._mode, self._last_command = RobotMode.IDLE, -math.inf
-        t, self._start = 0.0, time.monotonic()
+        t, self._start = 0.0, self._clock()
         report = self.report
         while duration is None or t < duration - 1e-12:
             interval = next(self._intervals)
             robot_utime = round(t * 1e6)
+            report.lateness.append(self._clock() - self._start - t)
             self._publish(t, robot_utime, in_time)
             report.periods += 1
             answered = self._run_period(t + interval, robot_utime)
@@ -185,31 +207,46 @@ class SimulatedRobot:
         return report
 
     def _run_period(self, t_next: float, robot_utime: int) -> bool:
-        """Integrates the plant to ``t_next`` as the wall clock passes (never ahead of it):
-        to each command's time when it applies (its arrival plus the transport's delay),
-        then to ``t_next`` once the wall clock is there. Returns whether the command
-        answering the status of ``robot_utime`` applied within the period."""
-        answered = False
+        """Integrates the plant to ``t_next`` (see the module's docstring): to each
+        command's time when it applies (its arrival plus the transport's delay), on to
+        ``t_next`` once the command answering ``robot_utime`` is in, or else when the wall
+        clock is there. Returns whether that command applied within the period."""
+        answered, ahead = False, None
         while True:
+            if self._inbox and ahead is not None:  # unexpected: integrate the period again
+                self._return_to(*ahead)
+                ahead = None
             for arrival, answer, torque in self._inbox:
                 applies = arrival - self._start + self._delay()
                 self._pending.append((applies, torque))
                 self._last_command = arrival
                 answered |= answer == robot_utime and applies < t_next
             self._inbox.clear()
-            now = time.monotonic()
+            now = self._clock()
             self._watch(now)
             present = now - self._start
             if present >= t_next:
                 self._advance_to(t_next)
                 return answered
-            if any(applies <= present for applies, _ in self._pending):
+            if answered and ahead is None and self._mode is RobotMode.MOVE:
+                self._saved.SetTimeStateAndParametersFrom(self._context)
+                ahead = (list(self._pending), self._command)
+                self._advance_to(t_next)
+            elif ahead is None and any(applies <= present for applies, _ in self._pending):
                 self._advance_to(present)
-            remaining = t_next - (time.monotonic() - self._start)
+            remaining = t_next - (self._clock() - self._start)
             if remaining > 1.2e-3:
                 self._lcm.HandleSubscriptions(1)  # ms: LCM's resolution
             elif not self._lcm.HandleSubscriptions(0):
                 time.sleep(min(5e-5, max(remaining, 0.0)))
+
+    def _return_to(self, pending: list[tuple[float, np.ndarray]], command: np.ndarray
+                   ) -> None:
+        """Takes the plant back to the saved context, ``pending`` still to apply."""
+        self._context.SetTimeStateAndParametersFrom(self._saved)
+        self._pending, self._command = pending, command
+        self._actuation.FixValue(self._context, command)
+        self._simulator.Initialize(_CARRY_ON)
 
     def _watch(self, now: float) -> None:
         """Releases the brakes at a command; brakes after watchdog_time without one."""
