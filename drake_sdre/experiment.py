@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 import os
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
+from drake_sdre.closed_loop_linearization import ModelLoopLinearizer
 from drake_sdre.diagram import (
     ControlDiagram,
     ControlledPlant,
@@ -28,11 +30,16 @@ from drake_sdre.inverse_kinematics import solve_position
 from drake_sdre.kinematics import SphericalArmGeometry
 from drake_sdre.learning import (
     LearningRule,
+    NewtonRule,
     NoLearning,
+    NormOptimalRule,
     PDTypeRule,
     RegulationRule,
     TrackingRule,
+    check_newton_step,
+    check_norm_optimal_weights,
 )
+from drake_sdre.lifted_model import LiftedTrial
 from drake_sdre.sample_timing import SampleTiming
 from drake_sdre.scaling_law import RLaw
 from drake_sdre.scenario import (
@@ -214,17 +221,99 @@ def sddre_parameters(scenario: Scenario, size: int) -> SDDREParameters:
         raise ScenarioError(str(error)) from None
 
 
+MODEL_BASED_RULES = (LearningKind.NORM_OPTIMAL, LearningKind.NEWTON)
+END_HALVINGS = 6  # points in the last grid interval, down to 1/64 of it before t_f
+
+
+@dataclasses.dataclass
+class ModelLoop:
+    """What the model-based rules linearise (docs/method.md §15).
+
+    Attributes:
+        linearizer: the model loop's ModelLoopLinearizer.
+        grid: the table's grid (K,): times, or sample numbers under a SampleTiming.
+        spacing: the grid's step in time (s): grid_step, or the nominal sample period.
+        hold: the table is held between columns (indexed by sample).
+        tracking: the trials track a trajectory.
+    """
+
+    linearizer: ModelLoopLinearizer
+    grid: np.ndarray
+    spacing: float
+    hold: bool
+    tracking: bool
+
+    def nodes(self, node_step: float) -> np.ndarray:
+        """The nodes' indices: every round(node_step / spacing) grid points and the last,
+        the first and the last interval halved and halved again down to one grid step:
+        the loop changes fastest at the trial's ends (the filter's start; the gains as the
+        time to go vanishes), docs/method.md §15."""
+        last = self.grid.size - 1
+        stride = max(1, round(node_step / self.spacing))
+        nodes = set(range(0, last, stride)) | {last}
+        first_end, last_start = min(stride, last), max(nodes - {last})
+        halving = first_end // 2
+        while halving >= 1:
+            nodes.add(halving)
+            halving //= 2
+        span = last - last_start
+        halving = span // 2
+        while halving >= 1:
+            nodes.add(last - halving)
+            halving //= 2
+        return np.array(sorted(nodes))
+
+    def linearize(self, table: np.ndarray, nodes: np.ndarray) -> LiftedTrial:
+        """The model loop linearised along the trial of ``table`` at ``nodes`` and, in the
+        last grid interval, at END_HALVINGS points halving the time to go: the gains
+        change fastest as it vanishes (the regulation's velocity gain grows from 35 to
+        2230 1/s over the last 20 ms, half of that in the last 0.5 ms)."""
+        end = self.linearizer.table_times[-1]
+        return self.linearizer(table, nodes,
+                               end - self.spacing * 0.5 ** np.arange(1, END_HALVINGS + 1))
+
+
+def _model_based_rule(scenario: Scenario, model_loop: ModelLoop | None) -> LearningRule | None:
+    """A model-based rule (checked); None where only its settings are checked."""
+    settings = scenario.learning
+    if not (math.isfinite(settings.lifted_node_step) and settings.lifted_node_step > 0):
+        raise ValueError(f"lifted_node_step must be > 0, got {settings.lifted_node_step}")
+    if settings.rule is LearningKind.NEWTON:
+        check_newton_step(settings.newton_step)
+        if scenario.motion.trajectory_duration > 0:
+            raise ScenarioError("learning 'newton' is for regulation (it moves the table's "
+                                "constant part against the final error); track with "
+                                "'norm_optimal' or 'tracking'")
+    else:
+        check_norm_optimal_weights(settings.norm_position_weight,
+                                   settings.norm_velocity_weight, settings.norm_input_weight)
+    if model_loop is None:
+        return None
+    nodes = model_loop.nodes(settings.lifted_node_step)
+    if settings.rule is LearningKind.NEWTON:
+        return NewtonRule(model_loop.linearize, nodes, settings.newton_step)
+    return NormOptimalRule(model_loop.linearize, model_loop.grid, nodes,
+                           hold=model_loop.hold, tracking=model_loop.tracking,
+                           position_weight=settings.norm_position_weight,
+                           velocity_weight=settings.norm_velocity_weight,
+                           input_weight=settings.norm_input_weight)
+
+
 def learning_rule(scenario: Scenario, desired_torque: np.ndarray | None = None,
-                  size: int = 3) -> LearningRule:
+                  size: int = 3, model_loop: ModelLoop | None = None) -> LearningRule | None:
     """The scenario's learning rule (checked).
 
     Args:
         scenario: the settings.
         desired_torque: S_d on the grid (N x K), for the tracking rule.
         size: N.
+        model_loop: the model loop, for the model-based rules (without it their settings
+            are checked and None is returned).
     """
     settings = scenario.learning
     try:
+        if settings.rule in MODEL_BASED_RULES:
+            return _model_based_rule(scenario, model_loop)
         if settings.rule is LearningKind.REGULATION:
             return RegulationRule(settings.beta_R, settings.alpha_L,
                                   settings.position_only_correction)
@@ -369,6 +458,8 @@ class Experiment:
     runner: TrialRunner
     rule: LearningRule
     trajectory: JointTrajectory | None = None
+    model_loop: ModelLoop | None = None
+    loop_inputs: tuple = ()  # build_model_loop's grid, x(0) and desired-state keyword
 
     def run(self, progress=None) -> TrialHistory:
         """Runs the scenario's trials."""
@@ -402,19 +493,32 @@ class Experiment:
                           if self.trajectory is not None
                           and scenario.learning.rule is LearningKind.TRACKING
                           else None)
-        rule = learning_rule(scenario, desired_torque, size)
-        controller = self.controlled.controller
-        context = controller.GetMyMutableContextFromRoot(
-            self.runner.simulator.get_mutable_context())
-        if isinstance(controller, SDDREController):
-            controller.SetParameters(context, sddre_parameters(scenario, size))
-        else:
-            controller.SetParameters(context, _pd_parameters(scenario, size))
+        if scenario.learning.rule in MODEL_BASED_RULES:
+            learning_rule(scenario, None, size)  # its settings, before the model loop
+            if self.model_loop is None:
+                self.model_loop = build_model_loop(scenario, self.controlled.controller_model,
+                                                   *self.loop_inputs,
+                                                   self.trajectory is not None)
+        rule = learning_rule(scenario, desired_torque, size, self.model_loop)
+        _write_tunables(self.controlled.controller, self.runner.simulator.get_mutable_context(),
+                        scenario, size)
+        if self.model_loop is not None:
+            loop = self.model_loop.linearizer
+            _write_tunables(loop.controller, loop.root_context, scenario, size)
         self.runner.scaling_limit = _scaling_limit(scenario)
         self.runner.bounds = scenario.divergence.bounds()
         self.runner.sample_timing = scenario.bench.timing()
         self.rule = rule
         self.scenario = scenario
+
+
+def _write_tunables(controller, root_context, scenario: Scenario, size: int) -> None:
+    """Writes the scenario's controller tunables into ``controller``'s Context."""
+    context = controller.GetMyMutableContextFromRoot(root_context)
+    if isinstance(controller, SDDREController):
+        controller.SetParameters(context, sddre_parameters(scenario, size))
+    else:
+        controller.SetParameters(context, _pd_parameters(scenario, size))
 
 
 def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
@@ -453,7 +557,8 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
                              scaling_limit=_scaling_limit(scenario), **span)
     except ValueError as error:
         raise ScenarioError(str(error)) from None
-    return Experiment(scenario, controlled, runner, side.rule, side.trajectory)
+    return Experiment(scenario, controlled, runner, side.rule, side.trajectory,
+                      side.model_loop, (side.grid, side.initial_state, side.desired))
 
 
 @dataclasses.dataclass
@@ -529,6 +634,37 @@ class _ControllerSide:
     rule: LearningRule
     controller: object
     timing: SampleTiming | None
+    model_loop: ModelLoop | None
+
+
+def build_model_loop(scenario: Scenario, model: ManipulatorModel, grid: np.ndarray,
+                     initial_state: np.ndarray, desired: dict, tracking: bool) -> ModelLoop:
+    """The model loop of the model-based rules (docs/method.md §15): the diagram around the
+    controller's model (its payload, damping and inertias; no bench) with the scenario's
+    controller made continuous, the table on the grid in time (under a SampleTiming the
+    nominal clock k h, held between samples)."""
+    timing = scenario.bench.timing()
+    continuous = dataclasses.replace(
+        scenario, controller=dataclasses.replace(scenario.controller, sample_period=0.0),
+        model=dataclasses.replace(scenario.model, plant_time_step=0.0),
+        bench=dataclasses.replace(scenario.bench, irregular_sampling=False))
+    controller = _controller(continuous, model)
+    spacing = scenario.controller.sample_period if timing is not None else scenario.grid_step
+    table_grid = grid if timing is None else np.arange(timing.samples + 1, dtype=float)
+    times = table_grid * spacing if timing is not None else table_grid
+    try:
+        loop = build_controlled_plant(
+            scenario.model.controller_source(), model, controller, times,
+            plant_inertia_overrides=_inertia_overrides(scenario),
+            plant_payload_mass=scenario.mismatch.controller_payload_mass,
+            plant_damping=scenario.mismatch.controller_damping,
+            zero_order_hold_feedforward=timing is not None,
+            robot=scenario.model.controller_robot(), **desired)
+        linearizer = ModelLoopLinearizer(loop, initial_state, times, hold=timing is not None,
+                                         simulator_config=copy.deepcopy(scenario.simulator))
+    except ValueError as error:
+        raise ScenarioError(f"learning {scenario.learning.rule}: {error}") from None
+    return ModelLoop(linearizer, table_grid, spacing, timing is not None, tracking)
 
 
 def _controller_side(scenario: Scenario) -> _ControllerSide:
@@ -537,11 +673,16 @@ def _controller_side(scenario: Scenario) -> _ControllerSide:
     scenario = sized_to_model(scenario, size)
     grid = _grid(scenario, size)
     initial, desired, trajectory, desired_torque = _desired_motion(scenario, model, grid)
-    rule = learning_rule(scenario, desired_torque, size)
+    model_loop = None
+    if scenario.learning.rule in MODEL_BASED_RULES:
+        learning_rule(scenario, None, size)  # its settings, before the model loop is built
+        model_loop = build_model_loop(scenario, model, grid, initial, desired,
+                                      trajectory is not None)
+    rule = learning_rule(scenario, desired_torque, size, model_loop)
     controller = _controller(scenario, model)
     controller.set_name("controller")
     return _ControllerSide(scenario, model, grid, initial, desired, trajectory, rule,
-                           controller, scenario.bench.timing())
+                           controller, scenario.bench.timing(), model_loop)
 
 
 def build_wire_experiment(scenario: Scenario) -> WireExperiment:

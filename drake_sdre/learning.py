@@ -14,18 +14,29 @@ error-driven PD-type ILC, for one, plugs in unchanged:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Protocol
 
 import numpy as np
 
+from drake_sdre.lifted_model import (
+    LiftedTrial,
+    newton_step,
+    node_interpolation,
+    norm_optimal_step,
+)
 from drake_sdre.trial_data import TrialData
 
 __all__ = [
     "LearningRule",
+    "NewtonRule",
     "NoLearning",
+    "NormOptimalRule",
     "PDTypeRule",
     "RegulationRule",
     "TrackingRule",
+    "check_newton_step",
+    "check_norm_optimal_weights",
 ]
 
 
@@ -178,3 +189,126 @@ class PDTypeRule:
         correction = (self.gain_P @ self.shifted(trial.sensed_position_error)
                       + self.gain_D @ self.shifted(trial.sensed_velocity_error))
         return self.q_filter(table - correction)
+
+
+Linearization = Callable[[np.ndarray, np.ndarray], LiftedTrial]  # (table, nodes) -> model
+
+
+def _weight(name: str, value: float, positive: bool) -> float:
+    if not (math.isfinite(value) and (value > 0 if positive else value >= 0)):
+        raise ValueError(f"{name} must be finite and {'> 0' if positive else '>= 0'}, "
+                         f"got {value}")
+    return float(value)
+
+
+def check_norm_optimal_weights(position_weight: float, velocity_weight: float,
+                               input_weight: float) -> None:
+    """Raises ValueError, naming the setting, unless Q >= 0 (not all 0) and R > 0."""
+    _weight("norm_position_weight", position_weight, False)
+    _weight("norm_velocity_weight", velocity_weight, False)
+    _weight("norm_input_weight", input_weight, True)
+    if position_weight == velocity_weight == 0:
+        raise ValueError("norm_position_weight and norm_velocity_weight are both 0: the "
+                         "rule would weigh no error")
+
+
+def check_newton_step(step: float) -> None:
+    """Raises ValueError unless the step factor lies in (0, 1]."""
+    if not (math.isfinite(step) and 0 < step <= 1):
+        raise ValueError(f"newton_step must lie in (0, 1], got {step}")
+
+
+def _node_weights(times: np.ndarray) -> np.ndarray:
+    """The trapezoid rule's weights at the nodes: sums over nodes approximate integrals
+    over the trial, whatever the nodes' spacing."""
+    steps = np.diff(times)
+    return 0.5 * (np.concatenate([steps, [0.0]]) + np.concatenate([[0.0], steps]))
+
+
+class NormOptimalRule:
+    """Norm-optimal ILC on the lifted model of the trial (docs/method.md §15 (c)).
+
+    The table's change dH is parametrised by its values at the nodes (linear or held in
+    between); it minimises |e^i|^2_Q + |dH|^2_R with e^i = e^{i-1} + G dc predicted by the
+    model loop linearised along trial i-1. For regulation e is the final [e; e'] (weights
+    ``position_weight``, ``velocity_weight``); for tracking e is [e; e'] at every node,
+    weighted by the trapezoid rule so the norm approximates the integral over the trial.
+    |dH|^2_R = ``input_weight`` times the integral of |dH|^2 over the trial. The errors
+    are those the controller read (an encoder's, where the plant has one).
+    """
+
+    name = "norm_optimal"
+
+    def __init__(self, linearize: Linearization, grid: np.ndarray, nodes: np.ndarray, *,
+                 hold: bool, tracking: bool, position_weight: float, velocity_weight: float,
+                 input_weight: float):
+        """Args:
+        linearize: (the table, the nodes) -> the LiftedTrial (ModelLoopLinearizer).
+        grid: the table's grid (K,).
+        nodes: the nodes' indices into the grid.
+        hold: the table is held between columns (indexed by sample).
+        tracking: the error over the trial (else the final error).
+        position_weight, velocity_weight: Q's entries (1/rad^2, s^2/rad^2), >= 0, not
+            both 0.
+        input_weight: R's (1/(N m)^2 s), > 0.
+        """
+        check_norm_optimal_weights(position_weight, velocity_weight, input_weight)
+        self.position_weight = float(position_weight)
+        self.velocity_weight = float(velocity_weight)
+        self.input_weight = float(input_weight)
+        self._linearize = linearize
+        self._nodes = np.asarray(nodes)
+        self._interpolation = node_interpolation(grid, self._nodes, hold)
+        self.tracking = bool(tracking)
+
+    def update(self, table: np.ndarray, trial: TrialData) -> np.ndarray:
+        """Returns H^i."""
+        lifted_trial = self._linearize(table, self._nodes)
+        size = table.shape[0]
+        lifted = lifted_trial.lifted()
+        errors = np.vstack([trial.sensed_position_error, trial.sensed_velocity_error])
+        weights = np.repeat([self.position_weight, self.velocity_weight], size)
+        node_weights = _node_weights(lifted_trial.times[lifted_trial.nodes])
+        if self.tracking:
+            error = errors[:, self._nodes].T.ravel()
+            error_weight = np.outer(node_weights, weights).ravel()
+        else:
+            lifted = lifted[-2 * size:]
+            error, error_weight = errors[:, -1], weights
+        change = norm_optimal_step(lifted, error, error_weight,
+                                   self.input_weight * np.repeat(node_weights, size))
+        return table + change.reshape(-1, size).T @ self._interpolation.T
+
+
+class NewtonRule:
+    """The model-based update of the table's constant part for regulation (docs/method.md
+    §15 (d)): W^i = W^{i-1} - step S^-1 e^{i-1}(t_f), S = de(t_f)/dW the sensitivity of
+    the final position error to a constant change W of the whole table, from the model
+    loop linearised along trial i-1. The error is the one the controller read.
+    """
+
+    name = "newton"
+
+    def __init__(self, linearize: Linearization, nodes: np.ndarray, step: float):
+        """Args:
+        linearize: (the table, the nodes) -> the LiftedTrial (ModelLoopLinearizer).
+        nodes: the nodes' indices into the table's grid.
+        step: the step factor, in (0, 1].
+        """
+        check_newton_step(step)
+        self.step = float(step)
+        self._linearize = linearize
+        self._nodes = np.asarray(nodes)
+
+    def sensitivity(self, table: np.ndarray) -> np.ndarray:
+        """S (N x N) along the trial ``table`` gives."""
+        size = table.shape[0]
+        lifted = self._linearize(table, self._nodes).lifted()
+        final_position = lifted[-2 * size:-size]
+        return final_position.reshape(size, -1, size).sum(axis=1)
+
+    def update(self, table: np.ndarray, trial: TrialData) -> np.ndarray:
+        """Returns H^i."""
+        change = newton_step(self.sensitivity(table), trial.sensed_position_error[:, -1],
+                             self.step)
+        return table + change[:, None]

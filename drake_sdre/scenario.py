@@ -97,6 +97,8 @@ class LearningKind(enum.StrEnum):
     REGULATION = "regulation"  # [E30-E31]
     TRACKING = "tracking"  # [E32-E33]
     PD_TYPE = "pd_type"  # the error-driven PD-type (Arimoto) ILC
+    NORM_OPTIMAL = "norm_optimal"  # norm-optimal ILC on the lifted model (§15)
+    NEWTON = "newton"  # the model-based update of the table's constant part (§15)
     NONE = "none"  # the table stays zero
 
 
@@ -270,8 +272,13 @@ class LearningSettings:
     """The learning rule and its constants (docs/method.md §7).
 
     ``beta_R``, ``alpha_L`` and ``position_only_correction`` are the regulation rule's,
-    ``beta_T`` the tracking rule's, the rest the PD-type rule's (gains as matrices,
-    ``lookahead_samples`` grid steps, ``q_filter_cutoff`` Hz; 0 means no Q-filter).
+    ``beta_T`` the tracking rule's, ``ilc_gain_P`` to ``q_filter_cutoff`` the PD-type
+    rule's (gains as matrices, ``lookahead_samples`` grid steps, ``q_filter_cutoff`` Hz; 0
+    means no Q-filter). The model-based rules (docs/method.md §15) linearise the model
+    loop at nodes ``lifted_node_step`` apart (s, rounded to whole grid steps); the
+    norm-optimal rule weighs the error's position and velocity parts and the table's
+    change with ``norm_position_weight``, ``norm_velocity_weight`` and
+    ``norm_input_weight``; the newton rule's step factor is ``newton_step``.
     """
 
     rule: LearningKind = field(default=LearningKind.REGULATION, metadata=_CHOICE)
@@ -283,6 +290,11 @@ class LearningSettings:
     ilc_gain_D: list[list[float]] = field(default_factory=list)
     lookahead_samples: int = _PD_TYPE["lookahead"].default
     q_filter_cutoff: float = _PD_TYPE["cutoff_hz"].default
+    lifted_node_step: float = 0.04
+    norm_position_weight: float = 1.0
+    norm_velocity_weight: float = 0.01
+    norm_input_weight: float = 1e-6
+    newton_step: float = 0.8
 
 
 @dataclasses.dataclass

@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drake_sdre.learning import NoLearning, PDTypeRule, RegulationRule, TrackingRule
+from drake_sdre.learning import (
+    NewtonRule,
+    NoLearning,
+    NormOptimalRule,
+    PDTypeRule,
+    RegulationRule,
+    TrackingRule,
+)
 from drake_sdre.scenario import LearningKind
 from drake_sdre.trial_data import TrialData
 
@@ -118,7 +125,11 @@ def test_each_rule_is_named_by_its_scenario_choice():
     """The name is what summary.json records and what a scenario's learning.rule selects."""
     rules = {"regulation": RegulationRule(0.3, 0.01),
              "tracking": TrackingRule(0.5, np.zeros((1, 2))),
-             "pd_type": PDTypeRule([[1.0]], [[1.0]], grid_step=0.001), "none": NoLearning()}
+             "pd_type": PDTypeRule([[1.0]], [[1.0]], grid_step=0.001), "none": NoLearning(),
+             "norm_optimal": NormOptimalRule(None, np.arange(3.0), np.array([0, 2]),
+                                             hold=False, tracking=False, position_weight=1.0,
+                                             velocity_weight=0.0, input_weight=1.0),
+             "newton": NewtonRule(None, np.array([0, 2]), 0.8)}
     assert set(rules) == {kind.value for kind in LearningKind}
     for choice, rule in rules.items():
         assert rule.name == choice

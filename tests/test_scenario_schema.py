@@ -134,12 +134,16 @@ def test_defaults_are_the_librarys():
 
 
 def test_tunables_are_derived_from_the_schema():
-    """The former list, the Riccati form added with the eigenvector form, and the bench's
-    sampling draws (a Monte Carlo over seeds on one diagram)."""
+    """The former list, the Riccati form added with the eigenvector form, the bench's
+    sampling draws (a Monte Carlo over seeds on one diagram) and the model-based rules'
+    constants (their model loop is built once, on the first switch to one)."""
     sampling = {f"bench.{name}" for name in ("mean_interval", "trial_spread", "step_spread",
                                              "min_interval", "max_interval", "seed")}
+    model_based = {f"learning.{name}" for name in (
+        "lifted_node_step", "norm_position_weight", "norm_velocity_weight",
+        "norm_input_weight", "newton_step")}
     expected = ({resolve_setting(name) for name in FORMER_TUNABLES}
-                | {"controller.riccati_form"} | sampling)
+                | {"controller.riccati_form"} | sampling | model_based)
     assert expected == tunable_settings()
     for structural in ("controller.kind", "controller.sample_period",
                        "controller.factor_rate", "model.file",
@@ -215,7 +219,8 @@ def test_a_flat_scenario_file_loads_like_the_nested_one(tmp_path, monkeypatch):
     ({"controller": {"gain": 1}}, "unknown setting 'controller.gain'"),
     ({"simulator.accurracy": 1e-5}, "unknown setting 'simulator.accurracy'"),
     ({"controller.kind": "lqr"}, "controller.kind must be one of sddre, pd; got 'lqr'"),
-    ({"learning": "ilc"}, "learning.rule must be one of regulation, tracking, pd_type, none"),
+    ({"learning": "ilc"}, "learning.rule must be one of regulation, tracking, pd_type, "
+                          "norm_optimal, newton, none"),
     ({"simulator.max_step_size": 0.0}, "simulator.max_step_size must be > 0"),
     ({"divergence.max_abs_torque": -1.0}, "divergence.max_abs_torque must be > 0"),
     ({"simulator.integration_scheme": "rk9"}, "simulator.integration_scheme must be one of"),
