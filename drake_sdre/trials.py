@@ -64,6 +64,26 @@ class DivergenceBounds:
     max_abs_torque: float = 1e4
     max_scaling: float = 1e6
 
+    def exceeded(self, state: np.ndarray, torque: np.ndarray, effort_limits: np.ndarray,
+                 scaling: float | None = None) -> str | None:
+        """Which bound a state and command exceed (or a non-finite value), else None.
+
+        Args:
+            state: [q; v]; torque: the commanded torque; effort_limits: the actuators'
+                limits (the torque is judged as applied, clipped at them); scaling: r, or
+                None where the controller has none.
+        """
+        # "not (x <= bound)" also catches NaN
+        if not (np.isfinite(state).all() and np.isfinite(torque).all()):
+            return "non-finite state or torque"
+        if not np.abs(state[state.size // 2:]).max() <= self.max_abs_velocity:
+            return f"|v| exceeded {self.max_abs_velocity:g}"
+        if not np.minimum(np.abs(torque), effort_limits).max() <= self.max_abs_torque:
+            return f"|u| exceeded {self.max_abs_torque:g}"
+        if scaling is not None and not scaling <= self.max_scaling:
+            return f"r exceeded {self.max_scaling:g}"
+        return None
+
 
 @dataclasses.dataclass
 class TrialRecord:
@@ -319,19 +339,9 @@ class TrialRunner:
         plant_context, torque_context, controller_context = self._monitored_contexts
         state = controlled.robot_state(plant_context)
         torque = controlled.torque_sum.get_output_port().Eval(torque_context)
-        # "not (x <= bound)" also catches NaN
-        reason = None
-        if not (np.isfinite(state).all() and np.isfinite(torque).all()):
-            reason = "non-finite state or torque"
-        elif not np.abs(state[self.size:]).max() <= self.bounds.max_abs_velocity:
-            reason = f"|v| exceeded {self.bounds.max_abs_velocity:g}"
-        elif not (np.minimum(np.abs(torque), self._effort_limits).max()
-                  <= self.bounds.max_abs_torque):
-            reason = f"|u| exceeded {self.bounds.max_abs_torque:g}"
-        elif controller_context is not None:
-            r = self._scaling_port.Eval(controller_context)[0]
-            if not (r <= self.bounds.max_scaling):
-                reason = f"r exceeded {self.bounds.max_scaling:g}"
+        scaling = (None if controller_context is None
+                   else self._scaling_port.Eval(controller_context)[0])
+        reason = self.bounds.exceeded(state, torque, self._effort_limits, scaling)
         if reason is None:
             return EventStatus.Succeeded()
         self._failure = f"diverged at t = {root_context.get_time():.4f} s: {reason}"

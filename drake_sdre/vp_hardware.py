@@ -21,6 +21,7 @@ __all__ = [
     "BenchEffects",
     "PivotFriction",
     "RotorActuator",
+    "encoder_reading",
     "quantize_angle",
 ]
 
@@ -128,6 +129,21 @@ def quantize_angle(angle: np.ndarray, counts_per_revolution: int) -> np.ndarray:
     """The angle an encoder of ``counts_per_revolution`` reads: rounded to whole counts."""
     step = 2.0 * math.pi / counts_per_revolution
     return np.round(np.asarray(angle, dtype=float) / step) * step
+
+
+def encoder_reading(position: np.ndarray, t: float, previous: tuple[np.ndarray, float] | None,
+                    counts_per_revolution: int) -> tuple[np.ndarray, np.ndarray]:
+    """An encoder's reading at ``t``: the angles rounded to whole counts and the velocities
+    their backward difference from the ``previous`` reading (its angles, its time), zero at
+    the first.
+
+    Returns:
+        (the angles, the velocities).
+    """
+    angles = quantize_angle(position, counts_per_revolution)
+    if previous is None:
+        return angles, np.zeros_like(angles)
+    return angles, (angles - previous[0]) / (t - previous[1])
 
 
 @dataclasses.dataclass(frozen=True)

@@ -147,13 +147,21 @@ def _closed_form_lifted(rule_nodes, grid) -> np.ndarray:
     return np.array(columns).T
 
 
-def test_norm_optimal_first_update_equals_the_closed_form_optimum_on_a_linear_plant(tmp_path):
-    scenario = _sliders(tmp_path, **{"learning.rule": "norm_optimal"})
+def _first_trial(tmp_path, rule: str, kind: type):
+    """The sliders with ``rule``: (scenario, experiment, its rule, a zero table, trial 1's
+    data)."""
+    scenario = _sliders(tmp_path, **{"learning.rule": rule})
     experiment = build_experiment(scenario)
-    rule, runner = experiment.rule, experiment.runner
-    assert isinstance(rule, NormOptimalRule)
-    table = np.zeros((2, runner.grid.size))
-    _, data = runner.run_trial(table, 1)
+    assert isinstance(experiment.rule, kind)
+    table = np.zeros((2, experiment.runner.grid.size))
+    _, data = experiment.runner.run_trial(table, 1)
+    return scenario, experiment, experiment.rule, table, data
+
+
+def test_norm_optimal_first_update_equals_the_closed_form_optimum_on_a_linear_plant(tmp_path):
+    scenario, experiment, rule, table, data = _first_trial(tmp_path, "norm_optimal",
+                                                           NormOptimalRule)
+    runner = experiment.runner
     nodes = experiment.model_loop.nodes(scenario.learning.lifted_node_step)
     lifted = _closed_form_lifted(nodes, runner.grid)[-4:]
     error = np.concatenate([data.sensed_position_error[:, -1],
@@ -171,12 +179,7 @@ def test_norm_optimal_first_update_equals_the_closed_form_optimum_on_a_linear_pl
 
 def test_newton_first_update_equals_the_closed_form_step_on_a_linear_plant(tmp_path):
     """S = C_q A^-1 (e^{A t_f} - I) B: the final position's response to a constant input."""
-    scenario = _sliders(tmp_path, **{"learning.rule": "newton"})
-    experiment = build_experiment(scenario)
-    rule, runner = experiment.rule, experiment.runner
-    assert isinstance(rule, NewtonRule)
-    table = np.zeros((2, runner.grid.size))
-    _, data = runner.run_trial(table, 1)
+    scenario, _, rule, table, data = _first_trial(tmp_path, "newton", NewtonRule)
     A, B = _closed_loop()
     sensitivity = (np.linalg.solve(A, scipy.linalg.expm(A * scenario.t_final) - np.eye(4))
                    @ B)[:2]

@@ -403,3 +403,18 @@ def test_a_record_counts_values_at_a_limit_as_at_it(regulation_runs):
     edges[0, 7] = before
     assert runner._record(1, "ok", dataclasses.replace(data, position=edges), 1.0,
                           None).outside_joint_limits == [model.joint_names()[0]]
+
+
+@pytest.mark.parametrize("state, torque, scaling, reason", [
+    ([0.0, 0.0, 1.0, -2.0], [3.0, -3.0], 2.0, None),  # every bound met, inclusive
+    ([np.nan, 0.0, 0.0, 0.0], [0.0, 0.0], None, "non-finite state or torque"),
+    ([0.0, 0.0, 0.0, 0.0], [np.inf, 0.0], None, "non-finite state or torque"),
+    ([5.0, 0.0, 0.0, 2.5], [0.0, 0.0], None, "|v| exceeded 2"),  # q is not bounded
+    ([0.0, 0.0, 0.0, 0.0], [0.0, 3.5], None, "|u| exceeded 3"),
+    ([0.0, 0.0, 0.0, 0.0], [50.0, 0.0], None, None),  # clipped at its effort limit, 3
+    ([0.0, 0.0, 0.0, 0.0], [0.0, 0.0], np.nan, "r exceeded 2"),
+])
+def test_the_divergence_bounds_name_the_first_exceeded(state, torque, scaling, reason):
+    bounds = DivergenceBounds(max_abs_velocity=2.0, max_abs_torque=3.0, max_scaling=2.0)
+    limits = np.array([3.0, 10.0])
+    assert bounds.exceeded(np.array(state), np.array(torque), limits, scaling) == reason

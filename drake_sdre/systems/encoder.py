@@ -6,7 +6,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_sdre.systems.sampling import SampledSystem
-from drake_sdre.vp_hardware import quantize_angle
+from drake_sdre.vp_hardware import encoder_reading
 
 __all__ = ["Encoder"]
 
@@ -63,20 +63,19 @@ class Encoder(SampledSystem, LeafSystem):
         """The ``measured_state`` output [q^; v^] (2N)."""
         return self._measured_port
 
-    def _angles(self, context) -> np.ndarray:
-        return quantize_angle(self._state_port.Eval(context)[: self._size], self._counts)
+    def _hold(self, context, state, previous) -> None:
+        t = context.get_time()
+        angles, velocities = encoder_reading(self._state_port.Eval(context)[: self._size], t,
+                                             previous, self._counts)
+        state.get_mutable_discrete_state().get_mutable_vector().SetFromVector(
+            np.concatenate([angles, velocities, [t]]))
 
     def _ReadFirst(self, context, state) -> None:
-        state.get_mutable_discrete_state().get_mutable_vector().SetFromVector(np.concatenate(
-            [self._angles(context), np.zeros(self._size), [context.get_time()]]))
+        self._hold(context, state, None)
 
     def _Read(self, context, state) -> None:
         held = context.get_discrete_state_vector().value()
-        angles = self._angles(context)
-        interval = context.get_time() - held[-1]
-        velocities = (angles - held[: self._size]) / interval
-        state.get_mutable_discrete_state().get_mutable_vector().SetFromVector(
-            np.concatenate([angles, velocities, [context.get_time()]]))
+        self._hold(context, state, (held[: self._size], held[-1]))
 
     def CalcMeasuredState(self, context, output: BasicVector) -> None:
         """Writes the held [q^; v^]."""

@@ -136,10 +136,6 @@ class ControllerNode:
         self._lcm.Publish(self._wire.command_channel, data)
         return time.monotonic()
 
-    def wait_for_robot(self, timeout: float) -> tuple[float, RobotStatus]:
-        """The robot's first status, waiting at most ``timeout`` s."""
-        return self.next_status(timeout)
-
     def warm_up(self) -> None:
         """Computes two samples at the trial's start, offline (no command sent): the first
         computation loads what the controller's kernels need (hundreds of ms), which a
@@ -160,18 +156,15 @@ class ControllerNode:
         feedforward.SetTable(feedforward.GetMyMutableContextFromRoot(self._context), times,
                              table)
 
-    def return_to_start(self, first: tuple[float, RobotStatus] | None = None) -> None:
+    def return_to_start(self) -> None:
         """Moves the robot to the trial's start and returns once it rests there.
-
-        Args:
-            first: a status not answered yet (it is the move's first).
 
         Raises:
             WireError: the link failed, or the robot did not come to rest within
                 wire.return_timeout.
         """
         wire, goal = self._wire, self._setup.initial_state
-        _, status = first or self.next_status(wire.status_timeout)
+        _, status = self.next_status(wire.status_timeout)
         began, rest_since, move = status.robot_utime, None, None
         while True:
             if move is None or status.mode is RobotMode.REFLEX:  # braked: start again
@@ -240,20 +233,12 @@ class ControllerNode:
         return self._outputs["control"].Eval(context)
 
     def _divergence(self, t: float, state: np.ndarray, torque: np.ndarray) -> str | None:
-        """The in-process monitor's reasons, on the reading and the command."""
-        bounds, context = self._bounds, self._context
-        if not (np.isfinite(state).all() and np.isfinite(torque).all()):
-            reason = "non-finite state or torque"
-        elif not np.abs(state[self._size:]).max() <= bounds.max_abs_velocity:
-            reason = f"|v| exceeded {bounds.max_abs_velocity:g}"
-        elif not np.minimum(np.abs(torque), self._limits).max() <= bounds.max_abs_torque:
-            reason = f"|u| exceeded {bounds.max_abs_torque:g}"
-        elif "scaling" in self._outputs and not (
-                self._outputs["scaling"].Eval(context)[0] <= bounds.max_scaling):
-            reason = f"r exceeded {bounds.max_scaling:g}"
-        else:
-            return None
-        return f"diverged at t = {t:.4f} s: {reason}"
+        """The in-process monitor's reasons (DivergenceBounds.exceeded), on the reading and
+        the command."""
+        scaling = (self._outputs["scaling"].Eval(self._context)[0]
+                   if "scaling" in self._outputs else None)
+        reason = self._bounds.exceeded(state, torque, self._limits, scaling)
+        return None if reason is None else f"diverged at t = {t:.4f} s: {reason}"
 
     def run_trial(self, table: np.ndarray, number: int) -> tuple[TrialRecord, TrialData]:
         """Runs trial ``number`` with feedforward ``table`` from the robot's next status.

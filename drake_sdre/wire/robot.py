@@ -43,7 +43,7 @@ from pydrake.systems.analysis import InitializeParams, Simulator
 from drake_sdre.diagram import RobotPlant
 from drake_sdre.errors import WireError
 from drake_sdre.sample_timing import SampleTiming
-from drake_sdre.vp_hardware import quantize_angle
+from drake_sdre.vp_hardware import encoder_reading
 from drake_sdre.wire.messages import RobotMode, RobotStatus, decode_command, encode_status
 
 __all__ = [
@@ -98,25 +98,6 @@ class RobotReport:
                 f"{self.brakings} time(s){late}")
 
 
-class _EncoderReading:
-    """The bench's encoder read at each status: the angles rounded to whole counts, the
-    velocities their backward difference over the interval (Encoder's readings)."""
-
-    def __init__(self, counts: int):
-        self._counts = counts
-        self._previous: tuple[np.ndarray, float] | None = None
-
-    def read(self, state: np.ndarray, t: float) -> np.ndarray:
-        size = state.size // 2
-        angles = quantize_angle(state[:size], self._counts)
-        if self._previous is None:
-            velocities = np.zeros(size)
-        else:
-            velocities = (angles - self._previous[0]) / (t - self._previous[1])
-        self._previous = (angles, t)
-        return np.concatenate([angles, velocities])
-
-
 class SimulatedRobot:
     """The simulated robot: one RobotPlant, an LCM link and the real-time loop."""
 
@@ -150,7 +131,8 @@ class SimulatedRobot:
         self._latency = float(latency)
         self._jitter = float(latency_jitter)
         self._random = np.random.default_rng(seed)
-        self._encoder = None if encoder_counts is None else _EncoderReading(encoder_counts)
+        self._encoder_counts = encoder_counts
+        self._last_reading: tuple[np.ndarray, float] | None = None
         self._say = say or (lambda text: print(text, file=sys.stderr, flush=True))
         self._inbox: list[tuple[float, int, np.ndarray]] = []  # (arrival, answers, torque)
         self._pending: list[tuple[float, np.ndarray]] = []  # (robot time it applies, torque)
@@ -271,7 +253,12 @@ class SimulatedRobot:
 
     def _publish(self, t: float, robot_utime: int, in_time: collections.deque) -> None:
         state = self._state_port.Eval(self._context)
-        reading = state if self._encoder is None else self._encoder.read(state, t)
+        reading = state
+        if self._encoder_counts is not None:  # the bench's encoder, as systems.Encoder reads
+            angles, velocities = encoder_reading(state[:self._size], t, self._last_reading,
+                                                 self._encoder_counts)
+            self._last_reading = (angles, t)
+            reading = np.concatenate([angles, velocities])
         applied = self._applied_port.Eval(self._context)
         rate = float(np.mean(in_time)) if in_time else 1.0
         self._lcm.Publish(self._status_channel, encode_status(RobotStatus(

@@ -189,7 +189,7 @@ def serve(scenario: Scenario, out: Path, *, lcm_url: str | None = None, resume: 
         try:
             node.warm_up()
             gc.freeze()  # what is built stays out of the collector's way (no long pauses)
-            node.wait_for_robot(scenario.wire.return_timeout)
+            node.next_status(scenario.wire.return_timeout)  # the robot is there
             node.check_channel_free(max(LISTEN_MIN, LISTEN_PERIODS * setup.sample_period))
             for number in range(len(history.records) + 1, scenario.trials + 1):
                 node.return_to_start()
