@@ -97,8 +97,12 @@ def test_the_vp_bench_learns_on_the_wire_as_in_process(tmp_path):
                        for run in (wire, in_process)])
     assert abs(errors[0, 0] - errors[1, 0]) <= 1.5 * count
     falls = errors[:, -3:].mean(axis=1) / errors[:, 0]
-    assert np.all(falls < 0.5), falls
-    assert 0.5 <= falls[0] / falls[1] <= 2.0, falls
+    # On failure, the timing says whether the machine held real time (a slowed host
+    # delays every command past the loop's margin: docs/method.md §14)
+    timings = [(trial["timing"]["latency_p50_s"], trial["timing"]["held_commands"])
+               for trial in wire]
+    assert np.all(falls < 0.5), (falls, errors[0], timings)
+    assert 0.5 <= falls[0] / falls[1] <= 2.0, (falls, errors[0], timings)
     print("vp_experiment on the wire:", json.dumps([t["timing"] for t in wire]))
 
 
