@@ -183,20 +183,37 @@ def _raise_signalled(number: int, frame) -> None:
     raise _Signalled(number)
 
 
+_swallowed: list[int] = []  # the signal a finalizer swallowed, to raise again
+
+
+def _raise_swallowed(number: int, frame) -> None:
+    """SIGALRM's handler while a command runs: raises the swallowed signal again."""
+    if _swallowed:
+        again = _swallowed.pop()
+        raise KeyboardInterrupt() if again == signal.SIGINT else _Signalled(again)
+
+
 def _redeliver_swallowed_interrupt(unraisable) -> None:
     """A ``sys.unraisablehook``: where a signal's exception was raised inside a finalizer
     (a weakref callback, a ``__del__``), Python swallows it and prints "Exception ignored";
-    the signal is sent again instead, 10 ms later from a thread (sent now, its handler
-    would run inside the finalizer still), so that it interrupts the command where it can;
-    swallowed again, it comes back here. Anything else goes to Python's own hook."""
+    it is raised again instead, 10 ms later (now, it would be raised inside the finalizer
+    still), by SIGALRM's handler from a timer of the kernel's (a thread's timer can be
+    starved of the interpreter lock while the plots are drawn, and the run went on), so
+    that it interrupts the command where it can; swallowed again, it comes back here.
+    Outside the main thread (no handlers there) a thread sends the signal again. Anything
+    else goes to Python's own hook."""
     error = unraisable.exc_value
-    if isinstance(error, KeyboardInterrupt):
-        number = getattr(error, "number", signal.SIGINT)
+    if not isinstance(error, KeyboardInterrupt):
+        sys.__unraisablehook__(unraisable)
+        return
+    number = getattr(error, "number", signal.SIGINT)
+    if signal.getsignal(signal.SIGALRM) is _raise_swallowed:
+        _swallowed[:] = [number]
+        signal.setitimer(signal.ITIMER_REAL, 0.01)
+    else:
         resend = threading.Timer(0.01, os.kill, args=(os.getpid(), number))
         resend.daemon = True
         resend.start()
-    else:
-        sys.__unraisablehook__(unraisable)
 
 
 def _interrupted(interrupt: KeyboardInterrupt, kept: str) -> SystemExit:
@@ -395,6 +412,8 @@ def main(argv: list[str] | None = None) -> int:
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous = {number: signal.signal(number, _raise_signalled)
                 for number in (signal.SIGTERM, signal.SIGHUP) if in_main_thread}
+    if in_main_thread:
+        previous[signal.SIGALRM] = signal.signal(signal.SIGALRM, _raise_swallowed)
     shown, warnings.showwarning = warnings.showwarning, _show_warning
     unraisable, sys.unraisablehook = sys.unraisablehook, _redeliver_swallowed_interrupt
     try:
@@ -402,6 +421,9 @@ def main(argv: list[str] | None = None) -> int:
     finally:  # as they were (main also runs inside other programs: tests, notebooks)
         warnings.showwarning = shown
         sys.unraisablehook = unraisable
+        if in_main_thread:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            _swallowed.clear()
         for number, handler in previous.items():
             signal.signal(number, handler)
 
