@@ -6,6 +6,7 @@ import copy
 import dataclasses
 import math
 import os
+from collections.abc import Callable
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
@@ -251,16 +252,8 @@ class ModelLoop:
         last = self.grid.size - 1
         stride = max(1, round(node_step / self.spacing))
         nodes = set(range(0, last, stride)) | {last}
-        first_end, last_start = min(stride, last), max(nodes - {last})
-        halving = first_end // 2
-        while halving >= 1:
-            nodes.add(halving)
-            halving //= 2
-        span = last - last_start
-        halving = span // 2
-        while halving >= 1:
-            nodes.add(last - halving)
-            halving //= 2
+        first_span, last_span = min(stride, last), last - max(nodes - {last})
+        nodes |= set(_halvings(first_span)) | {last - step for step in _halvings(last_span)}
         return np.array(sorted(nodes))
 
     def linearize(self, table: np.ndarray, nodes: np.ndarray) -> LiftedTrial:
@@ -271,6 +264,14 @@ class ModelLoop:
         end = self.linearizer.table_times[-1]
         return self.linearizer(table, nodes,
                                end - self.spacing * 0.5 ** np.arange(1, END_HALVINGS + 1))
+
+
+def _halvings(span: int) -> list[int]:
+    """span // 2, span // 4, ... down to 1 (grid steps)."""
+    steps = []
+    while (span := span // 2) >= 1:
+        steps.append(span)
+    return steps
 
 
 def _model_based_rule(scenario: Scenario, model_loop: ModelLoop | None) -> LearningRule | None:
@@ -493,12 +494,9 @@ class Experiment:
                           if self.trajectory is not None
                           and scenario.learning.rule is LearningKind.TRACKING
                           else None)
-        if scenario.learning.rule in MODEL_BASED_RULES:
-            learning_rule(scenario, None, size)  # its settings, before the model loop
-            if self.model_loop is None:
-                self.model_loop = build_model_loop(scenario, self.controlled.controller_model,
-                                                   *self.loop_inputs,
-                                                   self.trajectory is not None)
+        self.model_loop = _model_loop_for(scenario, size, self.model_loop, lambda: (
+            build_model_loop(scenario, self.controlled.controller_model, *self.loop_inputs,
+                             self.trajectory is not None)))
         rule = learning_rule(scenario, desired_torque, size, self.model_loop)
         _write_tunables(self.controlled.controller, self.runner.simulator.get_mutable_context(),
                         scenario, size)
@@ -667,17 +665,25 @@ def build_model_loop(scenario: Scenario, model: ManipulatorModel, grid: np.ndarr
     return ModelLoop(linearizer, table_grid, spacing, timing is not None, tracking)
 
 
+def _model_loop_for(scenario: Scenario, size: int, built: ModelLoop | None,
+                    build: Callable[[], ModelLoop]) -> ModelLoop | None:
+    """The model loop a model-based rule needs: ``built`` if there is one, else ``build()``,
+    the rule's settings checked first (the loop costs a diagram); ``built`` as it is for any
+    other rule."""
+    if scenario.learning.rule not in MODEL_BASED_RULES:
+        return built
+    learning_rule(scenario, None, size)
+    return built if built is not None else build()
+
+
 def _controller_side(scenario: Scenario) -> _ControllerSide:
     model = _controller_model(scenario)
     size = model.num_coordinates
     scenario = sized_to_model(scenario, size)
     grid = _grid(scenario, size)
     initial, desired, trajectory, desired_torque = _desired_motion(scenario, model, grid)
-    model_loop = None
-    if scenario.learning.rule in MODEL_BASED_RULES:
-        learning_rule(scenario, None, size)  # its settings, before the model loop is built
-        model_loop = build_model_loop(scenario, model, grid, initial, desired,
-                                      trajectory is not None)
+    model_loop = _model_loop_for(scenario, size, None, lambda: build_model_loop(
+        scenario, model, grid, initial, desired, trajectory is not None))
     rule = learning_rule(scenario, desired_torque, size, model_loop)
     controller = _controller(scenario, model)
     controller.set_name("controller")
