@@ -60,6 +60,10 @@ __all__ = [
 ]
 
 TABLE_TRIALS = (1, 2, 5, 10, 20, 30)
+# The learning layout: the error after these trials, and the first trial below
+# LEARNED_BELOW_M (or, on a bench with an encoder, below one of its counts).
+LEARNING_TRIALS = (1, 2, 3, 5, 10)
+LEARNED_BELOW_M = 1e-5
 
 
 # --- the store -----------------------------------------------------------------------------
@@ -408,27 +412,34 @@ def yes_no(value: bool | None) -> str:
     return {True: "yes", False: "no", None: "—"}[value]
 
 
-def _final_error_at(trials: list[dict], trial: int) -> float | None:
+def _error_at(trials: list[dict], trial: int, key: str = "final_ee_error_m") -> float | None:
     if trial > len(trials) or trials[trial - 1]["status"] != "ok":
         return None
-    return trials[trial - 1]["final_ee_error_m"]
+    return trials[trial - 1][key]
 
 
-def table_row(label: str, trials: TrialHistory | list[dict]) -> dict:
+def table_row(label: str, trials: TrialHistory | list[dict], encoder_counts: int = 0) -> dict:
     """One row of a table from a run's trials (a history, or summary.json's records).
 
     The row holds the final errors at TABLE_TRIALS, the first and last trial's final and
     RMS errors, whether the error falls every trial, when r first reached r_max in trial 1,
-    max r and the time per trial.
+    max r and the time per trial; and for the learning layout the learning measure (the
+    largest end-effector error over a tracking trial, else the final one) at
+    LEARNING_TRIALS, whether it falls every trial, the first trial below LEARNED_BELOW_M
+    (with ``encoder_counts`` > 0: whose final joint error is below one count, 2 pi /
+    counts) and the mean seconds of a learning update.
     """
     if isinstance(trials, TrialHistory):
         trials = [record.as_summary() for record in trials.records]
     statuses = [trial["status"] for trial in trials]
     scaling = [trial["max_scaling"] for trial in trials if trial["max_scaling"] is not None]
+    measure = "max_ee_error_m" if trials[0]["max_ee_error_m"] is not None else "final_ee_error_m"
+    updates = [trial["update_time_s"] for trial in trials
+               if trial.get("update_time_s") is not None]
     return {"label": label,
-            "final_ee_error_m": {str(t): _final_error_at(trials, t) for t in TABLE_TRIALS},
-            "first_final_ee_error_m": _final_error_at(trials, 1),
-            "last_final_ee_error_m": _final_error_at(trials, len(trials)),
+            "final_ee_error_m": {str(t): _error_at(trials, t) for t in TABLE_TRIALS},
+            "first_final_ee_error_m": _error_at(trials, 1),
+            "last_final_ee_error_m": _error_at(trials, len(trials)),
             "first_rms_ee_error_m": trials[0]["rms_ee_error_m"],
             "last_rms_ee_error_m": trials[-1]["rms_ee_error_m"],
             "falls_every_trial": falls_every_trial(
@@ -436,8 +447,26 @@ def table_row(label: str, trials: TrialHistory | list[dict]) -> dict:
             "first_saturation_time_s": trials[0]["scaling_saturation_time_s"],
             "max_scaling": max(scaling) if scaling else None,
             "wall_time_per_trial_s": sum(t["wall_time_s"] for t in trials) / len(trials),
+            "learning_measure": measure,
+            "learning_errors_m": {str(t): _error_at(trials, t, measure)
+                                  for t in LEARNING_TRIALS},
+            "learning_falls_every_trial": falls_every_trial(
+                statuses, [trial[measure] for trial in trials]),
+            "first_learned_trial": _first_learned(trials, measure, encoder_counts),
+            "update_time_s": sum(updates) / len(updates) if updates else None,
             "trials_run": len(trials),
             "status": next((status for status in statuses if status != "ok"), "ok")}
+
+
+def _first_learned(trials: list[dict], measure: str, encoder_counts: int) -> int | None:
+    """The first finished trial below LEARNED_BELOW_M (or one encoder count), or None."""
+    for trial in trials:
+        if trial["status"] != "ok":
+            return None
+        if (trial["final_joint_error"] < 2 * math.pi / encoder_counts if encoder_counts
+                else trial[measure] < LEARNED_BELOW_M):
+            return trial["trial"]
+    return None
 
 
 def markdown_table(rows: list[dict], layout: str = "trials",
@@ -448,16 +477,22 @@ def markdown_table(rows: list[dict], layout: str = "trials",
         rows: ``table_row`` results; a row without "trials_run" (a point that failed or
             did not run) shows its label and status only.
         layout: "trials" (final error at TABLE_TRIALS, whether it falls every trial, when
-            r first reached r_max in trial 1) or "first_last" (first and last trial's
-            final and RMS errors, whether it falls).
+            r first reached r_max in trial 1, max r), "first_last" (first and last trial's
+            final and RMS errors, whether it falls, max r) or "learning" (the learning
+            measure, final or max over the trial, at LEARNING_TRIALS, the first trial below
+            0.01 mm or one encoder count, whether it falls, the seconds per update).
         keys: settings shown as columns before the results (a sweep's swept settings),
             read from each row; without them the first column is the row's label.
     """
     if layout == "trials":
-        titles = [f"trial {t}" for t in TABLE_TRIALS] + ["falls", "r_max from (s)"]
+        titles = [f"trial {t}" for t in TABLE_TRIALS] + ["falls", "r_max from (s)", "max r"]
+    elif layout == "first_last":
+        titles = ["trials", "final, first", "final, last", "RMS, first", "RMS, last", "falls",
+                  "max r"]
     else:
-        titles = ["trials", "final, first", "final, last", "RMS, first", "RMS, last", "falls"]
-    titles += ["max r", "s/trial"]
+        titles = (["error"] + [f"trial {t}" for t in LEARNING_TRIALS]
+                  + ["first below", "falls", "s/update"])
+    titles += ["s/trial"]
     leading = list(keys) or ["variant"]
     lines = ["| " + " | ".join([*leading, *titles, "status"]) + " |",
              "|" + "---|" * (len(leading) + len(titles) + 1)]
@@ -471,18 +506,24 @@ def markdown_table(rows: list[dict], layout: str = "trials",
 def _cells(row: dict, layout: str, count: int) -> list[str]:
     if "trials_run" not in row:
         return ["—"] * count
+    max_r = "—" if row["max_scaling"] is None else f"{row['max_scaling']:.4g}"
     if layout == "trials":
         saturation = row["first_saturation_time_s"]
         cells = [millimetres(row["final_ee_error_m"][str(t)]) for t in TABLE_TRIALS]
         cells += [yes_no(row["falls_every_trial"]),
-                  "—" if saturation is None else f"{saturation:.3f}"]
-    else:
+                  "—" if saturation is None else f"{saturation:.3f}", max_r]
+    elif layout == "first_last":
         cells = [str(row["trials_run"])] + [millimetres(row[key]) for key in (
             "first_final_ee_error_m", "last_final_ee_error_m", "first_rms_ee_error_m",
-            "last_rms_ee_error_m")] + [yes_no(row["falls_every_trial"])]
-    max_r = row["max_scaling"]
-    return [*cells, "—" if max_r is None else f"{max_r:.4g}",
-            f"{row['wall_time_per_trial_s']:.2f}"]
+            "last_rms_ee_error_m")] + [yes_no(row["falls_every_trial"]), max_r]
+    else:
+        first, update = row["first_learned_trial"], row["update_time_s"]
+        cells = ["max" if row["learning_measure"] == "max_ee_error_m" else "final"]
+        cells += [millimetres(row["learning_errors_m"][str(t)]) for t in LEARNING_TRIALS]
+        cells += [f"> {row['trials_run']}" if first is None else str(first),
+                  yes_no(row["learning_falls_every_trial"]),
+                  "—" if update is None else f"{update:.2f}"]
+    return [*cells, f"{row['wall_time_per_trial_s']:.2f}"]
 
 
 # --- progress --------------------------------------------------------------------------------
@@ -516,11 +557,12 @@ class ProgressBar:
     def __call__(self, record: TrialRecord, total: int) -> None:
         """Reports one trial (the trial loop's progress callback)."""
         status = "" if record.status == "ok" else record.status
-        error_mm = 1e3 * record.final_ee_error_m
         timing = "" if record.timing is None else timing_text(record.timing) + " "
+        update = ("" if record.update_time_s is None
+                  else f"update {record.update_time_s:.2f} s ")
         self.step(record.trial, total, f"trial {record.trial}/{total} final error "
-                  f"{error_mm:.3f} mm {record.wall_time_s:.2f} s {timing}{status}",
-                  keep=record.status != "ok")
+                  f"{millimetres(record.final_ee_error_m)} mm {record.wall_time_s:.2f} s "
+                  f"{update}{timing}{status}", keep=record.status != "ok")
 
 
 def timing_text(timing: dict) -> str:

@@ -838,10 +838,12 @@ def series_parameter(name: str) -> tuple[str, list] | None:
 
 
 def load_series_layout(name: str) -> str:
-    """The table layout a series asks for: "trials" (default) or "first_last"."""
+    """The table layout a series asks for: "trials" (default), "first_last" or
+    "learning" (``drake_sdre.results.markdown_table``)."""
     layout = _read(name).get("table", "trials")
-    if layout not in ("trials", "first_last"):
-        raise ScenarioError(f"series {name!r}: table must be 'trials' or 'first_last'")
+    if layout not in ("trials", "first_last", "learning"):
+        raise ScenarioError(f"series {name!r}: table must be 'trials', 'first_last' or "
+                             "'learning'")
     return layout
 
 

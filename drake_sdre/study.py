@@ -65,7 +65,7 @@ def run_named(name: str, overrides: dict, out: Path, quiet: bool = False,
             check_free_space(out, experiment.results_bytes(kept))
             history = experiment.run(None if quiet else ProgressBar(f"{name} {label}"))
             write_results(out / folder_name(label), experiment.scenario, history, html, kept)
-            rows.append(table_row(label, history))
+            rows.append(table_row(label, history, scenario.bench.encoder_counts))
         table = markdown_table(rows, load_series_layout(name))
         atomic_write(out / "table.md", (table + "\n").encode())
         atomic_write(out / "series.json", (json.dumps(

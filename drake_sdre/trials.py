@@ -110,6 +110,7 @@ class TrialRecord:
     effort_limit_time_s: list[float] = dataclasses.field(default_factory=list)
     outside_joint_limits: list[str] = dataclasses.field(default_factory=list)
     timing: dict | None = None
+    update_time_s: float | None = None
 
     def as_summary(self) -> dict:
         """Returns the record as a JSON-ready dict (NaN becomes None)."""
@@ -432,11 +433,13 @@ class TrialRunner:
             history.records.append(record)
             history.tables.append(table.copy())
             history.data.append(data)
+            learned = (learned_table(rule, table, data, self._table_limits[:, 0], record)
+                       if record.status == "ok" else None)
             if progress is not None:
                 progress(record, trials)
-            if record.status != "ok":
+            if learned is None:
                 break
-            table = learned_table(rule, table, data, self._table_limits[:, 0])
+            table = learned
             history.last_good_table = table.copy()
         return history
 
@@ -535,8 +538,23 @@ def trial_record(model, number: int, status: str, data: TrialData, wall_time: fl
 
 
 def learned_table(rule: LearningRule, table: np.ndarray, data: TrialData,
-                  effort_limits: np.ndarray) -> np.ndarray:
+                  effort_limits: np.ndarray, record: TrialRecord) -> np.ndarray | None:
     """The next trial's table: the rule's update, clipped at the effort limits (no rule
-    winds up past them, docs/method.md §7)."""
+    winds up past them, docs/method.md §7); the seconds it took go into
+    ``record.update_time_s``.
+
+    Returns:
+        The table, or None where the rule failed (a ValueError or ArithmeticError: a
+        singular sensitivity, a model trial that did not finish); ``record.status`` then
+        names the failure and the run ends with this trial, kept.
+    """
     limits = np.asarray(effort_limits, dtype=float)[:, None]
-    return np.clip(rule.update(table, data), -limits, limits)
+    start = time.perf_counter()
+    try:
+        learned = np.clip(rule.update(table, data), -limits, limits)
+    except (ValueError, ArithmeticError) as error:
+        record.status = f"learning failed: {str(error).splitlines()[0]}"
+        return None
+    finally:
+        record.update_time_s = time.perf_counter() - start
+    return learned

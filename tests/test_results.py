@@ -109,7 +109,35 @@ def test_a_sweep_table_puts_the_swept_settings_first_and_shows_unfinished_points
     assert lines[3] == "| 50 | " + "— | " * 8 + "failed: ValueError: bad |"
 
 
-@pytest.mark.parametrize(("layout", "keys"), [("trials", ()), ("first_last", ("rho1", "Q"))])
+def test_the_learning_table_reads_each_runs_measure_and_its_first_learned_trial():
+    """Regulation is judged by its final error, tracking by its largest error over the
+    trial; the first trial below 0.01 mm (a bench: below one encoder count, 0.63 mrad for
+    10000 counts), the mean seconds an update took."""
+    regulation = _history([3e-3, 2e-5, 9e-6, 1e-6])
+    for record, seconds in zip(regulation.records, (4.0, 2.0, 3.0, None), strict=True):
+        record.update_time_s = seconds
+    tracking = [_record(t, "ok", 1e-7, rms, 0.2, 6.0).as_summary() for t, rms in
+                ((1, 8e-3), (2, 2e-4), (3, 1.5e-5), (4, 2e-5))]
+    bench = _history([1.6e-3, 5e-4, 2e-4])
+    for record, angle in zip(bench.records, (5.6e-3, 7e-4, 5e-4), strict=True):
+        record.final_joint_error = angle
+    rows = [table_row("regulation", regulation), table_row("tracking", tracking),
+            table_row("bench", bench, encoder_counts=10000)]
+    assert [row["first_learned_trial"] for row in rows] == [3, None, 3]
+    assert rows[0]["update_time_s"] == pytest.approx(3.0) and rows[1]["update_time_s"] is None
+    assert rows[1]["learning_errors_m"]["3"] == 1.5e-5  # max over the trial, not final
+    assert rows[1]["learning_falls_every_trial"] is False and rows[1]["falls_every_trial"] is False
+    lines = markdown_table(rows, "learning").splitlines()
+    cells = [[cell.strip() for cell in line.strip("|").split("|")] for line in lines]
+    assert cells[0][:8] == ["variant", "error", "trial 1", "trial 2", "trial 3", "trial 5",
+                            "trial 10", "first below"]
+    assert cells[2][1:11] == ["final", "3.000", "0.0200", "0.00900", "—", "—", "3", "yes",
+                              "3.00", "1.00"]
+    assert cells[3][1:2] + cells[3][7:10] == ["max", "> 4", "no", "—"]
+
+
+@pytest.mark.parametrize(("layout", "keys"), [("trials", ()), ("first_last", ("rho1", "Q")),
+                                              ("learning", ())])
 def test_every_table_row_has_the_headers_columns(layout, keys):
     row = {**table_row("x", _history([3e-3, 1e-3])), "rho1": 1.5, "Q": [1, 2]}
     missing = {"label": "y", "status": "not run", "rho1": 3.0, "Q": [1, 2]}
@@ -135,6 +163,15 @@ def test_progress_bar_lines():
     assert stream.getvalue().splitlines() == [
         "sweep regulation [##..] [1/2] rho2_bar=0: ok",
         "sweep regulation [####] [2/2] rho2_bar=50: ok"]
+
+
+def test_progress_bar_reports_a_trials_error_with_its_digits_and_its_update_time():
+    stream = io.StringIO()
+    record = _record(2, "ok", 2.2e-7, None, 2.2, 3.14)
+    record.update_time_s = 4.25
+    ProgressBar("regulation", stream=stream, width=2)(record, 5)
+    assert stream.getvalue() == ("regulation [#.] trial 2/5 final error 0.000220 mm 3.14 s "
+                                 "update 4.25 s\n")
 
 
 # --- the store's readers --------------------------------------------------------------------

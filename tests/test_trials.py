@@ -165,6 +165,32 @@ def test_pd_history_round_trips_with_its_missing_scaling(tmp_path):
     assert "| — | " in markdown_table([row], "first_last")
 
 
+class _SlowThenSingularRule:
+    """A rule that takes 50 ms and keeps the table, then fails as a singular model does."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def update(self, table, data):
+        self.calls += 1
+        time.sleep(0.05)
+        if self.calls == 2:
+            raise ArithmeticError("the final error's sensitivity is singular\nmore detail")
+        return table + 1.0
+
+
+def test_a_failed_update_ends_the_run_keeping_its_trials_and_each_update_is_timed():
+    experiment = build_experiment(load_scenario("regulation_pd", {"trials": 4,
+                                                                  "t_final": 0.5}))
+    history = experiment.runner.run(4, _SlowThenSingularRule())
+    statuses = [record.status for record in history.records]
+    assert statuses == ["ok", "learning failed: the final error's sensitivity is singular"]
+    assert all(record.update_time_s >= 0.05 for record in history.records)
+    np.testing.assert_array_equal(history.tables[1], np.ones_like(history.tables[0]))
+    np.testing.assert_array_equal(history.last_good_table, history.tables[1])
+    assert np.all(np.isfinite(history.data[1].position))  # the trial itself is kept
+
+
 @pytest.mark.parametrize(("bounds", "reason", "logger"), [
     (DivergenceBounds(max_abs_velocity=0.5), "|v| exceeded 0.5", "state"),
     (DivergenceBounds(max_scaling=1.5), "r exceeded 1.5", "scaling")])

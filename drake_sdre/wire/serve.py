@@ -194,8 +194,9 @@ def serve(scenario: Scenario, out: Path, *, lcm_url: str | None = None, resume: 
             for number in range(len(history.records) + 1, scenario.trials + 1):
                 node.return_to_start()
                 record, data = node.run_trial(table, number)
-                ok = record.status == "ok"
-                next_table = learned_table(setup.rule, table, data, limits) if ok else None
+                next_table = (learned_table(setup.rule, table, data, limits, record)
+                              if record.status == "ok" else None)
+                ok = next_table is not None
                 store.save_trial(record, table, data, next_table)
                 history.records.append(record)
                 history.tables.append(table.copy())
