@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import math
 import os
 from collections.abc import Callable
@@ -224,6 +225,7 @@ def sddre_parameters(scenario: Scenario, size: int) -> SDDREParameters:
 
 MODEL_BASED_RULES = (LearningKind.NORM_OPTIMAL, LearningKind.NEWTON)
 END_HALVINGS = 6  # points in the last grid interval, down to 1/64 of it before t_f
+END_GRADING = 0.1  # towards t_f the points' spacing is this share of the time to go
 
 
 @dataclasses.dataclass
@@ -256,14 +258,23 @@ class ModelLoop:
         nodes |= set(_halvings(first_span)) | {last - step for step in _halvings(last_span)}
         return np.array(sorted(nodes))
 
-    def linearize(self, table: np.ndarray, nodes: np.ndarray) -> LiftedTrial:
-        """The model loop linearised along the trial of ``table`` at ``nodes`` and, in the
-        last grid interval, at END_HALVINGS points halving the time to go: the gains
-        change fastest as it vanishes (the regulation's velocity gain grows from 35 to
-        2230 1/s over the last 20 ms, half of that in the last 0.5 ms)."""
+    def linearize(self, table: np.ndarray, nodes: np.ndarray, node_step: float
+                  ) -> LiftedTrial:
+        """The model loop linearised along the trial of ``table`` at ``nodes`` and, where
+        the time to go tau is below node_step / END_GRADING, at points spaced
+        END_GRADING tau down to one grid step, then at END_HALVINGS points halving the time
+        to go in the last grid interval: the gains change fastest as it vanishes (the
+        regulation's velocity gain grows from 35 to 2230 1/s over the last 20 ms, half of
+        that in the last 0.5 ms), docs/method.md §15."""
         end = self.linearizer.table_times[-1]
-        return self.linearizer(table, nodes,
-                               end - self.spacing * 0.5 ** np.arange(1, END_HALVINGS + 1))
+        to_go, graded = min(node_step / END_GRADING, end), []
+        while to_go > self.spacing:
+            graded.append(to_go)
+            to_go *= 1.0 - END_GRADING
+        points = np.concatenate([end - np.array(graded),
+                                 end - self.spacing * 0.5 ** np.arange(1, END_HALVINGS + 1)])
+        node_times = self.linearizer.table_times[nodes]
+        return self.linearizer(table, nodes, np.setdiff1d(points[points > 0], node_times))
 
 
 def _halvings(span: int) -> list[int]:
@@ -291,9 +302,10 @@ def _model_based_rule(scenario: Scenario, model_loop: ModelLoop | None) -> Learn
     if model_loop is None:
         return None
     nodes = model_loop.nodes(settings.lifted_node_step)
+    linearize = functools.partial(model_loop.linearize, node_step=settings.lifted_node_step)
     if settings.rule is LearningKind.NEWTON:
-        return NewtonRule(model_loop.linearize, nodes, settings.newton_step)
-    return NormOptimalRule(model_loop.linearize, model_loop.grid, nodes,
+        return NewtonRule(linearize, nodes, settings.newton_step)
+    return NormOptimalRule(linearize, model_loop.grid, nodes,
                            hold=model_loop.hold, tracking=model_loop.tracking,
                            position_weight=settings.norm_position_weight,
                            velocity_weight=settings.norm_velocity_weight,

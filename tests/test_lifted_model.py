@@ -199,26 +199,30 @@ def test_on_the_linear_plant_the_final_error_falls_every_trial(tmp_path, rule):
 
 
 def test_the_lifted_model_predicts_the_nonlinear_arms_response_to_a_table_change():
-    """Regulation of the 3-DoF arm: G dc against two full simulations, the trial with the
-    table and with the table changed by a small smooth dc: the change of the final
-    position as predicted within 1 % (0.66 % here). The final velocity's is not checked: it
-    is 19 % off, as at 10 ms nodes and at integrator accuracy 1e-7 (docs/method.md §15)."""
-    experiment = build_experiment(load_scenario("regulation", {"learning.rule":
-                                                               "norm_optimal"}))
+    """Regulation of the 3-DoF arm: G dc against two full simulations (integrator accuracy
+    1e-6, so that their difference is the response and not the integrator's error), the
+    trial with the table and with the table changed by a small smooth dc: the change of the
+    final position predicted within 0.1 % (0.044 % here), of the final velocity within 3 %
+    (1.6 %; 19 % without the points graded towards t_f, docs/method.md §15)."""
+    experiment = build_experiment(load_scenario("regulation", {
+        "learning.rule": "norm_optimal", "simulator.accuracy": 1e-6}))
     runner, loop = experiment.runner, experiment.model_loop
-    nodes = loop.nodes(experiment.scenario.learning.lifted_node_step)
+    node_step = experiment.scenario.learning.lifted_node_step
+    nodes = loop.nodes(node_step)
     times = runner.grid[nodes]
     change = np.vstack([scale * np.exp(-((times - 3.5) / 0.3) ** 2)
                         for scale in (0.02, -0.015, 0.01)])
     table = np.zeros((3, runner.grid.size))
-    lifted = loop.linearize(table, nodes).lifted()[-6:]
+    lifted = loop.linearize(table, nodes, node_step).lifted()[-6:]
     predicted = lifted @ change.T.ravel()
     _, before = runner.run_trial(table, 1)
     _, after = runner.run_trial(table + change @ node_interpolation(runner.grid, nodes,
                                                                     False).T, 1)
     actual = np.concatenate([after.position[:, -1] - before.position[:, -1],
                              after.velocity[:, -1] - before.velocity[:, -1]])
-    assert np.abs(predicted - actual)[:3].max() <= 0.01 * np.abs(actual[:3]).max()
+    miss = np.abs(predicted - actual)
+    assert miss[:3].max() <= 1e-3 * np.abs(actual[:3]).max(), (predicted, actual)
+    assert miss[3:].max() <= 0.03 * np.abs(actual[3:]).max(), (predicted, actual)
 
 
 def test_newton_refuses_a_tracking_scenario():
@@ -258,3 +262,15 @@ def test_norm_optimal_tracking_beats_the_source_rules_tenth_trial_in_five():
     assert all(record.status == "ok" for record in history.records)
     maxima = [record.max_ee_error_m for record in history.records]
     assert maxima[-1] < 0.0245e-3, maxima
+
+
+@pytest.mark.parametrize("rule", ["norm_optimal", "newton"])
+def test_the_model_based_rules_bring_the_vp_bench_below_one_encoder_count(rule):
+    """The bench (rotor and servo, friction, a 10000-count encoder, drawn sample instants)
+    against a model loop that has none of them and runs on the nominal clock: no trial
+    ends above the first, and the 4th ends below one count (2 pi / 10000 rad)."""
+    experiment = build_experiment(load_scenario("vp_experiment", {"learning.rule": rule}))
+    history = experiment.runner.run(4, experiment.rule)
+    assert all(record.status == "ok" for record in history.records)
+    errors = [record.final_joint_error for record in history.records]
+    assert max(errors[1:]) < errors[0] and errors[-1] < 2 * np.pi / 10000, errors
