@@ -41,7 +41,7 @@ from drake_sdre.learning import (
     check_newton_step,
     check_norm_optimal_weights,
 )
-from drake_sdre.lifted_model import LiftedTrial
+from drake_sdre.lifted_model import LiftedTrial, end_refinement
 from drake_sdre.sample_timing import SampleTiming
 from drake_sdre.scaling_law import RLaw
 from drake_sdre.scenario import (
@@ -224,8 +224,6 @@ def sddre_parameters(scenario: Scenario, size: int) -> SDDREParameters:
 
 
 MODEL_BASED_RULES = (LearningKind.NORM_OPTIMAL, LearningKind.NEWTON)
-END_HALVINGS = 6  # points in the last grid interval, down to 1/64 of it before t_f
-END_GRADING = 0.1  # towards t_f the points' spacing is this share of the time to go
 
 
 @dataclasses.dataclass
@@ -260,21 +258,11 @@ class ModelLoop:
 
     def linearize(self, table: np.ndarray, nodes: np.ndarray, node_step: float
                   ) -> LiftedTrial:
-        """The model loop linearised along the trial of ``table`` at ``nodes`` and, where
-        the time to go tau is below node_step / END_GRADING, at points spaced
-        END_GRADING tau down to one grid step, then at END_HALVINGS points halving the time
-        to go in the last grid interval: the gains change fastest as it vanishes (the
-        regulation's velocity gain grows from 35 to 2230 1/s over the last 20 ms, half of
-        that in the last 0.5 ms), docs/method.md §15."""
-        end = self.linearizer.table_times[-1]
-        to_go, graded = min(node_step / END_GRADING, end), []
-        while to_go > self.spacing:
-            graded.append(to_go)
-            to_go *= 1.0 - END_GRADING
-        points = np.concatenate([end - np.array(graded),
-                                 end - self.spacing * 0.5 ** np.arange(1, END_HALVINGS + 1)])
-        node_times = self.linearizer.table_times[nodes]
-        return self.linearizer(table, nodes, np.setdiff1d(points[points > 0], node_times))
+        """The model loop linearised along the trial of ``table`` at ``nodes`` and at the
+        points ``end_refinement`` grades towards t_f (docs/method.md §15)."""
+        times = self.linearizer.table_times
+        points = end_refinement(times[-1], self.spacing, node_step)
+        return self.linearizer(table, nodes, np.setdiff1d(points, times[nodes]))
 
 
 def _halvings(span: int) -> list[int]:

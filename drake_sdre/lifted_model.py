@@ -30,6 +30,7 @@ import scipy.linalg
 
 __all__ = [
     "LiftedTrial",
+    "end_refinement",
     "hold_transition",
     "linear_transition",
     "newton_step",
@@ -70,6 +71,33 @@ def hold_transition(A: np.ndarray, B: np.ndarray, step: float
     augmented[:n, n:] = B * step
     exponential = scipy.linalg.expm(augmented)
     return exponential[:n, :n], exponential[:n, n:], np.zeros((n, m))
+
+
+def end_refinement(end: float, grid_step: float, node_step: float, grading: float = 0.1,
+                   halvings: int = 6) -> np.ndarray:
+    """Points where the loop is linearised besides the nodes, graded towards the trial's
+    end: where the time to go tau is below node_step / grading, spaced grading tau down to
+    one grid step; then ``halvings`` points in the last grid step, halving the time to go.
+    The gains change fastest as it vanishes (the regulation's velocity gain grows from 35
+    to 2230 1/s over the last 20 ms, half of that in the last 0.5 ms).
+
+    Args:
+        end: t_f (s).
+        grid_step: the table's grid step in time (s).
+        node_step: the nodes' spacing (s).
+        grading: the spacing's share of the time to go, in (0, 1).
+        halvings: the points inside the last grid step.
+
+    Returns:
+        The points (s), increasing, inside (0, end).
+    """
+    to_go, graded = min(node_step / grading, end), []
+    while to_go > grid_step:
+        graded.append(to_go)
+        to_go *= 1.0 - grading
+    graded += list(grid_step * 0.5 ** np.arange(1, halvings + 1))
+    points = end - np.array(graded)
+    return points[points > 0]
 
 
 def node_interpolation(grid: np.ndarray, nodes: np.ndarray, hold: bool) -> np.ndarray:

@@ -13,6 +13,7 @@ from drake_sdre.experiment import build_experiment
 from drake_sdre.learning import NewtonRule, NormOptimalRule
 from drake_sdre.lifted_model import (
     LiftedTrial,
+    end_refinement,
     hold_transition,
     linear_transition,
     newton_step,
@@ -103,6 +104,19 @@ def test_the_interpolation_spreads_node_values_onto_the_grid():
                                                                     [1.0, 3.0, 0.0]))
     held = node_interpolation(grid, nodes, hold=True)
     assert np.array_equal(held @ np.array([1.0, 3.0, 0.0]), [1.0] * 4 + [3.0] * 6 + [0.0])
+
+
+def test_the_end_refinement_spaces_its_points_a_tenth_of_the_time_to_go():
+    points = end_refinement(4.0, 0.001, 0.04)
+    to_go = 4.0 - points
+    assert np.all(np.diff(points) > 0) and to_go[0] == pytest.approx(0.4)
+    graded = to_go[to_go >= 0.001]
+    np.testing.assert_allclose(-np.diff(graded) / graded[:-1], 0.1)
+    assert graded[-1] < 0.001 / 0.9  # down to one grid step
+    np.testing.assert_allclose(to_go[to_go < 0.001], 0.001 * 0.5 ** np.arange(1, 7))
+    # a trial shorter than node_step / 0.1: graded from t = 0 on, t = 0 itself left out
+    short = end_refinement(0.3, 0.01, 0.04)
+    assert short[0] == pytest.approx(0.3 - 0.27) and short[-1] < 0.3
 
 
 def test_the_norm_optimal_step_is_the_least_squares_optimum():
