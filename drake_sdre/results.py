@@ -427,7 +427,8 @@ def table_row(label: str, trials: TrialHistory | list[dict], encoder_counts: int
     largest end-effector error over a tracking trial, else the final one) at
     LEARNING_TRIALS, whether it falls every trial, the first trial below LEARNED_BELOW_M
     (with ``encoder_counts`` > 0: whose final joint error is below one count, 2 pi /
-    counts) and the mean seconds of a learning update.
+    counts), the first trial whose error is not below the one before (None if none is)
+    and the mean seconds of a learning update.
     """
     if isinstance(trials, TrialHistory):
         trials = [record.as_summary() for record in trials.records]
@@ -452,6 +453,9 @@ def table_row(label: str, trials: TrialHistory | list[dict], encoder_counts: int
                                   for t in LEARNING_TRIALS},
             "learning_falls_every_trial": falls_every_trial(
                 statuses, [trial[measure] for trial in trials]),
+            "learning_first_rise": next(
+                (later["trial"] for earlier, later in itertools.pairwise(trials)
+                 if later["status"] == "ok" and later[measure] >= earlier[measure]), None),
             "first_learned_trial": _first_learned(trials, measure, encoder_counts),
             "update_time_s": sum(updates) / len(updates) if updates else None,
             "trials_run": len(trials),
@@ -480,7 +484,8 @@ def markdown_table(rows: list[dict], layout: str = "trials",
             r first reached r_max in trial 1, max r), "first_last" (first and last trial's
             final and RMS errors, whether it falls, max r) or "learning" (the learning
             measure, final or max over the trial, at LEARNING_TRIALS, the first trial below
-            0.01 mm or one encoder count, whether it falls, the seconds per update).
+            0.01 mm or one encoder count, whether it falls or the first trial it does not,
+            the seconds per update).
         keys: settings shown as columns before the results (a sweep's swept settings),
             read from each row; without them the first column is the row's label.
     """
@@ -520,8 +525,9 @@ def _cells(row: dict, layout: str, count: int) -> list[str]:
         first, update = row["first_learned_trial"], row["update_time_s"]
         cells = ["max" if row["learning_measure"] == "max_ee_error_m" else "final"]
         cells += [millimetres(row["learning_errors_m"][str(t)]) for t in LEARNING_TRIALS]
+        falls, rise = row["learning_falls_every_trial"], row["learning_first_rise"]
         cells += [f"> {row['trials_run']}" if first is None else str(first),
-                  yes_no(row["learning_falls_every_trial"]),
+                  f"no: {rise}" if rise is not None else yes_no(falls),
                   "—" if update is None else f"{update:.2f}"]
     return [*cells, f"{row['wall_time_per_trial_s']:.2f}"]
 

@@ -127,13 +127,14 @@ def test_the_learning_table_reads_each_runs_measure_and_its_first_learned_trial(
     assert rows[0]["update_time_s"] == pytest.approx(3.0) and rows[1]["update_time_s"] is None
     assert rows[1]["learning_errors_m"]["3"] == 1.5e-5  # max over the trial, not final
     assert rows[1]["learning_falls_every_trial"] is False and rows[1]["falls_every_trial"] is False
+    assert [row["learning_first_rise"] for row in rows] == [None, 4, None]
     lines = markdown_table(rows, "learning").splitlines()
     cells = [[cell.strip() for cell in line.strip("|").split("|")] for line in lines]
     assert cells[0][:8] == ["variant", "error", "trial 1", "trial 2", "trial 3", "trial 5",
                             "trial 10", "first below"]
     assert cells[2][1:11] == ["final", "3.000", "0.0200", "0.00900", "—", "—", "3", "yes",
                               "3.00", "1.00"]
-    assert cells[3][1:2] + cells[3][7:10] == ["max", "> 4", "no", "—"]
+    assert cells[3][1:2] + cells[3][7:10] == ["max", "> 4", "no: 4", "—"]
 
 
 @pytest.mark.parametrize(("layout", "keys"), [("trials", ()), ("first_last", ("rho1", "Q")),
