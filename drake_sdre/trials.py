@@ -544,15 +544,16 @@ def learned_table(rule: LearningRule, table: np.ndarray, data: TrialData,
     ``record.update_time_s``.
 
     Returns:
-        The table, or None where the rule failed (a ValueError or ArithmeticError: a
-        singular sensitivity, a model trial that did not finish); ``record.status`` then
-        names the failure and the run ends with this trial, kept.
+        The table, or None where the rule failed (a ValueError, ArithmeticError or
+        RuntimeError: a singular sensitivity, a model loop's trial that Drake could not
+        finish); ``record.status`` then names the failure and the run ends with this
+        trial, kept.
     """
     limits = np.asarray(effort_limits, dtype=float)[:, None]
     start = time.perf_counter()
     try:
         learned = np.clip(rule.update(table, data), -limits, limits)
-    except (ValueError, ArithmeticError) as error:
+    except (ValueError, ArithmeticError, RuntimeError) as error:
         record.status = f"learning failed: {str(error).splitlines()[0]}"
         return None
     finally:

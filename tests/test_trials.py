@@ -165,24 +165,27 @@ def test_pd_history_round_trips_with_its_missing_scaling(tmp_path):
     assert "| — | " in markdown_table([row], "first_last")
 
 
-class _SlowThenSingularRule:
-    """A rule that takes 50 ms and keeps the table, then fails as a singular model does."""
+class _SlowThenFailingRule:
+    """A rule that takes 50 ms and adds 1 to the table, then fails with ``error``."""
 
-    def __init__(self):
-        self.calls = 0
+    def __init__(self, error: Exception):
+        self.calls, self.error = 0, error
 
     def update(self, table, data):
         self.calls += 1
         time.sleep(0.05)
         if self.calls == 2:
-            raise ArithmeticError("the final error's sensitivity is singular\nmore detail")
+            raise self.error
         return table + 1.0
 
 
-def test_a_failed_update_ends_the_run_keeping_its_trials_and_each_update_is_timed():
+@pytest.mark.parametrize("error", [
+    ArithmeticError("the final error's sensitivity is singular\nmore detail"),
+    RuntimeError("the final error's sensitivity is singular\n(a Drake failure's text)")])
+def test_a_failed_update_ends_the_run_keeping_its_trials_and_each_update_is_timed(error):
     experiment = build_experiment(load_scenario("regulation_pd", {"trials": 4,
                                                                   "t_final": 0.5}))
-    history = experiment.runner.run(4, _SlowThenSingularRule())
+    history = experiment.runner.run(4, _SlowThenFailingRule(error))
     statuses = [record.status for record in history.records]
     assert statuses == ["ok", "learning failed: the final error's sensitivity is singular"]
     assert all(record.update_time_s >= 0.05 for record in history.records)
