@@ -125,7 +125,7 @@ def test_the_arm_regulates_on_the_wire_within_ten_percent_of_in_process(tmp_path
     assert np.all(np.diff(errors[0]) < 0)
     for trial, error, reference in zip(wire, *errors, strict=True):
         timing = trial["timing"]
-        assert timing["period_mean_s"] == pytest.approx(0.01, rel=0.02)
+        assert timing["period_mean_s"] == pytest.approx(0.01, rel=0.02), timing
         assert timing["held_commands"] <= 0.05 * timing["statuses"], timing
         bar = 0.10 if timing["held_commands"] == 0 else 0.20
         assert error == pytest.approx(reference, rel=bar), (trial["trial"], timing)
