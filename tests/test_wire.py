@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -71,6 +72,59 @@ def _in_process(scenario: str, trials: int, out: Path, settings: dict) -> list[d
     return read_summary(out)["trials"]
 
 
+def _on_the_wire(tmp_path: Path, scenario: str, trials: int, settings: dict,
+                 attempt: int) -> list[dict]:
+    """``scenario``'s trials served to a simulated robot, each in its own namespace."""
+    folder = tmp_path / f"attempt-{attempt}"
+    folder.mkdir()
+    with (private_network() as namespace,
+          simulated_robot(namespace, scenario, folder / "robot.log", settings)):
+        result = _serve(namespace, scenario, folder / "wire", "--trials", str(trials),
+                        settings=settings)
+    assert result.returncode == 0, result.stderr
+    return read_summary(folder / "wire")["trials"]
+
+
+def _host_held_real_time(trials: list[dict], period: float | None = None) -> bool:
+    """Whether the machine held real time over the run, by the run's own timing: no
+    command held over, every trial's latency median within 1.5 times the run's lowest
+    (a slowed host doubles it: docs/method.md §14) and, at a fixed ``period``, the mean
+    period within 2 % of it."""
+    timings = [trial["timing"] for trial in trials]
+    medians = [timing["latency_p50_s"] for timing in timings]
+    return (all(timing["held_commands"] == 0 for timing in timings)
+            and max(medians) <= 1.5 * min(medians)
+            and (period is None or all(abs(timing["period_mean_s"] - period) <= 0.02 * period
+                                       for timing in timings)))
+
+
+def _judged(attempt: Callable[[int], tuple[bool, list[dict]]], period: float | None = None
+            ) -> list[dict]:
+    """The run to judge: the first, or, where it missed its bars while the machine did not
+    hold real time (the bars assume it does), a second one, judged whatever its timing."""
+    passed, trials = attempt(1)
+    if passed or _host_held_real_time(trials, period):
+        return trials
+    return attempt(2)[1]
+
+
+def _timed(medians: list[float], held: int = 0, period: float = 0.01) -> list[dict]:
+    return [{"timing": {"latency_p50_s": median, "held_commands": held,
+                        "period_mean_s": period}} for median in medians]
+
+
+@pytest.mark.parametrize(("first", "missed", "judged"), [
+    (_timed([2.5e-3, 2.6e-3]), False, 1),  # bars met
+    (_timed([2.5e-3, 2.6e-3]), True, 1),  # missed on a machine that held real time
+    (_timed([2.5e-3, 5.7e-3]), True, 2),  # missed while the latency doubled
+    (_timed([2.5e-3, 2.6e-3], held=2), True, 2),  # missed with commands held over
+    (_timed([2.5e-3, 2.6e-3], period=0.0104), True, 2)])  # the robot fell behind
+def test_a_run_is_judged_again_only_where_it_missed_on_a_slowed_machine(first, missed,
+                                                                         judged):
+    runs = {1: first, 2: _timed([2.4e-3, 2.4e-3])}
+    assert _judged(lambda number: (not missed, runs[number]), period=0.01) is runs[judged]
+
+
 def test_the_vp_bench_learns_on_the_wire_as_in_process(tmp_path):
     """vp_experiment, 10 trials at the bench's irregular ~28 ms sampling: every trial ok
     with its timing recorded; the first trial's final error (no table yet) within 1.5
@@ -80,29 +134,37 @@ def test_the_vp_bench_learns_on_the_wire_as_in_process(tmp_path):
     factor to within a factor of 2 (the two runs' sample instants differ: the robot's
     clock runs on through the returns). The fall is the mean final error of the last three
     trials over the first's: the last trials end 1 to 4 encoder counts (0.18 mm each) off,
-    so one trial's error alone moves by a count in 25 % or more."""
-    with (private_network() as namespace,
-          simulated_robot(namespace, "vp_experiment", tmp_path / "robot.log")):
-        result = _serve(namespace, "vp_experiment", tmp_path / "wire", "--trials", "10")
-    assert result.returncode == 0, result.stderr
-    wire = read_summary(tmp_path / "wire")["trials"]
+    so one trial's error alone moves by a count in 25 % or more. A run that misses the
+    bars while the machine did not hold real time is run once more (``_judged``)."""
+    in_process = _in_process("vp_experiment", 10, tmp_path / "in_process", {})
+    count = 2 * np.pi / 10000 * 0.29  # one encoder count at the pendulum's tip (m)
+
+    def falls(trials: list[dict]) -> np.ndarray:
+        errors = np.array([[trial["final_ee_error_m"] for trial in run]
+                           for run in (trials, in_process)])
+        return errors[:, -3:].mean(axis=1) / errors[:, 0]
+
+    def attempt(number: int) -> tuple[bool, list[dict]]:
+        trials = _on_the_wire(tmp_path, "vp_experiment", 10, {}, number)
+        fall = falls(trials)
+        return bool(np.all(fall < 0.5) and 0.5 <= fall[0] / fall[1] <= 2.0), trials
+
+    wire = _judged(attempt)
     assert [trial["status"] for trial in wire] == ["ok"] * 10
     for trial in wire:
         timing = trial["timing"]
         assert timing["statuses"] == 251 + timing["superseded_statuses"]
         assert 0.020 <= timing["period_mean_s"] <= 0.036  # the draws' range, their mean 0.028
-    in_process = _in_process("vp_experiment", 10, tmp_path / "in_process", {})
-    count = 2 * np.pi / 10000 * 0.29  # one encoder count at the pendulum's tip (m)
-    errors = np.array([[trial["final_ee_error_m"] for trial in run]
-                       for run in (wire, in_process)])
-    assert abs(errors[0, 0] - errors[1, 0]) <= 1.5 * count
-    falls = errors[:, -3:].mean(axis=1) / errors[:, 0]
+    first = wire[0]["final_ee_error_m"], in_process[0]["final_ee_error_m"]
+    assert abs(first[0] - first[1]) <= 1.5 * count
+    fall = falls(wire)
     # On failure, the timing says whether the machine held real time (a slowed host
     # delays every command past the loop's margin: docs/method.md §14)
     timings = [(trial["timing"]["latency_p50_s"], trial["timing"]["held_commands"])
                for trial in wire]
-    assert np.all(falls < 0.5), (falls, errors[0], timings)
-    assert 0.5 <= falls[0] / falls[1] <= 2.0, (falls, errors[0], timings)
+    errors = [trial["final_ee_error_m"] for trial in wire]
+    assert np.all(fall < 0.5), (fall, errors, timings)
+    assert 0.5 <= fall[0] / fall[1] <= 2.0, (fall, errors, timings)
     print("vp_experiment on the wire:", json.dumps([t["timing"] for t in wire]))
 
 
@@ -111,15 +173,26 @@ def test_the_arm_regulates_on_the_wire_within_ten_percent_of_in_process(tmp_path
     deadline its final error is within 10 % of the in-process run sampled at the same rate
     (the issue's bar); where the machine's pauses held a few commands over (at most 5 % of
     a trial's statuses; none in most runs here, up to 14 of 400 in a noisy hour) within
-    20 %."""
-    with (private_network() as namespace,
-          simulated_robot(namespace, "regulation", tmp_path / "robot.log", ARM_RATE)):
-        result = _serve(namespace, "regulation", tmp_path / "wire", "--trials", "3",
-                        settings=ARM_RATE)
-    assert result.returncode == 0, result.stderr
-    wire = read_summary(tmp_path / "wire")["trials"]
+    20 %. A run that misses the bars while the machine did not hold real time is run once
+    more (``_judged``)."""
     in_process = _in_process("regulation", 3, tmp_path / "in_process",
                              {"controller.sample_period": ARM_RATE["wire.status_period"]})
+
+    def within_bars(trials: list[dict]) -> bool:
+        errors = [trial["final_ee_error_m"] for trial in trials]
+        return bool(np.all(np.diff(errors) < 0)) and all(
+            abs(trial["timing"]["period_mean_s"] - 0.01) <= 0.02 * 0.01
+            and trial["timing"]["held_commands"] <= 0.05 * trial["timing"]["statuses"]
+            and error == pytest.approx(reference["final_ee_error_m"],
+                                       rel=0.10 if trial["timing"]["held_commands"] == 0
+                                       else 0.20)
+            for trial, error, reference in zip(trials, errors, in_process, strict=True))
+
+    def attempt(number: int) -> tuple[bool, list[dict]]:
+        trials = _on_the_wire(tmp_path, "regulation", 3, ARM_RATE, number)
+        return within_bars(trials), trials
+
+    wire = _judged(attempt, period=0.01)
     errors = np.array([[trial["final_ee_error_m"] for trial in run]
                        for run in (wire, in_process)])
     assert np.all(np.diff(errors[0]) < 0)
