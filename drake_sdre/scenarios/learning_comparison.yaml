@@ -3,7 +3,7 @@
 # as in the comparison series), norm-optimal ILC and, for regulation, the Newton step; on
 # the nominal model, on the four mismatched ones (the model-based rules' model is then
 # wrong) and on the simulated VP bench.
-# [E31] runs its scenarios' 30 trials (it needs about 17 to reach 0.01 mm), the rest 10.
+# [E31] runs its scenarios' 30 trials (it first ends below 0.01 mm at trial 23-29), the rest 10.
 # Regenerate with: drake-sdre run learning_comparison
 series: regulation
 table: learning
