@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import functools
+import logging
 import math
 import os
 from collections.abc import Callable
@@ -12,6 +13,14 @@ from collections.abc import Callable
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
+from drake_sdre.arm_weights import (
+    BANDWIDTH_SHARE,
+    ArmWeights,
+    arm_weights,
+    effort_bandwidth,
+    mass_along_path,
+    speed_bound,
+)
 from drake_sdre.closed_loop_linearization import ModelLoopLinearizer
 from drake_sdre.diagram import (
     ControlDiagram,
@@ -69,26 +78,86 @@ __all__ = [
 ]
 
 
-# Where a scenario gives no weights, Q = diag(10 1_N, 20 1_N) and R0 = I_N (the source's
-# regulation weights for N joints); where it gives no motion, the model's default pose to
-# that pose moved by these steps (rad for a revolute joint, m for a prismatic one).
+# Where a scenario gives no weights and no bandwidth, Q = diag(10 1_N, 20 1_N) and
+# R0 = I_N (the source's regulation weights for N joints); where it gives no motion, the
+# model's default pose to that pose moved by these steps (rad for a revolute joint, m for a
+# prismatic one).
 POSITION_WEIGHT, VELOCITY_WEIGHT = 10.0, 20.0
 DEFAULT_MOTION_STEP = {"revolute": 0.3, "prismatic": 0.03}
+# The poses of a regulation's straight joint-space path at which M is averaged.
+SIZING_POSES = 9
+
+_LOGGER = logging.getLogger(__name__)
 
 
-def sized_to_model(scenario: Scenario, size: int) -> Scenario:
-    """``scenario`` with the weights it leaves empty (Q, R0) sized to the model's N joints:
-    Q = diag(10 1_N, 20 1_N), R0 = I_N (docs/method.md §12, "Your own robot")."""
+def sized_to_model(scenario: Scenario, model: ManipulatorModel, path: np.ndarray,
+                   step: np.ndarray) -> Scenario:
+    """``scenario`` with the weights it leaves empty sized to the model.
+
+    Under ``controller.bandwidth`` > 0, Q, R0 and F follow from the arm's mass matrix along
+    ``path``, its damping, its effort limits and the controller's period (docs/method.md
+    §16, ``drake_sdre.arm_weights``); else Q = diag(10 1_N, 20 1_N), R0 = I_N where unset.
+
+    Args:
+        scenario: the settings.
+        model: the controller's model.
+        path: the motion's poses (P x N), where M is averaged.
+        step: the initial error q(0) - q_d(0) (N,), whose first command the effort limits
+            bound.
+
+    Raises:
+        ScenarioError: a bandwidth with Q, R0 or F given, or a bad bandwidth.
+    """
+    return _sized(scenario, model, path, step)[0]
+
+
+def _sized(scenario: Scenario, model: ManipulatorModel, path: np.ndarray,
+           step: np.ndarray) -> tuple[Scenario, ArmWeights | None]:
+    controller, size = scenario.controller, model.num_coordinates
+    if controller.bandwidth == 0:
+        changes = {}
+        if not controller.Q:
+            changes["Q"] = np.diag(np.concatenate([np.full(size, POSITION_WEIGHT),
+                                                   np.full(size, VELOCITY_WEIGHT)])).tolist()
+        if not controller.R0:
+            changes["R0"] = np.eye(size).tolist()
+        if not changes:
+            return scenario, None
+        return dataclasses.replace(scenario, controller=dataclasses.replace(
+            controller, **changes)), None
+    given = [key for key in ("Q", "R0", "F") if getattr(controller, key)]
+    if given:
+        raise ScenarioError(f"controller.bandwidth sizes Q, R0 and F to the arm; it excludes "
+                            f"{', '.join(given)} (give controller.bandwidth: 0 to set them)")
+    weights = _arm_weights(scenario, model, path, step)
+    if weights.limited_by is not None:
+        _LOGGER.info("controller.bandwidth %.3g Hz lowered to %.3g Hz by the %s bound",
+                     controller.bandwidth, weights.omega / (2 * math.pi), weights.limited_by)
+    sized = dataclasses.replace(controller, Q=weights.Q.tolist(), R0=weights.R0.tolist(),
+                                F=weights.F.tolist())
+    return dataclasses.replace(scenario, controller=sized), weights
+
+
+def _arm_weights(scenario: Scenario, model: ManipulatorModel, path: np.ndarray,
+                 step: np.ndarray) -> ArmWeights:
     controller = scenario.controller
-    changes = {}
-    if not controller.Q:
-        changes["Q"] = np.diag(np.concatenate([np.full(size, POSITION_WEIGHT),
-                                               np.full(size, VELOCITY_WEIGHT)])).tolist()
-    if not controller.R0:
-        changes["R0"] = np.eye(size).tolist()
-    if not changes:
-        return scenario
-    return dataclasses.replace(scenario, controller=dataclasses.replace(controller, **changes))
+    period = controller.sample_period or scenario.model.plant_time_step
+    mean_mass = mass_along_path(model.mass_matrix, path)
+    gravity = np.max(np.abs([model.gravity(q) for q in path]), axis=0)
+    try:
+        speed = BANDWIDTH_SHARE * speed_bound(period, controller.derivative_time_constant)
+        effort = effort_bandwidth(mean_mass, model.damping(), np.asarray(step, dtype=float),
+                                  model.effort_limits() - gravity, controller.damping_ratio)
+        r0 = 1.1 if controller.r0 is None else controller.r0
+        return arm_weights(mean_mass, model.damping(), controller.bandwidth,
+                           controller.damping_ratio, r0, max_omega=speed, effort_omega=effort)
+    except ValueError as error:
+        raise ScenarioError(f"controller.bandwidth: {error}") from None
+
+
+def _sizing_path(initial: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """The straight joint-space path of a regulation, SIZING_POSES poses (P x N)."""
+    return initial + np.linspace(0.0, 1.0, SIZING_POSES)[:, None] * (target - initial)
 
 
 def _default_motion(model: ManipulatorModel) -> tuple[np.ndarray, np.ndarray]:
@@ -423,17 +492,19 @@ def check_scenario(scenario: Scenario) -> None:
     """
     model = _controller_model(scenario)
     size = model.num_coordinates
-    scenario = sized_to_model(scenario, size)
     grid = _grid(scenario, size)
     motion = scenario.motion
     if motion.trajectory_duration == 0:
-        _joint_targets(scenario, model)
+        initial, target = _joint_targets(scenario, model)
+        path, step = _sizing_path(initial, target), initial - target
     else:
         try:
-            cartesian_line(model, motion.start, motion.target, motion.trajectory_duration,
-                           grid[::50], motion.elbow)
+            trajectory = cartesian_line(model, motion.start, motion.target,
+                                        motion.trajectory_duration, grid[::50], motion.elbow)
         except ValueError as error:
             raise ScenarioError(f"trajectory: {error}") from None
+        path, step = trajectory.position.T, np.zeros(size)
+    scenario = sized_to_model(scenario, model, path, step)
     if scenario.controller.kind is ControllerKind.SDDRE:
         sddre_parameters(scenario, size)
     else:
@@ -452,6 +523,8 @@ class Experiment:
 
     Attributes:
         trajectory: the desired joint trajectory on the grid (tracking), or None.
+        sizing: the poses and the initial error the weights are sized from.
+        arm_weights: the weights sized to the arm under controller.bandwidth, or None.
     """
 
     scenario: Scenario
@@ -461,6 +534,8 @@ class Experiment:
     trajectory: JointTrajectory | None = None
     model_loop: ModelLoop | None = None
     loop_inputs: tuple = ()  # build_model_loop's grid, x(0) and desired-state keyword
+    sizing: tuple = ()
+    arm_weights: ArmWeights | None = None
 
     def run(self, progress=None) -> TrialHistory:
         """Runs the scenario's trials."""
@@ -486,8 +561,9 @@ class Experiment:
         Raises:
             ScenarioError: a structural setting differs, or a tunable is bad.
         """
-        size = self.controlled.controller_model.num_coordinates
-        scenario = sized_to_model(scenario, size)
+        model = self.controlled.controller_model
+        size = model.num_coordinates
+        scenario, weights = _sized(scenario, model, *self.sizing)
         if not self.can_retune(scenario):
             raise ScenarioError("only tunable settings may differ on a built experiment")
         desired_torque = (self.trajectory.desired_torque(self.controlled.controller_model)
@@ -508,6 +584,7 @@ class Experiment:
         self.runner.sample_timing = scenario.bench.timing()
         self.rule = rule
         self.scenario = scenario
+        self.arm_weights = weights
 
 
 def _write_tunables(controller, root_context, scenario: Scenario, size: int) -> None:
@@ -556,7 +633,8 @@ def build_experiment(scenario: Scenario, meshcat=None) -> Experiment:
     except ValueError as error:
         raise ScenarioError(str(error)) from None
     return Experiment(scenario, controlled, runner, side.rule, side.trajectory,
-                      side.model_loop, (side.grid, side.initial_state, side.desired))
+                      side.model_loop, (side.grid, side.initial_state, side.desired),
+                      side.sizing, side.weights)
 
 
 @dataclasses.dataclass
@@ -633,6 +711,8 @@ class _ControllerSide:
     controller: object
     timing: SampleTiming | None
     model_loop: ModelLoop | None
+    sizing: tuple[np.ndarray, np.ndarray]
+    weights: ArmWeights | None
 
 
 def build_model_loop(scenario: Scenario, model: ManipulatorModel, grid: np.ndarray,
@@ -679,16 +759,29 @@ def _model_loop_for(scenario: Scenario, size: int, built: ModelLoop | None,
 def _controller_side(scenario: Scenario) -> _ControllerSide:
     model = _controller_model(scenario)
     size = model.num_coordinates
-    scenario = sized_to_model(scenario, size)
     grid = _grid(scenario, size)
     initial, desired, trajectory, desired_torque = _desired_motion(scenario, model, grid)
+    sizing = _motion_sizing(model, initial, desired, trajectory)
+    scenario, weights = _sized(scenario, model, *sizing)
     model_loop = _model_loop_for(scenario, size, None, lambda: build_model_loop(
         scenario, model, grid, initial, desired, trajectory is not None))
     rule = learning_rule(scenario, desired_torque, size, model_loop)
     controller = _controller(scenario, model)
     controller.set_name("controller")
     return _ControllerSide(scenario, model, grid, initial, desired, trajectory, rule,
-                           controller, scenario.bench.timing(), model_loop)
+                           controller, scenario.bench.timing(), model_loop, sizing, weights)
+
+
+def _motion_sizing(model: ManipulatorModel, initial_state: np.ndarray, desired: dict,
+                   trajectory: JointTrajectory | None) -> tuple[np.ndarray, np.ndarray]:
+    """(the poses where the weights average M, the initial error) of a motion: a
+    trajectory's points every 50 grid steps and no error, or a regulation's straight path
+    and its step."""
+    size = model.num_coordinates
+    if trajectory is not None:
+        return trajectory.position[:, ::50].T, np.zeros(size)
+    initial, target = initial_state[:size], desired["desired_state"][:size]
+    return _sizing_path(initial, target), initial - target
 
 
 def build_wire_experiment(scenario: Scenario) -> WireExperiment:
@@ -712,7 +805,6 @@ def build_simulated_robot(scenario: Scenario) -> tuple[RobotPlant, np.ndarray]:
     """The scenario's simulated robot (``drake-sdre sim-robot``) and its x(0); every bad
     setting raises ScenarioError first."""
     model = _controller_model(scenario)
-    scenario = sized_to_model(scenario, model.num_coordinates)
     initial, _, _, _ = _desired_motion(scenario, model, _grid(scenario,
                                                                model.num_coordinates))
     try:

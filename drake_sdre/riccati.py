@@ -20,7 +20,7 @@ Two forms compute its ingredients (RiccatiForm, docs/method.md §3):
 - ROBUST: Drake's CARE solver, its Lyapunov solver for D and a matrix exponential.
 
 The eigenvector form falls back to the robust one when V1 is ill-conditioned
-(cond_F(V1) = ||V1||_F ||V1^-1||_F > MODAL_CONDITION_LIMIT: a defective or nearly
+(cond_F(V1) of its rows scaled to unit norm > MODAL_CONDITION_LIMIT: a defective or nearly
 defective closed loop, an unstabilizable pair) or when fewer than n Hamiltonian
 eigenvalues have Re lambda < -IMAGINARY_AXIS_MARGIN max|H_ij| (eigenvalues on or near the
 imaginary axis: no stabilizing solution, or a nearly singular one); the robust form then
@@ -52,12 +52,14 @@ __all__ = [
     "care",
     "check_final_weight",
     "integrate_riccati_ode",
+    "modes_condition",
     "sddre_gain",
     "solve_frozen_riccati",
 ]
 
 MODAL_CONDITION_LIMIT = 2e3
-"""The largest cond_F(V1) the eigenvector form accepts. Near a defective closed loop the
+"""The largest cond_F(V1), rows scaled to unit norm (``modes_condition``), the eigenvector
+form accepts. Near a defective closed loop the
 rounding of Phi and W grows like cond^2 (a double integrator with a near-double pole:
 1.4e-11 relative at cond_F 1.3e3, 1.4e-10 at 4e3); 2e3 keeps K(tau) within ~5e-11. Seen
 on the scenarios' trials: below 3e2 (3-DoF regulation), 99 % below 1e3 (7-DoF
@@ -212,8 +214,7 @@ def _modal_solution(A: np.ndarray, Q: np.ndarray,
         modes_inverse = _lapack.inverse(modes)
     except np.linalg.LinAlgError:
         return None
-    condition = math.sqrt(np.vdot(modes, modes).real * np.vdot(modes_inverse, modes_inverse).real)
-    if not condition <= MODAL_CONDITION_LIMIT:
+    if not modes_condition(modes, modes_inverse) <= MODAL_CONDITION_LIMIT:
         return None
     steady_state = (vectors[n:, stable] @ modes_inverse).real
     steady_state = 0.5 * (steady_state + steady_state.T)
@@ -221,6 +222,16 @@ def _modal_solution(A: np.ndarray, Q: np.ndarray,
     pair_sums = eigenvalues[:, None] + eigenvalues.conj()
     return ModalRiccati(steady_state, eigenvalues, modes, modes_inverse, modal_coupling,
                         pair_sums)
+
+
+def modes_condition(modes: np.ndarray, modes_inverse: np.ndarray) -> float:
+    """cond_F of V1 with its rows scaled to unit norm, ||D V1||_F ||V1^-1 D^-1||_F with
+    D = diag(1 / ||row_i V1||): the rounding the eigenvector form suffers does not depend
+    on how the state's coordinates are scaled, and neither does this (a 7-DoF arm whose
+    inertias span 1e-4 to 0.5 kg m^2 has cond_F(V1) ~ 1e4 at ~1e2 scaled)."""
+    row_norms = np.sqrt(np.sum(np.abs(modes) ** 2, axis=1))
+    scaled_inverse = modes_inverse * row_norms[None, :]
+    return math.sqrt(modes.shape[0] * np.vdot(scaled_inverse, scaled_inverse).real)
 
 
 def _robust_solution(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,

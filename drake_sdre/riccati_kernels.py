@@ -503,15 +503,18 @@ def modal_gains(real_parts, imaginary_parts, vectors, S, final_weight, mass_inve
     packed_inverse, invertible = _solve(packed, _identity(states))
     if not invertible:
         return _failed(NOT_RELIABLE)
-    # cond_F(V1) from the packing: a pair's columns hold |v|^2 / 2 each and its rows of
-    # V1^-1 = T^-1 Y1^-1 twice |row|^2 / 4.
-    modes_norm = inverse_norm = 0.0
-    for k in range(states):
-        weight = 1.0 if pair[k] == 0 else 2.0
-        for i in range(states):
-            modes_norm += weight * packed[i, k] ** 2
-            inverse_norm += packed_inverse[k, i] ** 2 / weight
-    if not math.sqrt(modes_norm * inverse_norm) <= condition_limit:
+    # cond_F(V1) with V1's rows scaled to unit norm (riccati.modes_condition), from the
+    # packing: a pair's columns hold |v|^2 / 2 each and its rows of V1^-1 = T^-1 Y1^-1
+    # twice |row|^2 / 4.
+    inverse_norm = 0.0
+    for i in range(states):
+        row_norm = column_norm = 0.0
+        for k in range(states):
+            weight = 1.0 if pair[k] == 0 else 2.0
+            row_norm += weight * packed[i, k] ** 2
+            column_norm += packed_inverse[k, i] ** 2 / weight
+        inverse_norm += row_norm * column_norm
+    if not math.sqrt(states * inverse_norm) <= condition_limit:
         return _failed(NOT_RELIABLE)
     steady_state = _symmetrized_block(_product(packed_bottom, packed_inverse), 0, 0, states,
                                       1.0)

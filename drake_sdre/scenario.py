@@ -208,6 +208,10 @@ class ControllerSettings:
     means (27/4) r0^2 (the source's suggestion). ``Kp`` and ``Kd`` are the PD controller's.
     ``sample_period`` > 0 samples the controller with that period (zero-order hold).
     ``factor_rate`` is the continuous controller's G' estimate (docs/method.md §11 c).
+    ``bandwidth`` > 0 (Hz) sizes Q, R0 and F to the arm instead (docs/method.md §16): the
+    undamped joints' natural frequency, lowered where the effort limits or the speed bound
+    of the sample period (or of tau_d) ask it, with the damping ratio ``damping_ratio``;
+    Q, R0 and F are then left unset.
     """
 
     kind: ControllerKind = field(default=ControllerKind.SDDRE, metadata=_CHOICE)
@@ -228,6 +232,8 @@ class ControllerSettings:
     Kd: list[list[float]] = field(default_factory=list, metadata=_TUNABLE)
     sample_period: float = 0.0
     factor_rate: FactorRate = FactorRate.FILTER
+    bandwidth: float = field(default=0.0, metadata=_TUNABLE)
+    damping_ratio: float = field(default=0.9, metadata=_TUNABLE)
 
     def resolved_r0(self) -> float:
         """r0, or 1.1 ||R0||_2 when unset."""

@@ -166,11 +166,12 @@ def test_a_defective_closed_loop_switches_to_the_robust_form():
 
 
 def stable_modes_condition(A, B, Q, R) -> float:
-    """cond_F of the top halves of the Hamiltonian's stable eigenvectors (numpy's eig,
-    unit-norm eigenvectors as LAPACK returns them)."""
+    """cond_F of the top halves of the Hamiltonian's stable eigenvectors with their rows
+    scaled to unit norm (numpy's eig and cond, independently of riccati.modes_condition)."""
     S = B @ np.linalg.solve(R, B.T)
     eigenvalues, vectors = np.linalg.eig(np.block([[A, -S], [-Q, -A.T]]))
-    return float(np.linalg.cond(vectors[: A.shape[0], eigenvalues.real < 0], "fro"))
+    modes = vectors[: A.shape[0], eigenvalues.real < 0]
+    return float(np.linalg.cond(modes / np.linalg.norm(modes, axis=1)[:, None], "fro"))
 
 
 def test_the_switch_is_the_condition_of_the_modes():

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from example_arms import EXAMPLE_ARMS, example_arm_source, example_robot_data
 
+from drake_sdre.arm_weights import arm_weights, effort_bandwidth
 from drake_sdre.dynamics import ManipulatorModel
 from drake_sdre.experiment import build_experiment, check_scenario
 from drake_sdre.inverse_kinematics import solve_position
@@ -29,15 +30,46 @@ def arm_settings(name: str, **more) -> dict:
     return {**settings, **more}
 
 
-def test_the_weights_size_themselves_to_the_model():
-    experiment = build_experiment(load_scenario("robot_regulation", arm_settings("ur5")))
+def test_without_a_bandwidth_the_weights_are_the_sources_sized_to_n_joints():
+    settings = arm_settings("ur5", **{"controller.bandwidth": 0.0,
+                                      "model.plant_time_step": 0.0})
+    experiment = build_experiment(load_scenario("robot_regulation", settings))
     controller = experiment.scenario.controller
     np.testing.assert_array_equal(controller.Q, np.diag([10.0] * 6 + [20.0] * 6))
     np.testing.assert_array_equal(controller.R0, np.eye(6))
     np.testing.assert_array_equal(controller.resolved_final_weight(), 5 * np.asarray(controller.Q))
-    assert controller.resolved_r0() == 1.1
+    assert controller.resolved_r0() == 1.1 and experiment.arm_weights is None
     config = experiment.scenario.as_config()["controller"]
     assert np.asarray(config["Q"]).shape == (12, 12) and config["r0"] == 1.1
+
+
+def test_the_bandwidth_sizes_q_r0_and_f_from_the_mass_matrix_along_the_motion():
+    """robot_regulation's weights are those of arm_weights for M averaged over nine poses of
+    the straight path from the start to the target, the damping, the effort limits less
+    gravity and the 1 ms period: recomputed here from the model alone."""
+    experiment = build_experiment(load_scenario("robot_regulation", arm_settings("panda")))
+    model = experiment.controlled.controller_model
+    start = experiment.runner._initial_state[:7]
+    source = experiment.controlled.desired_source
+    target = source.get_output_port().Eval(source.CreateDefaultContext())[:7]
+    poses = [start + s * (target - start) for s in np.linspace(0, 1, 9)]
+    mean_mass = sum(model.mass_matrix(q) for q in poses) / 9
+    headroom = model.effort_limits() - np.max(np.abs([model.gravity(q) for q in poses]), axis=0)
+    effort = effort_bandwidth(mean_mass, model.damping(), start - target, headroom, 0.9)
+    expected = arm_weights(mean_mass, model.damping(), 2.0, 0.9, 1.1,
+                           max_omega=0.5 * 0.2 / 1e-3, effort_omega=effort)
+    controller = experiment.scenario.controller
+    np.testing.assert_allclose(controller.Q, expected.Q, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(controller.R0, expected.R0, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(controller.resolved_final_weight(), expected.F, rtol=1e-12,
+                               atol=0)
+    assert experiment.arm_weights.limited_by == "effort"  # the Panda's joint 2 at 87 N m
+    assert experiment.arm_weights.omega == pytest.approx(effort, rel=1e-12)
+    assert experiment.arm_weights.omega < 2 * np.pi * 2.0
+    with pytest.raises(ScenarioError, match=r"controller.bandwidth sizes Q, R0 and F to the "
+                                            r"arm; it excludes Q, R0"):
+        check_scenario(load_scenario("robot_regulation", arm_settings(
+            "panda", **{"controller.Q": [1.0] * 14, "controller.R0": [1.0] * 7})))
 
 
 def test_the_default_motion_is_the_default_pose_plus_a_step_clipped_into_the_limits():

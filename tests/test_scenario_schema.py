@@ -136,14 +136,16 @@ def test_defaults_are_the_librarys():
 def test_tunables_are_derived_from_the_schema():
     """The former list, the Riccati form added with the eigenvector form, the bench's
     sampling draws (a Monte Carlo over seeds on one diagram) and the model-based rules'
-    constants (their model loop is built once, on the first switch to one)."""
+    constants (their model loop is built once, on the first switch to one), and the arm
+    sizing's bandwidth and damping ratio (they only change Q, R0 and F)."""
     sampling = {f"bench.{name}" for name in ("mean_interval", "trial_spread", "step_spread",
                                              "min_interval", "max_interval", "seed")}
     model_based = {f"learning.{name}" for name in (
         "lifted_node_step", "norm_position_weight", "norm_velocity_weight",
         "norm_input_weight", "newton_step")}
     expected = ({resolve_setting(name) for name in FORMER_TUNABLES}
-                | {"controller.riccati_form"} | sampling | model_based)
+                | {"controller.riccati_form", "controller.bandwidth",
+                   "controller.damping_ratio"} | sampling | model_based)
     assert expected == tunable_settings()
     for structural in ("controller.kind", "controller.sample_period",
                        "controller.factor_rate", "model.file",
