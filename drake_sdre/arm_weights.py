@@ -1,7 +1,8 @@
 """Weights sized to the arm: Q, R0 and F from its mass matrix, damping and a bandwidth.
 
 Pure numerics (docs/method.md §16). With the effective inertia N = M̄ + c D_f / ω
-(M̄ the mass matrix along the motion, c = 1 / (4 ζ)), R0 = N / ‖N‖₂, r0 and κ = r0 ‖N‖₂:
+(M̄ the mass matrix along the motion, c = 1 / (4 ζ): K_SD adds half the arm's damping),
+R0 = N / ‖N‖₂, r0 and κ = r0 ‖N‖₂:
 
     Q11 = κ ω⁴ N,   Q22 = κ ((h² - 2ω²) M̄ + (h² c / ω + 2h) D_f),   h = 2 ζ ω,
     F   = [[κ (ω² D_f + h ω² N), κ ω² M̄], [κ ω² M̄, κ h M̄]],
@@ -23,6 +24,9 @@ import numpy as np
 from drake_sdre import _validation
 
 __all__ = [
+    "DAMPING_FACTOR",
+    "EFFORT_SHARE",
+    "FEEDBACK_DAMPING_SHARE",
     "ArmWeights",
     "arm_weights",
     "effort_bandwidth",
@@ -37,6 +41,11 @@ SPEED_BOUND_FACTOR = 0.2
 BANDWIDTH_SHARE = 0.5
 # The share of each joint's effort left after gravity that the first command may use.
 EFFORT_SHARE = 0.5
+# K_SD's damping part 2 ζ c D_f is this share of the arm's own damping (c = share / 2ζ):
+# a sampled loop stays stable on a joint whose damping dominates its inertia over one
+# period only while K_SD < D_f there, and its fast mode is then DAMPING_FACTOR d / m.
+FEEDBACK_DAMPING_SHARE = 0.5
+DAMPING_FACTOR = 1.0 + FEEDBACK_DAMPING_SHARE
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,7 +59,7 @@ class ArmWeights:
         r0: r(0).
         omega: ω, the undamped joints' natural frequency (rad/s).
         damping_ratio: ζ.
-        effective_inertia: N = M̄ + D_f / (4 ζ ω).
+        effective_inertia: N = M̄ + c D_f / ω, c = 1 / (4 ζ).
         limited_by: why ω is below the asked bandwidth ("effort" or "speed"), or None.
     """
 
@@ -107,9 +116,9 @@ def effort_bandwidth(mean_mass: np.ndarray, damping: np.ndarray, step: np.ndarra
         damping: D_f.
         step: Δq, the initial error (N,).
         headroom: each joint's effort limit less the gravity torque along the motion (N,).
-        damping_ratio: ζ (c = 1 / (4 ζ)).
+        damping_ratio: ζ (c = FEEDBACK_DAMPING_SHARE / (2 ζ)).
     """
-    share = 1.0 / (4.0 * damping_ratio)
+    share = _damping_share(damping_ratio)
     quadratic = np.abs(mean_mass @ step)
     linear = share * np.abs(damping @ step)
     best = math.inf
@@ -157,7 +166,7 @@ def arm_weights(mean_mass, damping, bandwidth: float, damping_ratio: float = 0.9
     limited_by = None
     if omega < asked:
         limited_by = "effort" if effort_omega <= max_omega else "speed"
-    share = 1.0 / (4.0 * damping_ratio)
+    share = _damping_share(damping_ratio)
     velocity_factor = 2.0 * damping_ratio * omega
     inertia = mean_mass + share * damping / omega
     scale = float(np.linalg.norm(inertia, 2))
@@ -173,6 +182,11 @@ def arm_weights(mean_mass, damping, bandwidth: float, damping_ratio: float = 0.9
     Q, F = 0.5 * (Q + Q.T), 0.5 * (F + F.T)
     return ArmWeights(Q, inertia / scale, F, float(r0), omega, float(damping_ratio), inertia,
                       limited_by)
+
+
+def _damping_share(damping_ratio: float) -> float:
+    """c of N = M̄ + c D_f / ω: K_SD = 2 ζ ω N adds FEEDBACK_DAMPING_SHARE D_f."""
+    return FEEDBACK_DAMPING_SHARE / (2.0 * damping_ratio)
 
 
 def fastest_mode(mass: np.ndarray, coriolis: np.ndarray, damping: np.ndarray,

@@ -226,9 +226,11 @@ def _modal_solution(A: np.ndarray, Q: np.ndarray,
 
 def modes_condition(modes: np.ndarray, modes_inverse: np.ndarray) -> float:
     """cond_F of V1 with its rows scaled to unit norm, ||D V1||_F ||V1^-1 D^-1||_F with
-    D = diag(1 / ||row_i V1||): the rounding the eigenvector form suffers does not depend
-    on how the state's coordinates are scaled, and neither does this (a 7-DoF arm whose
-    inertias span 1e-4 to 0.5 kg m^2 has cond_F(V1) ~ 1e4 at ~1e2 scaled)."""
+    D = diag(1 / ||row_i V1||). Row equilibration is within sqrt(n) of the best diagonal
+    scaling of the state (van der Sluis), so this hardly depends on the state's units,
+    while cond_F(V1) does: a 7-DoF arm whose inertias span 1e-4 to 0.5 kg m^2 has
+    cond_F(V1) ~ 1e4 and ~1e2 scaled, its eigenvector-form gains within 1e-12 of the
+    integration of [E5]."""
     row_norms = np.sqrt(np.sum(np.abs(modes) ** 2, axis=1))
     scaled_inverse = modes_inverse * row_norms[None, :]
     return math.sqrt(modes.shape[0] * np.vdot(scaled_inverse, scaled_inverse).real)

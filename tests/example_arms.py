@@ -44,3 +44,14 @@ def example_arm_source(name: str, **options) -> ModelSource:
     settings = {"packages": {"example-robot-data": share}, "actuate": "all",
                 "locked_joints": locked, **options}
     return ModelSource(share / "robots" / file, **settings)
+
+
+def arm_settings(name: str, **more) -> dict:
+    """The settings a user gives robot_regulation for an example-robot-data arm: its file,
+    its package and its gripper's locked joints, nothing else."""
+    source = example_arm_source(name)
+    settings = {"model.file": str(source.file),
+                "model.packages": {key: str(value) for key, value in source.packages.items()}}
+    if EXAMPLE_ARMS[name][1]:
+        settings["model.locked_joints"] = dict(EXAMPLE_ARMS[name][1])
+    return {**settings, **more}

@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 import pytest
-from example_arms import EXAMPLE_ARMS, example_arm_source, example_robot_data
+from example_arms import arm_settings, example_arm_source, example_robot_data
 
 from drake_sdre.arm_weights import arm_weights, effort_bandwidth
 from drake_sdre.dynamics import ManipulatorModel
@@ -17,17 +17,6 @@ from drake_sdre.experiment import build_experiment, check_scenario
 from drake_sdre.inverse_kinematics import solve_position
 from drake_sdre.results import falls_every_trial
 from drake_sdre.scenario import ScenarioError, load_scenario
-
-
-def arm_settings(name: str, **more) -> dict:
-    """The settings a user gives robot_regulation for an example-robot-data arm: its file,
-    its package and its gripper's locked joints, nothing else."""
-    source = example_arm_source(name)
-    settings = {"model.file": str(source.file),
-                "model.packages": {key: str(value) for key, value in source.packages.items()}}
-    if EXAMPLE_ARMS[name][1]:
-        settings["model.locked_joints"] = dict(EXAMPLE_ARMS[name][1])
-    return {**settings, **more}
 
 
 def test_without_a_bandwidth_the_weights_are_the_sources_sized_to_n_joints():

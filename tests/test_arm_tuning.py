@@ -1,0 +1,50 @@
+"""Every arm of example-robot-data tuned to itself (docs/method.md §16): robot_regulation's
+sized weights on each, one 4-s trial on the 1 ms discrete plant with the controller sampled
+at 1 kHz, judged by the loop's fastest mode along the trial, the settling at t_f and the
+time at the effort limits."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from example_arms import EXAMPLE_ARMS, arm_settings
+
+from drake_sdre.arm_weights import DAMPING_FACTOR, fastest_mode, speed_bound
+from drake_sdre.experiment import build_experiment
+from drake_sdre.scenario import load_scenario
+
+
+def fastest_modes(experiment, data) -> tuple[np.ndarray, np.ndarray]:
+    """The frozen loop's fastest |lambda| with the logged K_SP, K_SD, and the open loop's,
+    at every 20th grid point and at each of the last 10 ms."""
+    model = experiment.controlled.controller_model
+    damping = model.damping()
+    size = data.times.size
+    points = sorted(set(range(0, size, 20)) | set(range(size - 11, size)))
+    closed, open_loop = [], []
+    for k in points:
+        q, v = data.position[:, k], data.velocity[:, k]
+        mass, coriolis = model.mass_matrix(q), model.coriolis_matrix(q, v)
+        closed.append(fastest_mode(mass, coriolis, damping, data.position_gain[k],
+                                   data.velocity_gain[k]))
+        open_loop.append(fastest_mode(mass, coriolis, damping, np.zeros_like(mass)))
+    return np.array(closed), np.array(open_loop)
+
+
+@pytest.mark.parametrize("name", list(EXAMPLE_ARMS))
+def test_every_arm_settles_within_its_speed_bound_and_its_effort_limits(name):
+    """The fastest closed-loop mode stays below the 1 ms period's bound (0.2 / h) plus the
+    arm's own damping mode times DAMPING_FACTOR (the feedback adds at most half of the
+    damping the description gives: the xArm7's wrist alone is at 1.5e4 1/s), the last
+    10 ms included; every joint is slower than 1e-3 rad/s at t_f; no joint sits at its
+    effort limit for 1 % of the trial."""
+    experiment = build_experiment(load_scenario("robot_regulation",
+                                                arm_settings(name, trials=1)))
+    history = experiment.run()
+    record, data = history.records[0], history.data[0]
+    assert record.status == "ok"
+    closed, open_loop = fastest_modes(experiment, data)
+    bound = speed_bound(1e-3, 5e-3)
+    assert np.all(closed <= bound + DAMPING_FACTOR * open_loop), (closed.max(), open_loop.max())
+    assert np.abs(data.velocity[:, -1]).max() <= 1e-3
+    assert max(record.effort_limit_time_s) <= 0.01 * experiment.scenario.t_final
