@@ -26,6 +26,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import enum
+import io
 import logging
 import math
 import os
@@ -260,7 +261,7 @@ def _check_inertia(link: str, element, where: str) -> None:
 
 def _read_urdf(path: Path, package_map: PackageMap, geometry: bool, contact: bool,
                locked: Mapping[str, float]) -> _UrdfFacts:
-    """Reads a URDF: mesh URIs made absolute, inertias checked, effort limits and mimics
+    """Reads a URDF: mesh and texture URIs made absolute, inertias checked, effort limits and mimics
     read, the mimic tags of locked joints (and of their followers) removed (a locked joint
     is welded, and Drake's coupler constraint would hold the joint alive). For a plant with
     ``geometry`` (a SceneGraph): the collision elements dropped unless ``contact``, and the
@@ -268,12 +269,12 @@ def _read_urdf(path: Path, package_map: PackageMap, geometry: bool, contact: boo
     root = _parse_xml(path)
     where = f"model file {path}"
     _check_inertias(root, where)
-    for mesh in root.iter("mesh"):
-        uri = mesh.get("filename", "")
+    for element in root.iter():  # meshes and textures
+        uri = element.get("filename", "")
         if uri.startswith("package://"):
-            mesh.set("filename", "file://" + _resolve_uri(uri, package_map, where))
+            element.set("filename", "file://" + _resolve_uri(uri, package_map, where))
         elif uri and "://" not in uri:
-            mesh.set("filename", "file://" + str((path.parent / uri).resolve()))
+            element.set("filename", "file://" + str((path.parent / uri).resolve()))
     _rename_conflicting_materials(root)
     left_out = converted = 0
     for link in root.iter("link"):
@@ -323,13 +324,34 @@ def _rename_conflicting_materials(root) -> None:
             definitions.setdefault(name, body)
 
 
+# The namespace Drake's own tags carry where a file declares it.
+DRAKE_NAMESPACE = "http://drake.mit.edu"
+_PREFIXED_NAME = re.compile(r"(?:</?|\s)([A-Za-z_][\w.-]*):[A-Za-z_][\w.-]*")
+_DECLARED_PREFIX = re.compile(r"xmlns:([A-Za-z_][\w.-]*)\s*=")
+_ROOT_TAG = re.compile(r"<(?![?!])[A-Za-z_][\w.:-]*")
+
+
 def _parse_xml(path: Path):
     """The file's XML tree, its namespace prefixes kept when it is written back (Drake reads
-    tags such as ``drake:rotor_inertia`` by their prefix)."""
+    tags such as ``drake:rotor_inertia`` by their prefix). A prefix the file uses without
+    declaring it (Drake's parser does not ask for the declaration) is declared on the root,
+    ``drake`` as Drake's namespace, on the root's own line (the line numbers stay)."""
     try:
-        for _, (prefix, uri) in ElementTree.iterparse(path, events=("start-ns",)):
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise ModelError(f"model file {path} cannot be read: {error}") from None
+    used = {prefix for prefix in _PREFIXED_NAME.findall(text)} - {"xmlns", "xml"}
+    undeclared = sorted(used - set(_DECLARED_PREFIX.findall(text)))
+    root_tag = _ROOT_TAG.search(text)
+    if undeclared and root_tag is not None:
+        declarations = "".join(
+            f' xmlns:{prefix}="{DRAKE_NAMESPACE if prefix == "drake" else "urn:" + prefix}"'
+            for prefix in undeclared)
+        text = text[:root_tag.end()] + declarations + text[root_tag.end():]
+    try:
+        for _, (prefix, uri) in ElementTree.iterparse(io.StringIO(text), events=("start-ns",)):
             ElementTree.register_namespace(prefix, uri)
-        return ElementTree.parse(path).getroot()
+        return ElementTree.fromstring(text)
     except ElementTree.ParseError as error:
         raise ModelError(f"model file {path} does not parse: {error}") from None
 
