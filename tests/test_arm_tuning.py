@@ -1,7 +1,7 @@
 """Every arm of example-robot-data tuned to itself (docs/method.md §16): robot_regulation's
 sized weights on each, one 4-s trial on the 1 ms discrete plant with the controller sampled
 at 1 kHz, judged by the loop's fastest mode along the trial, the settling at t_f and the
-time at the effort limits."""
+time at the effort limits; then learning over 5 trials."""
 
 from __future__ import annotations
 
@@ -32,19 +32,23 @@ def fastest_modes(experiment, data) -> tuple[np.ndarray, np.ndarray]:
 
 
 @pytest.mark.parametrize("name", list(EXAMPLE_ARMS))
-def test_every_arm_settles_within_its_speed_bound_and_its_effort_limits(name):
-    """The fastest closed-loop mode stays below the 1 ms period's bound (0.2 / h) plus the
-    arm's own damping mode times DAMPING_FACTOR (the feedback adds at most half of the
-    damping the description gives: the xArm7's wrist alone is at 1.5e4 1/s), the last
-    10 ms included; every joint is slower than 1e-3 rad/s at t_f; no joint sits at its
-    effort limit for 1 % of the trial."""
+def test_every_arm_settles_within_its_bounds_and_learns_below_10_um_in_5_trials(name):
+    """Trial 1: the fastest closed-loop mode stays below the 1 ms period's bound (0.2 / h)
+    plus the arm's own damping mode times DAMPING_FACTOR (the feedback adds at most half
+    of the damping the description gives: the xArm7's wrist alone is at 1.5e4 1/s), the
+    last 10 ms included; every joint is slower than 1e-3 rad/s at t_f; no joint sits at
+    its effort limit for 1 % of the trial. Over 5 trials of the default rule ([E31]) the
+    final error falls every trial and ends below 0.01 mm."""
     experiment = build_experiment(load_scenario("robot_regulation",
-                                                arm_settings(name, trials=1)))
+                                                arm_settings(name, trials=5)))
     history = experiment.run()
     record, data = history.records[0], history.data[0]
-    assert record.status == "ok"
+    assert [item.status for item in history.records] == ["ok"] * 5
     closed, open_loop = fastest_modes(experiment, data)
     bound = speed_bound(1e-3, 5e-3)
     assert np.all(closed <= bound + DAMPING_FACTOR * open_loop), (closed.max(), open_loop.max())
     assert np.abs(data.velocity[:, -1]).max() <= 1e-3
     assert max(record.effort_limit_time_s) <= 0.01 * experiment.scenario.t_final
+    errors = history.final_errors()
+    assert np.all(np.diff(errors) < 0), errors
+    assert errors[-1] < 1e-5, errors
