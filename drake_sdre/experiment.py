@@ -21,6 +21,13 @@ from drake_sdre.arm_weights import (
     mass_along_path,
     speed_bound,
 )
+from drake_sdre.cartesian_path import (
+    CartesianPath,
+    PathKind,
+    circle_path,
+    line_path,
+    waypoint_path,
+)
 from drake_sdre.closed_loop_linearization import ModelLoopLinearizer
 from drake_sdre.diagram import (
     ControlDiagram,
@@ -56,12 +63,20 @@ from drake_sdre.scaling_law import RLaw
 from drake_sdre.scenario import (
     ControllerKind,
     LearningKind,
+    LiftedLinearization,
     Scenario,
     ScenarioError,
     tunable_settings,
 )
 from drake_sdre.systems import PDController, PDParameters, SDDREController, SDDREParameters
-from drake_sdre.trajectory import JointTrajectory, cartesian_line
+from drake_sdre.trajectory import (
+    JointTrajectory,
+    cartesian_line,
+    path_trajectory,
+    position_manipulability,
+)
+from drake_sdre.trial_data import TrialData
+from drake_sdre.trial_linearization import FrozenGainLinearizer
 from drake_sdre.trials import KeptLogs, TrialHistory, TrialRunner
 
 __all__ = [
@@ -84,6 +99,12 @@ __all__ = [
 # prismatic one).
 POSITION_WEIGHT, VELOCITY_WEIGHT = 10.0, 20.0
 DEFAULT_MOTION_STEP = {"revolute": 0.3, "prismatic": 0.03}
+# How far inside its limits (rad or m) a path's first pose is sought; how many poses
+# drawn at random are tried besides the default motion's and the mid-range one; the knots
+# of the coarse solve that compares them.
+PATH_LIMIT_MARGIN = 0.1
+PATH_RANDOM_POSES = 8
+PATH_TRIAL_KNOTS = 30
 # The poses of a regulation's straight joint-space path at which M is averaged.
 SIZING_POSES = 9
 
@@ -300,14 +321,14 @@ class ModelLoop:
     """What the model-based rules linearise (docs/method.md §15).
 
     Attributes:
-        linearizer: the model loop's ModelLoopLinearizer.
+        linearizer: the model loop's ModelLoopLinearizer, or the FrozenGainLinearizer.
         grid: the table's grid (K,): times, or sample numbers under a SampleTiming.
         spacing: the grid's step in time (s): grid_step, or the nominal sample period.
         hold: the table is held between columns (indexed by sample).
         tracking: the trials track a trajectory.
     """
 
-    linearizer: ModelLoopLinearizer
+    linearizer: ModelLoopLinearizer | FrozenGainLinearizer
     grid: np.ndarray
     spacing: float
     hold: bool
@@ -325,13 +346,16 @@ class ModelLoop:
         nodes |= set(_halvings(first_span)) | {last - step for step in _halvings(last_span)}
         return np.array(sorted(nodes))
 
-    def linearize(self, table: np.ndarray, nodes: np.ndarray, node_step: float
-                  ) -> LiftedTrial:
-        """The model loop linearised along the trial of ``table`` at ``nodes`` and at the
-        points ``end_refinement`` grades towards t_f (docs/method.md §15)."""
+    def linearize(self, table: np.ndarray, nodes: np.ndarray, trial: TrialData | None = None,
+                  *, node_step: float) -> LiftedTrial:
+        """The loop linearised along the trial of ``table`` (``trial``, the one it ran) at
+        ``nodes`` and at the points ``end_refinement`` grades towards t_f (docs/method.md
+        §15): the model loop's or, with a FrozenGainLinearizer, the measured trial's."""
         times = self.linearizer.table_times
-        points = end_refinement(times[-1], self.spacing, node_step)
-        return self.linearizer(table, nodes, np.setdiff1d(points, times[nodes]))
+        points = np.setdiff1d(end_refinement(times[-1], self.spacing, node_step), times[nodes])
+        if isinstance(self.linearizer, FrozenGainLinearizer):
+            return self.linearizer(table, nodes, points, trial)
+        return self.linearizer(table, nodes, points)
 
 
 def _halvings(span: int) -> list[int]:
@@ -342,7 +366,8 @@ def _halvings(span: int) -> list[int]:
     return steps
 
 
-def _model_based_rule(scenario: Scenario, model_loop: ModelLoop | None) -> LearningRule | None:
+def _model_based_rule(scenario: Scenario, model_loop: ModelLoop | None,
+                      weights: ArmWeights | None = None) -> LearningRule | None:
     """A model-based rule (checked); None where only its settings are checked."""
     settings = scenario.learning
     if not (math.isfinite(settings.lifted_node_step) and settings.lifted_node_step > 0):
@@ -366,11 +391,14 @@ def _model_based_rule(scenario: Scenario, model_loop: ModelLoop | None) -> Learn
                            hold=model_loop.hold, tracking=model_loop.tracking,
                            position_weight=settings.norm_position_weight,
                            velocity_weight=settings.norm_velocity_weight,
-                           input_weight=settings.norm_input_weight)
+                           input_weight=settings.norm_input_weight,
+                           input_scale=(1.0 if weights is None else
+                                        1.0 / np.diag(weights.position_gain) ** 2))
 
 
 def learning_rule(scenario: Scenario, desired_torque: np.ndarray | None = None,
-                  size: int = 3, model_loop: ModelLoop | None = None) -> LearningRule | None:
+                  size: int = 3, model_loop: ModelLoop | None = None,
+                  weights: ArmWeights | None = None) -> LearningRule | None:
     """The scenario's learning rule (checked).
 
     Args:
@@ -379,11 +407,13 @@ def learning_rule(scenario: Scenario, desired_torque: np.ndarray | None = None,
         size: N.
         model_loop: the model loop, for the model-based rules (without it their settings
             are checked and None is returned).
+        weights: the weights sized to the arm, or None: with them norm_input_weight is
+            relative, R_i = norm_input_weight / (omega^2 N_ii)^2 (docs/method.md §16).
     """
     settings = scenario.learning
     try:
         if settings.rule in MODEL_BASED_RULES:
-            return _model_based_rule(scenario, model_loop)
+            return _model_based_rule(scenario, model_loop, weights)
         if settings.rule is LearningKind.REGULATION:
             return RegulationRule(settings.beta_R, settings.alpha_L,
                                   settings.position_only_correction)
@@ -498,11 +528,7 @@ def check_scenario(scenario: Scenario) -> None:
         initial, target = _joint_targets(scenario, model)
         path, step = _sizing_path(initial, target), initial - target
     else:
-        try:
-            trajectory = cartesian_line(model, motion.start, motion.target,
-                                        motion.trajectory_duration, grid[::50], motion.elbow)
-        except ValueError as error:
-            raise ScenarioError(f"trajectory: {error}") from None
+        trajectory = _tracking_trajectory(scenario, model, grid[::50])
         path, step = trajectory.position.T, np.zeros(size)
     scenario = sized_to_model(scenario, model, path, step)
     if scenario.controller.kind is ControllerKind.SDDRE:
@@ -573,10 +599,11 @@ class Experiment:
         self.model_loop = _model_loop_for(scenario, size, self.model_loop, lambda: (
             build_model_loop(scenario, self.controlled.controller_model, *self.loop_inputs,
                              self.trajectory is not None)))
-        rule = learning_rule(scenario, desired_torque, size, self.model_loop)
+        rule = learning_rule(scenario, desired_torque, size, self.model_loop, weights)
         _write_tunables(self.controlled.controller, self.runner.simulator.get_mutable_context(),
                         scenario, size)
-        if self.model_loop is not None:
+        if self.model_loop is not None and isinstance(self.model_loop.linearizer,
+                                                      ModelLoopLinearizer):
             loop = self.model_loop.linearizer
             _write_tunables(loop.controller, loop.root_context, scenario, size)
         self.runner.scaling_limit = _scaling_limit(scenario)
@@ -680,19 +707,88 @@ def _desired_motion(scenario: Scenario, model: ManipulatorModel, grid: np.ndarra
     size = model.num_coordinates
     motion = scenario.motion
     if motion.trajectory_duration > 0:
-        if size != 3 or len(motion.start) != 3 or len(motion.target) != 3:
-            raise ScenarioError("a Cartesian trajectory needs the 3-DoF arm, start and target")
-        try:
-            trajectory = cartesian_line(model, motion.start, motion.target,
-                                        motion.trajectory_duration, grid, motion.elbow)
-        except ValueError as error:
-            raise ScenarioError(f"trajectory: {error}") from None
+        trajectory = _tracking_trajectory(scenario, model, grid)
         return (np.concatenate([trajectory.position[:, 0], np.zeros(size)]),
                 {"desired_trajectory": trajectory.state_trajectory()}, trajectory,
                 trajectory.desired_torque(model))
     initial, target = _joint_targets(scenario, model)
     return (np.concatenate([initial, np.zeros(size)]),
             {"desired_state": np.concatenate([target, np.zeros(size)])}, None, None)
+
+
+def _tracking_trajectory(scenario: Scenario, model: ManipulatorModel,
+                         times: np.ndarray) -> JointTrajectory:
+    """The desired joint trajectory of a tracking scenario on ``times``: the 3-DoF arm's
+    line by its closed form, or any arm's ``motion.path`` by inverse kinematics."""
+    motion = scenario.motion
+    try:
+        if not motion.path:
+            if model.num_coordinates != 3 or len(motion.start) != 3 or len(motion.target) != 3:
+                raise ScenarioError("a Cartesian trajectory needs the 3-DoF arm, start and "
+                                    "target, or motion.path (line, circle, waypoints) on any "
+                                    "arm")
+            return cartesian_line(model, motion.start, motion.target,
+                                  motion.trajectory_duration, times, motion.elbow)
+    except ValueError as error:
+        raise ScenarioError(f"trajectory: {error}") from None
+    failures, scores = [], []
+    coarse = np.linspace(0.0, motion.trajectory_duration, PATH_TRIAL_KNOTS + 1)
+    poses = _path_poses(scenario, model)
+    for near in poses:
+        start = motion.start or model.end_effector_position(near)
+        try:
+            trial = path_trajectory(model, _cartesian_path(motion, start), coarse, near,
+                                    motion.trajectory_duration / PATH_TRIAL_KNOTS)
+        except ValueError as error:
+            failures.append(str(error))
+            scores.append(np.inf)
+            continue
+        scores.append(np.abs(trial.acceleration).max()
+                      / max(position_manipulability(model, trial.position), 1e-12))
+    if not np.isfinite(min(scores)):
+        raise ScenarioError(f"trajectory: {failures[0]}" + (
+            "" if motion.initial_position or motion.start else
+            "; from no pose tried; give motion.initial_position, a pose of the arm the path "
+            "may start near"))
+    near = poses[int(np.argmin(scores))]
+    start = motion.start or model.end_effector_position(near)
+    try:
+        return path_trajectory(model, _cartesian_path(motion, start), times, near,
+                               motion.path_knot_step)
+    except ValueError as error:
+        raise ScenarioError(f"trajectory: {error}") from None
+
+
+def _path_poses(scenario: Scenario, model: ManipulatorModel) -> list[np.ndarray]:
+    """The poses a path's first IK knot may be sought near: ``motion.initial_position``
+    where given; else the default motion's target (or, under ``motion.start``, the default
+    pose), the middle of the joint ranges narrower than a turn, and PATH_RANDOM_POSES poses
+    drawn uniformly within the limits (a fixed seed), each kept PATH_LIMIT_MARGIN inside
+    them. ``_tracking_trajectory`` keeps the one whose path, solved coarsely, asks the
+    smallest peak joint acceleration per unit of the end effector's manipulability
+    (docs/method.md §10): the default motion's target lies near a singular pose on the
+    Kinova and the SO-100 (171 and 1628 rad/s^2 at its peak)."""
+    motion = scenario.motion
+    lower, upper = model.position_limits()
+    margin = np.minimum(PATH_LIMIT_MARGIN, 0.25 * (upper - lower))
+    if motion.initial_position:
+        return [np.asarray(motion.initial_position, dtype=float)]
+    pose = model.default_positions() if motion.start else _default_motion(model)[1]
+    middle = np.where(upper - lower < 2 * np.pi, 0.5 * (lower + upper), pose)
+    low, high = np.maximum(lower, -np.pi), np.minimum(upper, np.pi)
+    draws = np.random.default_rng(0).uniform(size=(PATH_RANDOM_POSES, lower.size))
+    candidates = [pose, middle, *(low + draws * (high - low))]
+    return [np.clip(candidate, lower + margin, upper - margin) for candidate in candidates]
+
+
+def _cartesian_path(motion, start) -> CartesianPath:
+    """The CartesianPath of ``motion.path`` from ``start``."""
+    duration = motion.trajectory_duration
+    if motion.path == PathKind.LINE:
+        return line_path(start, motion.target, duration)
+    if motion.path == PathKind.CIRCLE:
+        return circle_path(start, motion.circle_radius, motion.circle_normal, duration)
+    return waypoint_path([list(start), *motion.waypoints], duration)
 
 
 @dataclasses.dataclass
@@ -720,16 +816,20 @@ def build_model_loop(scenario: Scenario, model: ManipulatorModel, grid: np.ndarr
     """The model loop of the model-based rules (docs/method.md §15): the diagram around the
     controller's model (its payload, damping and inertias; no bench) with the scenario's
     controller made continuous, the table on the grid in time (under a SampleTiming the
-    nominal clock k h, held between samples)."""
+    nominal clock k h, held between samples); under ``lifted_linearization: frozen_gains``
+    no diagram, the controller's model linearised along each measured trial instead."""
     timing = scenario.bench.timing()
+    spacing = scenario.controller.sample_period if timing is not None else scenario.grid_step
+    table_grid = grid if timing is None else np.arange(timing.samples + 1, dtype=float)
+    times = table_grid * spacing if timing is not None else table_grid
+    if scenario.learning.lifted_linearization is LiftedLinearization.FROZEN_GAINS:
+        return ModelLoop(FrozenGainLinearizer(model, times, hold=timing is not None),
+                         table_grid, spacing, timing is not None, tracking)
     continuous = dataclasses.replace(
         scenario, controller=dataclasses.replace(scenario.controller, sample_period=0.0),
         model=dataclasses.replace(scenario.model, plant_time_step=0.0),
         bench=dataclasses.replace(scenario.bench, irregular_sampling=False))
     controller = _controller(continuous, model)
-    spacing = scenario.controller.sample_period if timing is not None else scenario.grid_step
-    table_grid = grid if timing is None else np.arange(timing.samples + 1, dtype=float)
-    times = table_grid * spacing if timing is not None else table_grid
     try:
         loop = build_controlled_plant(
             scenario.model.controller_source(), model, controller, times,
@@ -765,7 +865,7 @@ def _controller_side(scenario: Scenario) -> _ControllerSide:
     scenario, weights = _sized(scenario, model, *sizing)
     model_loop = _model_loop_for(scenario, size, None, lambda: build_model_loop(
         scenario, model, grid, initial, desired, trajectory is not None))
-    rule = learning_rule(scenario, desired_torque, size, model_loop)
+    rule = learning_rule(scenario, desired_torque, size, model_loop, weights)
     controller = _controller(scenario, model)
     controller.set_name("controller")
     return _ControllerSide(scenario, model, grid, initial, desired, trajectory, rule,

@@ -191,7 +191,8 @@ class PDTypeRule:
         return self.q_filter(table - correction)
 
 
-Linearization = Callable[[np.ndarray, np.ndarray], LiftedTrial]  # (table, nodes) -> model
+# (table, nodes, the trial the table ran) -> the lifted model
+Linearization = Callable[[np.ndarray, np.ndarray, TrialData], LiftedTrial]
 
 
 def _weight(name: str, value: float, positive: bool) -> float:
@@ -241,9 +242,10 @@ class NormOptimalRule:
 
     def __init__(self, linearize: Linearization, grid: np.ndarray, nodes: np.ndarray, *,
                  hold: bool, tracking: bool, position_weight: float, velocity_weight: float,
-                 input_weight: float):
+                 input_weight: float, input_scale: np.ndarray | float = 1.0):
         """Args:
-        linearize: (the table, the nodes) -> the LiftedTrial (ModelLoopLinearizer).
+        linearize: (the table, the nodes, its trial) -> the LiftedTrial
+            (ModelLoopLinearizer or FrozenGainLinearizer).
         grid: the table's grid (K,).
         nodes: the nodes' indices into the grid.
         hold: the table is held between columns (indexed by sample).
@@ -251,8 +253,15 @@ class NormOptimalRule:
         position_weight, velocity_weight: Q's entries (1/rad^2, s^2/rad^2), >= 0, not
             both 0.
         input_weight: R's (1/(N m)^2 s), > 0.
+        input_scale: each joint's factor on R (N,) or one for all, > 0: under weights sized
+            to the arm 1 / (omega^2 N_ii)^2, so that R weighs a table change by the joint
+            error it equals under the nominal position gain (docs/method.md §16).
         """
         check_norm_optimal_weights(position_weight, velocity_weight, input_weight)
+        scale = np.asarray(input_scale, dtype=float)
+        if not (np.all(np.isfinite(scale)) and np.all(scale > 0)):
+            raise ValueError(f"input_scale must be finite and > 0, got {scale}")
+        self.input_scale = scale
         self.position_weight = float(position_weight)
         self.velocity_weight = float(velocity_weight)
         self.input_weight = float(input_weight)
@@ -261,9 +270,13 @@ class NormOptimalRule:
         self._interpolation = node_interpolation(grid, self._nodes, hold)
         self.tracking = bool(tracking)
 
+    def _joint_input_weights(self, size: int) -> np.ndarray:
+        """R per joint (N,): ``input_weight`` times ``input_scale``."""
+        return self.input_weight * np.broadcast_to(self.input_scale, (size,))
+
     def update(self, table: np.ndarray, trial: TrialData) -> np.ndarray:
         """Returns H^i."""
-        lifted_trial = self._linearize(table, self._nodes)
+        lifted_trial = self._linearize(table, self._nodes, trial)
         size = table.shape[0]
         lifted = lifted_trial.lifted()
         errors = np.vstack([trial.sensed_position_error, trial.sensed_velocity_error])
@@ -276,7 +289,8 @@ class NormOptimalRule:
             lifted = lifted[-2 * size:]
             error, error_weight = errors[:, -1], weights
         change = norm_optimal_step(lifted, error, error_weight,
-                                   self.input_weight * np.repeat(node_weights, size))
+                                   np.outer(node_weights, self._joint_input_weights(size))
+                                   .ravel())
         return table + change.reshape(-1, size).T @ self._interpolation.T
 
 
@@ -291,7 +305,8 @@ class NewtonRule:
 
     def __init__(self, linearize: Linearization, nodes: np.ndarray, step: float):
         """Args:
-        linearize: (the table, the nodes) -> the LiftedTrial (ModelLoopLinearizer).
+        linearize: (the table, the nodes, its trial) -> the LiftedTrial
+            (ModelLoopLinearizer or FrozenGainLinearizer).
         nodes: the nodes' indices into the table's grid.
         step: the step factor, in (0, 1].
         """
@@ -300,15 +315,16 @@ class NewtonRule:
         self._linearize = linearize
         self._nodes = np.asarray(nodes)
 
-    def sensitivity(self, table: np.ndarray) -> np.ndarray:
-        """S (N x N) along the trial ``table`` gives."""
+    def sensitivity(self, table: np.ndarray, trial: TrialData | None = None) -> np.ndarray:
+        """S (N x N) along the trial ``table`` gives (``trial``, the one it ran, for a
+        linearisation along the measured trial)."""
         size = table.shape[0]
-        lifted = self._linearize(table, self._nodes).lifted()
+        lifted = self._linearize(table, self._nodes, trial).lifted()
         final_position = lifted[-2 * size:-size]
         return final_position.reshape(size, -1, size).sum(axis=1)
 
     def update(self, table: np.ndarray, trial: TrialData) -> np.ndarray:
         """Returns H^i."""
-        change = newton_step(self.sensitivity(table), trial.sensed_position_error[:, -1],
-                             self.step)
+        change = newton_step(self.sensitivity(table, trial),
+                             trial.sensed_position_error[:, -1], self.step)
         return table + change[:, None]

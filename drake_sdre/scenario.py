@@ -37,6 +37,7 @@ from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from drake_sdre import _validation
+from drake_sdre.cartesian_path import PathKind
 from drake_sdre.errors import ScenarioError
 from drake_sdre.kinematics import Elbow
 from drake_sdre.learning import PDTypeRule
@@ -57,6 +58,7 @@ __all__ = [
     "DivergenceSettings",
     "LearningKind",
     "LearningSettings",
+    "LiftedLinearization",
     "MismatchSettings",
     "ModelSettings",
     "MotionSettings",
@@ -100,6 +102,13 @@ class LearningKind(enum.StrEnum):
     NORM_OPTIMAL = "norm_optimal"  # norm-optimal ILC on the lifted model (§15)
     NEWTON = "newton"  # the model-based update of the table's constant part (§15)
     NONE = "none"  # the table stays zero
+
+
+class LiftedLinearization(enum.StrEnum):
+    """How the model-based rules linearise the loop (docs/method.md §15)."""
+
+    MODEL_LOOP = "model_loop"  # the model loop simulated with the last table, differenced
+    FROZEN_GAINS = "frozen_gains"  # along the measured trial, its gains held (§15 e)
 
 
 # The controller's defaults, written in SDDREParameters (an r law's in RLawOptions, the
@@ -190,6 +199,14 @@ class MotionSettings:
     or joint-space ``initial_position`` and ``target_position``. ``trajectory_duration``
     > 0 makes the desired state the Cartesian line from start to target in that time
     (tracking); 0 a constant target (regulation).
+
+    ``path`` (``line``, ``circle`` or ``waypoints``) tracks an end-effector path on any arm
+    (``drake_sdre.cartesian_path``; joints by Drake's InverseKinematics at knots
+    ``path_knot_step`` apart, each the closest to the one before): a line from ``start``
+    to ``target``, a circle of ``circle_radius`` in the plane normal to
+    ``circle_normal`` starting at ``start``, or segments through ``waypoints`` (from
+    ``start`` where it is given). A ``start`` left empty is the end effector at the
+    default motion's target pose (the default pose plus its step), where the trial begins.
     """
 
     start: list[float] = field(default_factory=list)
@@ -198,6 +215,11 @@ class MotionSettings:
     target_position: list[float] = field(default_factory=list)
     elbow: Elbow = Elbow.UP
     trajectory_duration: float = 0.0
+    path: str = ""
+    circle_radius: float = 0.05
+    circle_normal: list[float] = field(default_factory=lambda: [0.0, 0.0, 1.0])
+    waypoints: list[list[float]] = field(default_factory=list)
+    path_knot_step: float = 0.01
 
 
 @dataclasses.dataclass
@@ -281,10 +303,13 @@ class LearningSettings:
     ``beta_T`` the tracking rule's, ``ilc_gain_P`` to ``q_filter_cutoff`` the PD-type
     rule's (gains as matrices, ``lookahead_samples`` grid steps, ``q_filter_cutoff`` Hz; 0
     means no Q-filter). The model-based rules (docs/method.md §15) linearise the model
-    loop at nodes ``lifted_node_step`` apart (s, rounded to whole grid steps); the
+    loop at nodes ``lifted_node_step`` apart (s, rounded to whole grid steps), the model
+    loop simulated or the measured trial with its gains held (``lifted_linearization``); the
     norm-optimal rule weighs the error's position and velocity parts and the table's
     change with ``norm_position_weight``, ``norm_velocity_weight`` and
-    ``norm_input_weight``; the newton rule's step factor is ``newton_step``.
+    ``norm_input_weight`` (relative under weights sized to the arm, docs/method.md §16:
+    R_i = norm_input_weight / (omega^2 N_ii)^2); the newton rule's step factor is
+    ``newton_step``.
     """
 
     rule: LearningKind = field(default=LearningKind.REGULATION, metadata=_CHOICE)
@@ -297,6 +322,7 @@ class LearningSettings:
     lookahead_samples: int = _PD_TYPE["lookahead"].default
     q_filter_cutoff: float = _PD_TYPE["cutoff_hz"].default
     lifted_node_step: float = 0.04
+    lifted_linearization: LiftedLinearization = LiftedLinearization.MODEL_LOOP
     norm_position_weight: float = 1.0
     norm_velocity_weight: float = 0.01
     norm_input_weight: float = 1e-6
@@ -762,9 +788,28 @@ def _check(scenario: Scenario) -> None:
             raise ScenarioError(f"{key} must be >= 0, got {value}")
     if scenario.motion.trajectory_duration > scenario.t_final:
         raise ScenarioError("motion.trajectory_duration must not exceed t_final")
+    _check_path(scenario.motion)
     _check_bench(scenario)
     _check_step_counts(scenario)
     _check_wire(scenario.wire)
+
+
+def _check_path(motion: MotionSettings) -> None:
+    if not motion.path:
+        return
+    kinds = [kind.value for kind in PathKind]
+    if motion.path not in kinds:
+        raise ScenarioError(f"motion.path must be one of {', '.join(kinds)} (or empty), got "
+                            f"{motion.path!r}")
+    if motion.trajectory_duration <= 0:
+        raise ScenarioError("motion.path needs motion.trajectory_duration > 0 (the time to "
+                            "run it)")
+    if not (math.isfinite(motion.path_knot_step) and motion.path_knot_step > 0):
+        raise ScenarioError(f"motion.path_knot_step must be > 0, got {motion.path_knot_step}")
+    if motion.path == PathKind.LINE and len(motion.target) != 3:
+        raise ScenarioError("motion.path line needs motion.target (x, y, z)")
+    if motion.path == PathKind.WAYPOINTS and not motion.waypoints:
+        raise ScenarioError("motion.path waypoints needs motion.waypoints (points x, y, z)")
 
 
 def _check_wire(wire: WireSettings) -> None:

@@ -5,6 +5,12 @@ s = 10 u^3 - 15 u^4 + 6 u^5, u = t / T, which starts and ends at rest (s' = s'' 
 both ends); after T the target is held. Joint positions come from the arm's closed-form
 inverse kinematics on the grid; velocities and accelerations from the model's Jacobian,
 q' = J^-1 p' and q'' = J^-1 (p'' - J' q'), so the three are consistent by construction.
+
+On any arm (``path_trajectory``) a CartesianPath is solved by Drake's InverseKinematics
+at knots ``knot_step`` apart, each within the joint limits and the closest to the knot
+before (the first the closest to a given pose), and q_d is the cubic spline through the
+knots with continuous second derivative, at rest at both ends; q'_d and q''_d are its
+derivatives, consistent with q_d by construction.
 """
 
 from __future__ import annotations
@@ -15,14 +21,23 @@ import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.trajectories import PiecewisePolynomial
 
+from drake_sdre.cartesian_path import CartesianPath
 from drake_sdre.dynamics import ManipulatorModel
+from drake_sdre.inverse_kinematics import solve_position
 from drake_sdre.kinematics import Elbow, SphericalArmGeometry
 
 __all__ = [
+    "IK_JUMP_LIMIT",
     "JointTrajectory",
     "cartesian_line",
+    "path_trajectory",
+    "position_manipulability",
     "quintic_time_scaling",
 ]
+
+# The largest joint step (rad or m) between two IK knots before the path counts as
+# jumping branches.
+IK_JUMP_LIMIT = 0.2
 
 
 def quintic_time_scaling(times, duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -112,3 +127,69 @@ def cartesian_line(model: ManipulatorModel, start, end, duration: float, times,
         accelerations.append(a)
     return JointTrajectory(times.copy(), np.array(positions).T, np.array(velocities).T,
                            np.array(accelerations).T)
+
+
+def path_trajectory(model: ManipulatorModel, path: CartesianPath, times, near,
+                    knot_step: float = 0.01) -> JointTrajectory:
+    """Joint trajectory moving any arm's end effector along ``path``.
+
+    Args:
+        model: the arm's model (its end effector and joint limits).
+        path: the CartesianPath.
+        times: the grid (s).
+        near: the pose the first knot's solution is closest to (N).
+        knot_step: the time between IK knots (s), > 0; rounded to fit the path's duration.
+
+    Returns:
+        The JointTrajectory on ``times``; after the path's duration its last pose, at rest.
+
+    Raises:
+        ValueError: a knot out of reach within the joint limits, or two knots more than
+            IK_JUMP_LIMIT apart in a joint (the solution changed branch).
+    """
+    if not (np.isfinite(knot_step) and knot_step > 0):
+        raise ValueError(f"knot_step must be > 0 s, got {knot_step}")
+    times = np.asarray(times, dtype=float)
+    count = max(2, round(path.duration / knot_step))
+    knots = np.linspace(0.0, path.duration, count + 1)
+    points = path.positions(knots)
+    solutions = []
+    previous = np.asarray(near, dtype=float)
+    for knot, point in zip(knots, points, strict=True):
+        try:
+            q = solve_position(model, point, previous)
+        except ValueError as error:
+            raise ValueError(f"at t = {knot:.4f} s: {error}") from None
+        if solutions and np.max(np.abs(q - previous)) > IK_JUMP_LIMIT:
+            joint = model.joint_names()[int(np.argmax(np.abs(q - previous)))]
+            raise ValueError(f"the inverse kinematics jumps at t = {knot:.4f} s (joint "
+                             f"{joint!r} moves {np.max(np.abs(q - previous)):.3g} between "
+                             "knots): the path passes near a singular pose or a joint limit")
+        solutions.append(q)
+        previous = q
+    size = model.num_coordinates
+    spline = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
+        knots, np.array(solutions).T, np.zeros((size, 1)), np.zeros((size, 1)))
+    held = np.minimum(times, path.duration)
+    position = np.column_stack([spline.value(t).ravel() for t in held])
+    rate, curvature = spline.derivative(1), spline.derivative(2)
+    moving = times < path.duration
+    velocity = np.column_stack([rate.value(t).ravel() if inside else np.zeros(size)
+                                for t, inside in zip(held, moving, strict=True)])
+    acceleration = np.column_stack([curvature.value(t).ravel() if inside else np.zeros(size)
+                                    for t, inside in zip(held, moving, strict=True)])
+    return JointTrajectory(times.copy(), position, velocity, acceleration)
+
+
+def position_manipulability(model: ManipulatorModel, positions: np.ndarray) -> float:
+    """The smallest singular value of the end effector's translational Jacobian (m/rad)
+    over the columns of ``positions`` (N x K): 0 at a singular pose."""
+    plant, context = model.plant, model.context
+    frame, world = model.end_effector_frame, plant.world_frame()
+    smallest = np.inf
+    for q in np.asarray(positions, dtype=float).T:
+        plant.SetPositions(context, q)
+        jacobian = plant.CalcJacobianTranslationalVelocity(
+            context, JacobianWrtVariable.kV, frame, np.zeros(3), world, world)
+        smallest = min(smallest, float(np.linalg.svd(jacobian, compute_uv=False)[-1]))
+    return smallest

@@ -1,7 +1,7 @@
 """Every arm of example-robot-data tuned to itself (docs/method.md §16): robot_regulation's
 sized weights on each, one 4-s trial on the 1 ms discrete plant with the controller sampled
 at 1 kHz, judged by the loop's fastest mode along the trial, the settling at t_f and the
-time at the effort limits; then learning over 5 trials."""
+time at the effort limits; then learning over 5 trials; and tracking a circle."""
 
 from __future__ import annotations
 
@@ -52,3 +52,18 @@ def test_every_arm_settles_within_its_bounds_and_learns_below_10_um_in_5_trials(
     errors = history.final_errors()
     assert np.all(np.diff(errors) < 0), errors
     assert errors[-1] < 1e-5, errors
+
+
+@pytest.mark.parametrize("name", list(EXAMPLE_ARMS))
+def test_every_arm_tracks_its_circle_below_50_um_by_the_fifth_trial(name):
+    """robot_tracking: the 5 cm circle by inverse kinematics, norm-optimal ILC on the
+    frozen-gain linearisation of each measured trial; the largest end-effector error over
+    trial 5 is below 0.05 mm, and no update costs more than the trial it follows."""
+    experiment = build_experiment(load_scenario("robot_tracking", arm_settings(name, trials=5)))
+    history = experiment.run()
+    assert [item.status for item in history.records] == ["ok"] * 5
+    assert history.records[-1].max_ee_error_m < 5e-5, [
+        item.max_ee_error_m for item in history.records]
+    for record in history.records[:-1]:
+        assert record.update_time_s <= record.wall_time_s, (record.update_time_s,
+                                                            record.wall_time_s)

@@ -227,7 +227,7 @@ def test_the_lifted_model_predicts_the_nonlinear_arms_response_to_a_table_change
     change = np.vstack([scale * np.exp(-((times - 3.5) / 0.3) ** 2)
                         for scale in (0.02, -0.015, 0.01)])
     table = np.zeros((3, runner.grid.size))
-    lifted = loop.linearize(table, nodes, node_step).lifted()[-6:]
+    lifted = loop.linearize(table, nodes, node_step=node_step).lifted()[-6:]
     predicted = lifted @ change.T.ravel()
     _, before = runner.run_trial(table, 1)
     _, after = runner.run_trial(table + change @ node_interpolation(runner.grid, nodes,
