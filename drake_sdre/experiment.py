@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.trajectories import PiecewisePolynomial
 
 from drake_sdre.arm_weights import (
     BANDWIDTH_SHARE,
@@ -68,7 +69,13 @@ from drake_sdre.scenario import (
     ScenarioError,
     tunable_settings,
 )
-from drake_sdre.systems import PDController, PDParameters, SDDREController, SDDREParameters
+from drake_sdre.systems import (
+    InverseDynamicsBaseline,
+    PDController,
+    PDParameters,
+    SDDREController,
+    SDDREParameters,
+)
 from drake_sdre.trajectory import (
     JointTrajectory,
     cartesian_line,
@@ -478,9 +485,26 @@ def _pd_parameters(scenario: Scenario, size: int) -> PDParameters:
         raise ScenarioError(str(error)) from None
 
 
-def _controller(scenario: Scenario, model: ManipulatorModel):
+def _controller(scenario: Scenario, model: ManipulatorModel,
+                weights: ArmWeights | None = None,
+                trajectory: JointTrajectory | None = None):
+    """The scenario's feedback controller: the SDDRE, the PD, or Drake's inverse dynamics
+    controller at the sized weights' omega (kp = omega^2, kd = 2 zeta omega; with the
+    trajectory's q''_d where there is one)."""
     size = model.num_coordinates
     sample_period = scenario.controller.sample_period or scenario.model.plant_time_step
+    if scenario.controller.kind is ControllerKind.INVERSE_DYNAMICS:
+        if weights is None:
+            raise ScenarioError("controller inverse_dynamics takes its gains from "
+                                "controller.bandwidth (> 0)")
+        acceleration = (None if trajectory is None else PiecewisePolynomial.FirstOrderHold(
+            trajectory.times, trajectory.acceleration))
+        try:
+            return InverseDynamicsBaseline(
+                model, np.full(size, weights.omega ** 2),
+                np.full(size, 2 * weights.damping_ratio * weights.omega), acceleration)
+        except ValueError as error:
+            raise ScenarioError(str(error)) from None
     if scenario.controller.kind is ControllerKind.SDDRE:
         try:
             tick = scenario.bench.sample_tick if scenario.bench.irregular_sampling else 0.0
@@ -533,8 +557,11 @@ def check_scenario(scenario: Scenario) -> None:
     scenario = sized_to_model(scenario, model, path, step)
     if scenario.controller.kind is ControllerKind.SDDRE:
         sddre_parameters(scenario, size)
-    else:
+    elif scenario.controller.kind is ControllerKind.PD:
         _pd_parameters(scenario, size)
+    elif scenario.controller.bandwidth == 0:
+        raise ScenarioError("controller inverse_dynamics takes its gains from "
+                            "controller.bandwidth (> 0)")
     if scenario.learning.rule is not LearningKind.TRACKING:
         learning_rule(scenario, None, size)
     try:
@@ -616,6 +643,8 @@ class Experiment:
 
 def _write_tunables(controller, root_context, scenario: Scenario, size: int) -> None:
     """Writes the scenario's controller tunables into ``controller``'s Context."""
+    if isinstance(controller, InverseDynamicsBaseline):
+        return  # its gains follow the sized weights, fixed at build
     context = controller.GetMyMutableContextFromRoot(root_context)
     if isinstance(controller, SDDREController):
         controller.SetParameters(context, sddre_parameters(scenario, size))
@@ -823,12 +852,17 @@ def build_model_loop(scenario: Scenario, model: ManipulatorModel, grid: np.ndarr
     table_grid = grid if timing is None else np.arange(timing.samples + 1, dtype=float)
     times = table_grid * spacing if timing is not None else table_grid
     if scenario.learning.lifted_linearization is LiftedLinearization.FROZEN_GAINS:
-        return ModelLoop(FrozenGainLinearizer(model, times, hold=timing is not None),
+        computed_torque = scenario.controller.kind is ControllerKind.INVERSE_DYNAMICS
+        return ModelLoop(FrozenGainLinearizer(model, times, hold=timing is not None,
+                                              computed_torque=computed_torque),
                          table_grid, spacing, timing is not None, tracking)
     continuous = dataclasses.replace(
         scenario, controller=dataclasses.replace(scenario.controller, sample_period=0.0),
         model=dataclasses.replace(scenario.model, plant_time_step=0.0),
         bench=dataclasses.replace(scenario.bench, irregular_sampling=False))
+    if scenario.controller.kind is ControllerKind.INVERSE_DYNAMICS:
+        raise ScenarioError("controller inverse_dynamics learns model-based with "
+                            "learning.lifted_linearization: frozen_gains")
     controller = _controller(continuous, model)
     try:
         loop = build_controlled_plant(
@@ -866,7 +900,7 @@ def _controller_side(scenario: Scenario) -> _ControllerSide:
     model_loop = _model_loop_for(scenario, size, None, lambda: build_model_loop(
         scenario, model, grid, initial, desired, trajectory is not None))
     rule = learning_rule(scenario, desired_torque, size, model_loop, weights)
-    controller = _controller(scenario, model)
+    controller = _controller(scenario, model, weights, trajectory)
     controller.set_name("controller")
     return _ControllerSide(scenario, model, grid, initial, desired, trajectory, rule,
                            controller, scenario.bench.timing(), model_loop, sizing, weights)

@@ -449,6 +449,7 @@ def table_row(label: str, trials: TrialHistory | list[dict], encoder_counts: int
             "max_scaling": max(scaling) if scaling else None,
             "wall_time_per_trial_s": sum(t["wall_time_s"] for t in trials) / len(trials),
             "learning_measure": measure,
+            "last_learning_error_m": trials[-1][measure],
             "learning_errors_m": {str(t): _error_at(trials, t, measure)
                                   for t in LEARNING_TRIALS},
             "learning_falls_every_trial": falls_every_trial(
@@ -458,8 +459,16 @@ def table_row(label: str, trials: TrialHistory | list[dict], encoder_counts: int
                  if later["status"] == "ok" and later[measure] >= earlier[measure]), None),
             "first_learned_trial": _first_learned(trials, measure, encoder_counts),
             "update_time_s": sum(updates) / len(updates) if updates else None,
+            "last_peak_torque": _largest(trials[-1]["max_abs_torque"]),
+            "last_effort_integral": trials[-1].get("effort_integral"),
             "trials_run": len(trials),
             "status": next((status for status in statuses if status != "ok"), "ok")}
+
+
+def _largest(values: list) -> float | None:
+    """The largest of the finite values, or None."""
+    finite = [value for value in values if value is not None and math.isfinite(value)]
+    return max(finite) if finite else None
 
 
 def _first_learned(trials: list[dict], measure: str, encoder_counts: int) -> int | None:
@@ -485,7 +494,8 @@ def markdown_table(rows: list[dict], layout: str = "trials",
             final and RMS errors, whether it falls, max r) or "learning" (the learning
             measure, final or max over the trial, at LEARNING_TRIALS, the first trial below
             0.01 mm or one encoder count, whether it falls or the first trial it does not,
-            the seconds per update).
+            the seconds per update) or "comparison" (the learning measure in the first and
+            the last trial, the last trial's peak |u| and effort, the seconds per update).
         keys: settings shown as columns before the results (a sweep's swept settings),
             read from each row; without them the first column is the row's label.
     """
@@ -494,6 +504,9 @@ def markdown_table(rows: list[dict], layout: str = "trials",
     elif layout == "first_last":
         titles = ["trials", "final, first", "final, last", "RMS, first", "RMS, last", "falls",
                   "max r"]
+    elif layout == "comparison":
+        titles = ["error", "trial 1", "last trial", "trials", "peak abs(u), last (N m)",
+                  "effort ∫uᵀu dt, last (N² m² s)", "s/update"]
     else:
         titles = (["error"] + [f"trial {t}" for t in LEARNING_TRIALS]
                   + ["first below", "falls", "s/update"])
@@ -521,6 +534,14 @@ def _cells(row: dict, layout: str, count: int) -> list[str]:
         cells = [str(row["trials_run"])] + [millimetres(row[key]) for key in (
             "first_final_ee_error_m", "last_final_ee_error_m", "first_rms_ee_error_m",
             "last_rms_ee_error_m")] + [yes_no(row["falls_every_trial"]), max_r]
+    elif layout == "comparison":
+        update, effort = row["update_time_s"], row["last_effort_integral"]
+        cells = ["max" if row["learning_measure"] == "max_ee_error_m" else "final",
+                 millimetres(row["learning_errors_m"]["1"]),
+                 millimetres(row["last_learning_error_m"]), str(row["trials_run"]),
+                 "—" if row["last_peak_torque"] is None else f"{row['last_peak_torque']:.4g}",
+                 "—" if effort is None else f"{effort:.4g}",
+                 "—" if update is None else f"{update:.2f}"]
     else:
         first, update = row["first_learned_trial"], row["update_time_s"]
         cells = ["max" if row["learning_measure"] == "max_ee_error_m" else "final"]

@@ -91,6 +91,7 @@ class ControllerKind(enum.StrEnum):
 
     SDDRE = "sddre"  # the PD-type SDDRE (or SDRE) of docs/method.md §3-§6
     PD = "pd"  # u_S = -Kp e - Kd e' with gravity compensation (docs/method.md §10)
+    INVERSE_DYNAMICS = "inverse_dynamics"  # Drake's computed torque at the bandwidth (§16)
 
 
 class LearningKind(enum.StrEnum):
@@ -889,12 +890,12 @@ def series_parameter(name: str) -> tuple[str, list] | None:
 
 
 def load_series_layout(name: str) -> str:
-    """The table layout a series asks for: "trials" (default), "first_last" or
-    "learning" (``drake_sdre.results.markdown_table``)."""
+    """The table layout a series asks for: "trials" (default), "first_last", "learning"
+    or "comparison" (``drake_sdre.results.markdown_table``)."""
     layout = _read(name).get("table", "trials")
-    if layout not in ("trials", "first_last", "learning"):
-        raise ScenarioError(f"series {name!r}: table must be 'trials', 'first_last' or "
-                             "'learning'")
+    if layout not in ("trials", "first_last", "learning", "comparison"):
+        raise ScenarioError(f"series {name!r}: table must be 'trials', 'first_last', "
+                            "'learning' or 'comparison'")
     return layout
 
 

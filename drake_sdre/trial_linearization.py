@@ -34,7 +34,8 @@ _RELATIVE_STEP = 6e-6  # central differences in q: h = eps^(1/3) (1 + |q_k|)
 
 def frozen_gain_jacobians(model: ManipulatorModel, q: np.ndarray, v: np.ndarray,
                           torque: np.ndarray, position_gain: np.ndarray,
-                          velocity_gain: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                          velocity_gain: np.ndarray, computed_torque: bool = False
+                          ) -> tuple[np.ndarray, np.ndarray]:
     """(A, B) of the module's notes at one state.
 
     Args:
@@ -42,9 +43,19 @@ def frozen_gain_jacobians(model: ManipulatorModel, q: np.ndarray, v: np.ndarray,
         q, v: the state.
         torque: the total actuation u (N).
         position_gain, velocity_gain: K_SP, K_SD.
+        computed_torque: the controller cancels M a + c + D_f v itself (Drake's inverse
+            dynamics controller, whose gains are M kp and M kd): then
+            A = [[0, I], [-M^-1 K_SP, -M^-1 K_SD]].
     """
     size = model.num_coordinates
     mass = model.mass_matrix(q)
+    if computed_torque:
+        mass_inverse = np.linalg.inv(mass)
+        A = np.zeros((2 * size, 2 * size))
+        A[:size, size:] = np.eye(size)
+        A[size:, :size] = -mass_inverse @ position_gain
+        A[size:, size:] = -mass_inverse @ velocity_gain
+        return A, np.vstack([np.zeros((size, size)), mass_inverse])
     bias = model.bias(q, v)
     mass_inverse = np.linalg.inv(mass)
     acceleration = mass_inverse @ (torque - bias - model.gravity(q) - model.damping() @ v)
@@ -71,13 +82,16 @@ class FrozenGainLinearizer:
     """Linearises the loop along the measured trial with frozen gains (a callable for the
     rules, like ModelLoopLinearizer, that reads the trial instead of simulating)."""
 
-    def __init__(self, model: ManipulatorModel, table_times: np.ndarray, *, hold: bool):
+    def __init__(self, model: ManipulatorModel, table_times: np.ndarray, *, hold: bool,
+                 computed_torque: bool = False):
         """Args:
         model: the controller's model.
         table_times: the table's grid in time (s).
         hold: the table is held from each column to the next.
+        computed_torque: the controller cancels the model's dynamics (``frozen_gain_jacobians``).
         """
         self._model = model
+        self._computed_torque = bool(computed_torque)
         self._times = np.asarray(table_times, dtype=float)
         self._hold = bool(hold)
 
@@ -120,7 +134,8 @@ class FrozenGainLinearizer:
         for t in points:
             A, B = frozen_gain_jacobians(
                 self._model, at(trial.position, t), at(trial.velocity, t),
-                at(trial.torque, t), at(trial.position_gain, t), at(trial.velocity_gain, t))
+                at(trial.torque, t), at(trial.position_gain, t), at(trial.velocity_gain, t),
+                self._computed_torque)
             state_matrices.append(A)
             input_matrices.append(B)
         size = self._model.num_coordinates

@@ -91,7 +91,9 @@ class TrialRecord:
 
     ``effort_limit_time_s`` is how long each joint's commanded torque sat at or beyond
     its effort limit (the plant applies at most the limit); ``outside_joint_limits`` names
-    the joints whose position left their limits during the trial. ``timing`` is a trial's
+    the joints whose position left their limits during the trial; ``effort_integral`` is
+    the effort of the commanded torque, the integral of u^T u over the trial (N^2 m^2 s,
+    the trapezoid rule on the grid; None where no torque was logged). ``timing`` is a trial's
     loop timing on the wire (``drake_sdre.wire.loop_timing``; None in one process).
     """
 
@@ -111,6 +113,7 @@ class TrialRecord:
     outside_joint_limits: list[str] = dataclasses.field(default_factory=list)
     timing: dict | None = None
     update_time_s: float | None = None
+    effort_integral: float | None = None
 
     def as_summary(self) -> dict:
         """Returns the record as a JSON-ready dict (NaN becomes None)."""
@@ -534,7 +537,16 @@ def trial_record(model, number: int, status: str, data: TrialData, wall_time: fl
         effort_limit_time_s=np.sum(np.diff(data.times) * at_limit[:, :-1], axis=1).tolist(),
         outside_joint_limits=[name for name, out in zip(
             model.joint_names(), outside, strict=True) if out],
-        timing=timing)
+        timing=timing, effort_integral=_effort_integral(data))
+
+
+def _effort_integral(data: TrialData) -> float | None:
+    """The integral of u^T u over the logged part of the trial (the trapezoid rule)."""
+    power = np.sum(data.torque ** 2, axis=0)
+    logged = np.isfinite(power)
+    if np.count_nonzero(logged) < 2:
+        return None
+    return float(np.trapezoid(power[logged], data.times[logged]))
 
 
 def learned_table(rule: LearningRule, table: np.ndarray, data: TrialData,

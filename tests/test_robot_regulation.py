@@ -140,3 +140,38 @@ def test_run_takes_a_scenario_file_of_the_users(tmp_path):
     assert missing.returncode == 2
     assert missing.stderr.strip() == f"drake-sdre: scenario file {folder / 'absent.yaml'} " \
                                      "not found"
+
+
+@pytest.mark.parametrize(("settings", "message"), [
+    ({"motion.path": "spiral"}, r"motion.path must be one of line, circle, waypoints"),
+    ({"motion.trajectory_duration": 0.0}, r"motion.path needs motion.trajectory_duration > 0"),
+    ({"motion.path": "line"}, r"motion.path line needs motion.target"),
+    ({"motion.path": "waypoints"}, r"motion.path waypoints needs motion.waypoints"),
+    ({"motion.path_knot_step": 0.0}, r"motion.path_knot_step must be > 0"),
+    ({"motion.circle_radius": 5.0}, r"trajectory: at t = .* cannot reach"),
+    ({"controller.kind": "inverse_dynamics", "controller.bandwidth": 0.0},
+     r"controller inverse_dynamics takes its gains from controller.bandwidth"),
+])
+def test_bad_path_settings_are_refused_by_name(settings, message):
+    with pytest.raises(ScenarioError, match=message):
+        check_scenario(load_scenario("robot_tracking", arm_settings("ur5", **settings)))
+
+
+def test_a_line_and_waypoints_from_a_given_pose():
+    """motion.initial_position is the pose the path starts near; the line ends at its
+    target and the waypoints are visited in order."""
+    near = [0.0, -1.2, 1.5, -1.8, -1.6, 0.0]
+    model = ManipulatorModel.from_file(example_arm_source("ur5"))
+    start = model.end_effector_position(near)
+    line_end = (start + np.array([0.05, 0, 0])).tolist()
+    for extra in ({"motion.path": "line", "motion.target": line_end},
+                  {"motion.path": "waypoints",
+                   "motion.waypoints": [(start + np.array([0.03, 0, 0])).tolist(),
+                                        (start + np.array([0.03, 0.03, 0])).tolist()]}):
+        experiment = build_experiment(load_scenario("robot_tracking", arm_settings(
+            "ur5", trials=1, **{"motion.initial_position": near, **extra})))
+        trajectory = experiment.trajectory
+        reached = model.end_effector_positions(trajectory.position[:, [0, -1]]).T
+        np.testing.assert_allclose(reached[0], start, atol=1e-5)  # IK accepts 10 um
+        end = extra.get("motion.target") or extra["motion.waypoints"][-1]
+        np.testing.assert_allclose(reached[1], end, atol=1e-5)

@@ -3,6 +3,7 @@
 from drake_sdre.systems.encoder import Encoder
 from drake_sdre.systems.feedforward_source import FeedforwardSource
 from drake_sdre.systems.gravity_compensation import GravityCompensation
+from drake_sdre.systems.inverse_dynamics_baseline import InverseDynamicsBaseline
 from drake_sdre.systems.pd_controller import PDController, PDParameters
 from drake_sdre.systems.pivot_friction import CoulombFriction
 from drake_sdre.systems.rotor_actuator import PitchCommand, PitchServo, RotorTorque
@@ -14,6 +15,7 @@ __all__ = [
     "FeedforwardSource",
     "GainMode",
     "GravityCompensation",
+    "InverseDynamicsBaseline",
     "PDController",
     "PDParameters",
     "PitchCommand",
