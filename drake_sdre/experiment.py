@@ -881,13 +881,16 @@ def build_model_loop(scenario: Scenario, model: ManipulatorModel, grid: np.ndarr
 
 def _model_loop_for(scenario: Scenario, size: int, built: ModelLoop | None,
                     build: Callable[[], ModelLoop]) -> ModelLoop | None:
-    """The model loop a model-based rule needs: ``built`` if there is one, else ``build()``,
-    the rule's settings checked first (the loop costs a diagram); ``built`` as it is for any
-    other rule."""
+    """The model loop a model-based rule needs: ``built`` if there is one of the asked
+    linearisation, else ``build()``, the rule's settings checked first (the loop costs a
+    diagram); ``built`` as it is for any other rule."""
     if scenario.learning.rule not in MODEL_BASED_RULES:
         return built
     learning_rule(scenario, None, size)
-    return built if built is not None else build()
+    frozen = scenario.learning.lifted_linearization is LiftedLinearization.FROZEN_GAINS
+    if built is not None and isinstance(built.linearizer, FrozenGainLinearizer) == frozen:
+        return built
+    return build()
 
 
 def _controller_side(scenario: Scenario) -> _ControllerSide:

@@ -175,3 +175,21 @@ def test_a_line_and_waypoints_from_a_given_pose():
         np.testing.assert_allclose(reached[0], start, atol=1e-5)  # IK accepts 10 um
         end = extra.get("motion.target") or extra["motion.waypoints"][-1]
         np.testing.assert_allclose(reached[1], end, atol=1e-5)
+
+
+def test_a_retuned_bandwidth_and_linearisation_give_the_numbers_of_a_fresh_build():
+    """controller.bandwidth and learning.lifted_linearization are tunables: one built
+    diagram switched to another bandwidth and to the frozen-gain norm-optimal rule gives
+    what a fresh build gives, trial for trial."""
+    base = arm_settings("ur5", trials=2, t_final=0.5)
+    experiment = build_experiment(load_scenario("robot_regulation", base))
+    experiment.run()
+    tuned = load_scenario("robot_regulation", {
+        **base, "controller.bandwidth": 0.5, "learning.rule": "norm_optimal",
+        "learning.lifted_linearization": "frozen_gains"})
+    experiment.retune(tuned)
+    assert experiment.arm_weights.omega == pytest.approx(2 * np.pi * 0.5)
+    retuned, fresh = experiment.run(), build_experiment(tuned).run()
+    for a, b in zip(retuned.data, fresh.data, strict=True):
+        np.testing.assert_array_equal(a.position, b.position)
+        np.testing.assert_array_equal(a.torque, b.torque)

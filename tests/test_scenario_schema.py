@@ -142,7 +142,7 @@ def test_tunables_are_derived_from_the_schema():
                                              "min_interval", "max_interval", "seed")}
     model_based = {f"learning.{name}" for name in (
         "lifted_node_step", "norm_position_weight", "norm_velocity_weight",
-        "norm_input_weight", "newton_step")}
+        "norm_input_weight", "newton_step", "lifted_linearization")}
     expected = ({resolve_setting(name) for name in FORMER_TUNABLES}
                 | {"controller.riccati_form", "controller.bandwidth",
                    "controller.damping_ratio"} | sampling | model_based)
