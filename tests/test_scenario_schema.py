@@ -220,7 +220,8 @@ def test_a_flat_scenario_file_loads_like_the_nested_one(tmp_path, monkeypatch):
 @pytest.mark.parametrize(("overrides", "message"), [
     ({"controller": {"gain": 1}}, "unknown setting 'controller.gain'"),
     ({"simulator.accurracy": 1e-5}, "unknown setting 'simulator.accurracy'"),
-    ({"controller.kind": "lqr"}, "controller.kind must be one of sddre, pd; got 'lqr'"),
+    ({"controller.kind": "lqr"},
+     "controller.kind must be one of sddre, pd, inverse_dynamics; got 'lqr'"),
     ({"learning": "ilc"}, "learning.rule must be one of regulation, tracking, pd_type, "
                           "norm_optimal, newton, none"),
     ({"simulator.max_step_size": 0.0}, "simulator.max_step_size must be > 0"),
