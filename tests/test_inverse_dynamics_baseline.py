@@ -77,3 +77,20 @@ def test_robot_comparison_runs_both_controllers_on_one_arm(tmp_path):
                        ("SDDRE, norm-optimal", "inverse dynamics, norm-optimal"))
     assert baseline < 0.1 < 1.0 < sddre
     assert all(line.endswith("| ok |") for line in table.splitlines()[2:])
+
+
+def test_the_control_is_in_the_velocities_order_where_the_actuators_are_listed_reversed():
+    """The SO-101's file lists its joints from the wrist down, so its actuators (added in
+    the file's order) run against its velocities; the control is still M a (+ c + D v)."""
+    model = ManipulatorModel.from_file(example_arm_source("so101"))
+    size = model.num_coordinates
+    actuation = model.actuation_matrix
+    assert not np.array_equal(actuation, np.eye(size))  # the case this test is about
+    baseline = InverseDynamicsBaseline(model, np.full(size, 100.0), np.zeros(size))
+    context = baseline.CreateDefaultContext()
+    q = np.full(size, 0.2)
+    baseline.get_input_port_estimated_state().FixValue(context, np.concatenate([q, 0 * q]))
+    baseline.get_input_port_desired_state().FixValue(context,
+                                                     np.concatenate([q + 0.01, 0 * q]))
+    np.testing.assert_allclose(baseline.get_output_port_control().Eval(context),
+                               model.mass_matrix(q) @ np.ones(size), rtol=1e-9, atol=1e-12)

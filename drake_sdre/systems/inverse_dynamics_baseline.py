@@ -4,8 +4,10 @@ place of the SDDRE controller, for comparisons on the same diagram (docs/method.
 Drake's controller commands tau = M(q) (a_d + kp (q_d - q) + kd (v_d - v)) + c(q, v) - tau_g
 on the controller's model (its Context's inertias and payload). The diagram this drops into
 adds the gravity compensation g(q) and the table H itself, so the ``control`` output is
-Drake's generalized force less g(q). Its ``gains`` output is the feedback in torque units,
-[M(q) kp; M(q) kd] (the frozen-gain linearisation of the learning rules reads it). The
+Drake's generalized force less g(q) (its ``generalized_force`` port, in the velocities'
+order; its ``control`` port is in the actuators', which differ where a file lists its
+joints against the tree, as the SO-101's does). Its ``gains`` output is the feedback in
+torque units, [M(q) kp; M(q) kd] (the frozen-gain linearisation of the rules reads it). The
 integral term is off: Drake's integrator state is not reset between trials, and the
 learned table takes its place. With a desired acceleration (tracking) the trajectory's
 q''_d feeds the controller's ``desired_acceleration`` from inside this diagram.
@@ -91,7 +93,8 @@ class InverseDynamicsBaseline(Diagram):
             builder.Connect(source.get_output_port(),
                             controller.get_input_port_desired_acceleration())
         builder.Connect(gravity.get_output_port(), negated.get_input_port())
-        builder.Connect(controller.get_output_port_control(), control.get_input_port(0))
+        builder.Connect(controller.get_output_port_generalized_force(),
+                        control.get_input_port(0))
         builder.Connect(negated.get_output_port(), control.get_input_port(1))
         builder.ExportOutput(control.get_output_port(), "control")
         builder.ExportOutput(gains.get_output_port(), "gains")
