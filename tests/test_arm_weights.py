@@ -5,6 +5,7 @@ gain; and the eigenvector form's scale-free condition."""
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -222,3 +223,25 @@ def test_the_modes_condition_hardly_depends_on_the_states_scaling():
     reference = integrate_riccati_ode(A, B, weights.Q, R, F, 0.05)
     np.testing.assert_allclose(solution.gain(F, 0.05), reference, rtol=0,
                                atol=1e-9 * np.abs(reference).max())
+
+
+def test_the_edges_of_the_settings_and_bounds():
+    """The audit's survivors: zeta = 1/sqrt(2) exactly is accepted (Q22 >= 0 there), the
+    default r0 is 1.1, a tie of the two caps is put down to the effort, a joint whose
+    headroom is exactly zero is refused, an empty path is refused, and a zero step or an
+    unlimited joint gives no bound without a division by zero."""
+    mass, damping = random_arm(3, 12)
+    edge = arm_weights(mass, damping, bandwidth=1.0, damping_ratio=1.0 / math.sqrt(2.0))
+    assert np.linalg.eigvalsh(edge.Q).min() >= -1e-9 * np.abs(edge.Q).max()
+    assert arm_weights(mass, damping, bandwidth=1.0).r0 == 1.1
+    tie = arm_weights(mass, damping, bandwidth=10.0, max_omega=5.0, effort_omega=5.0)
+    assert tie.omega == 5.0 and tie.limited_by == "effort"
+    step = np.array([0.3, 0.3, 0.3])
+    with pytest.raises(ValueError, match="gravity alone takes a joint's whole effort"):
+        effort_bandwidth(mass, damping, step, np.array([1.0, 0.0, 1.0]), 0.9)
+    with pytest.raises(ValueError, match="at least one pose"):
+        mass_along_path(lambda q: mass, np.empty((0, 3)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert effort_bandwidth(mass, damping, np.zeros(3), np.ones(3), 0.9) == math.inf
+        assert effort_bandwidth(mass, damping, step, np.full(3, np.inf), 0.9) == math.inf
