@@ -109,3 +109,21 @@ def test_a_path_out_of_reach_names_the_time():
         path_trajectory(model, path, np.linspace(0, 1, 101), near)
     with pytest.raises(ValueError, match="knot_step must be > 0"):
         path_trajectory(model, path, np.linspace(0, 1, 101), near, knot_step=0.0)
+
+
+def test_a_circle_turns_counterclockwise_about_its_normal_whatever_the_normal():
+    """(p - c) x p' . n > 0 along the turn; a normal along x takes y for the start's
+    direction from the centre (the x axis cannot), and a short duration is accepted."""
+    for normal, away in (([0.0, 0.0, 1.0], [1.0, 0.0, 0.0]), ([2.0, 0.0, 0.0], [0.0, 1.0, 0.0])):
+        path = circle_path([0.3, 0.2, 0.1], 0.04, normal, 0.5)
+        np.testing.assert_allclose(path.axis_u, away, atol=1e-15)
+        np.testing.assert_allclose(path.center, np.array([0.3, 0.2, 0.1]) - 0.04 * path.axis_u,
+                                   atol=1e-15)
+        times = np.linspace(0.01, 0.49, 49)
+        points = path.positions(times)
+        rates = (path.positions(times + 1e-6) - path.positions(times - 1e-6)) / 2e-6
+        turning = np.cross(points - path.center, rates) @ (np.asarray(normal) / normal[
+            int(np.argmax(np.abs(normal)))])
+        assert np.all(turning > 0)
+    with pytest.raises(ValueError, match="a target other than its start"):
+        line_path([1.0, 2.0, 3.0], [1.0, 2.0, 3.0], 1.0)
