@@ -112,7 +112,6 @@ DEFAULT_MOTION_STEP = {"revolute": 0.3, "prismatic": 0.03}
 PATH_LIMIT_MARGIN = 0.1
 PATH_RANDOM_POSES = 8
 PATH_TRIAL_KNOTS = 30
-PATH_SCORE_SLACK = 2.0
 # The poses of a regulation's straight joint-space path at which M is averaged.
 SIZING_POSES = 9
 
@@ -780,10 +779,7 @@ def _tracking_trajectory(scenario: Scenario, model: ManipulatorModel,
             "" if motion.initial_position or motion.start else
             "; from no pose tried; give motion.initial_position, a pose of the arm the path "
             "may start near"))
-    # the first pose (the default motion's, the mid-range one, then the draws) within
-    # PATH_SCORE_SLACK of the best: a drawn pose only where the natural ones fall short
-    near = next(pose for pose, score in zip(poses, scores, strict=True)
-                if score <= PATH_SCORE_SLACK * min(scores))
+    near = poses[int(np.argmin(scores))]
     start = motion.start or model.end_effector_position(near)
     try:
         return path_trajectory(model, _cartesian_path(motion, start), times, near,
@@ -798,9 +794,9 @@ def _path_poses(scenario: Scenario, model: ManipulatorModel) -> list[np.ndarray]
     pose), the middle of the joint ranges narrower than a turn, and PATH_RANDOM_POSES poses
     drawn uniformly within the limits (a fixed seed), each kept PATH_LIMIT_MARGIN inside
     them. ``_tracking_trajectory`` scores each by its path, solved coarsely: the peak joint
-    acceleration per unit of the end effector's manipulability, and keeps the first within
-    PATH_SCORE_SLACK of the best (docs/method.md §16): the default motion's target lies
-    near a singular pose on the Kinova and the SO-100 (171 and 1628 rad/s^2 at its peak)."""
+    acceleration per unit of the end effector's manipulability, and keeps the best
+    (docs/method.md §16): the default motion's target lies near a singular pose on the
+    Kinova and the SO-100 (171 and 1628 rad/s^2 at its peak)."""
     motion = scenario.motion
     lower, upper = model.position_limits()
     margin = np.minimum(PATH_LIMIT_MARGIN, 0.25 * (upper - lower))
