@@ -82,3 +82,22 @@ def test_it_needs_the_trial_and_checks_its_nodes():
     linearizer = FrozenGainLinearizer(model, np.linspace(0, 1, 11), hold=False)
     with pytest.raises(ValueError, match="needs the trial it runs along"):
         linearizer(np.zeros((6, 11)), np.array([0, 10]))
+
+
+def test_under_computed_torque_the_loop_is_the_double_integrators_with_its_gains():
+    """Drake's inverse dynamics controller cancels M a + c + D v: with K_SP = M kp and
+    K_SD = M kd the loop is e'' = -kp e - kd e' + M^-1 H, so A = [[0, I], [-kp, -kd]]
+    and B = [[0], [M^-1]] at any state."""
+    model = ManipulatorModel.from_file(example_arm_source("z1"))
+    size = model.num_coordinates
+    rng = np.random.default_rng(5)
+    q, v = rng.uniform(-0.5, 0.5, size), rng.normal(size=size)
+    kp, kd = rng.uniform(10, 50, size), rng.uniform(1, 10, size)
+    mass = model.mass_matrix(q)
+    A, B = frozen_gain_jacobians(model, q, v, rng.normal(size=size), mass * kp, mass * kd,
+                                 computed_torque=True)
+    expected = np.block([[np.zeros((size, size)), np.eye(size)],
+                         [-np.diag(kp), -np.diag(kd)]])
+    np.testing.assert_allclose(A, expected, rtol=0, atol=1e-9 * kp.max())
+    np.testing.assert_allclose(B[size:], np.linalg.inv(mass), rtol=1e-12)
+    np.testing.assert_array_equal(B[:size], 0)
