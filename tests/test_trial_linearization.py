@@ -47,6 +47,12 @@ def test_the_jacobians_are_those_of_the_forward_dynamics_with_frozen_gains():
     expected_B = np.column_stack([(field(x, H + unit) - field(x, H - unit)) / 2
                                   for unit in np.eye(size)])
     np.testing.assert_allclose(A, expected_A, rtol=0, atol=2e-6 * np.abs(expected_A).max())
+    # block by block: the position block is small beside the damping's velocity block
+    position, velocity = A[size:, :size], A[size:, size:]
+    np.testing.assert_allclose(position, expected_A[size:, :size], rtol=0,
+                               atol=1e-6 * np.abs(expected_A[size:, :size]).max())
+    np.testing.assert_allclose(velocity, expected_A[size:, size:], rtol=0,
+                               atol=1e-6 * np.abs(expected_A[size:, size:]).max())
     np.testing.assert_allclose(B, expected_B, rtol=0, atol=1e-9 * np.abs(expected_B).max())
 
 
@@ -101,3 +107,24 @@ def test_under_computed_torque_the_loop_is_the_double_integrators_with_its_gains
     np.testing.assert_allclose(A, expected, rtol=0, atol=1e-9 * kp.max())
     np.testing.assert_allclose(B[size:], np.linalg.inv(mass), rtol=1e-12)
     np.testing.assert_array_equal(B[:size], 0)
+
+
+@pytest.mark.parametrize(("nodes", "refinement", "message"), [
+    ([1, 10], None, "the nodes must be increasing grid indices from 0 to the last"),
+    ([0, 9], None, "the nodes must be increasing grid indices from 0 to the last"),
+    ([0, 5, 5, 10], None, "the nodes must be increasing grid indices from 0 to the last"),
+    ([0], None, "the nodes must be increasing grid indices from 0 to the last"),
+    ([0, 10], [0.0], "the refinement times must lie inside the trial"),
+    ([0, 10], [1.0], "the refinement times must lie inside the trial"),
+])
+def test_bad_nodes_and_refinement_times_are_refused(nodes, refinement, message):
+    model = ManipulatorModel.from_file(example_arm_source("ur5"))
+    times = np.linspace(0, 1, 11)
+    linearizer = FrozenGainLinearizer(model, times, hold=False)
+    experiment = build_experiment(load_scenario("robot_regulation", arm_settings(
+        "ur5", trials=1, t_final=1.0, grid_step=0.1)))
+    _, trial = experiment.runner.run_trial(np.zeros((6, 11)), 1)
+    with pytest.raises(ValueError, match=message):
+        linearizer(np.zeros((6, 11)), np.array(nodes), refinement, trial)
+    lifted = linearizer(np.zeros((6, 11)), np.array([0, 5, 10]), [0.95], trial)
+    np.testing.assert_allclose(lifted.times, [0.0, 0.5, 0.95, 1.0])
