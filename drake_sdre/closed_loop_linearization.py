@@ -17,7 +17,7 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
 from drake_sdre.diagram import ControlledPlant
-from drake_sdre.lifted_model import LiftedTrial
+from drake_sdre.lifted_model import LiftedTrial, linearisation_points
 
 __all__ = [
     "ModelLoopLinearizer",
@@ -128,15 +128,7 @@ class ModelLoopLinearizer:
             ValueError: bad nodes or refinement times.
             RuntimeError: the model loop's simulation failed.
         """
-        nodes = np.asarray(nodes)
-        if (nodes.ndim != 1 or nodes.size < 2 or nodes[0] != 0
-                or nodes[-1] != self._times.size - 1 or np.any(np.diff(nodes) <= 0)):
-            raise ValueError("the nodes must be increasing grid indices from 0 to the last")
-        node_times = self._times[nodes]
-        extra = np.asarray([] if refinement is None else refinement, dtype=float)
-        if np.any(extra <= 0) or np.any(extra >= node_times[-1]):
-            raise ValueError("the refinement times must lie inside the trial")
-        points = np.union1d(node_times, extra)
+        points, node_times = linearisation_points(self._times, nodes, refinement)
         loop, simulator = self._loop, self._simulator
         root = simulator.get_mutable_context()
         root.SetTime(0.0)

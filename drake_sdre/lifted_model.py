@@ -33,6 +33,7 @@ __all__ = [
     "end_refinement",
     "hold_transition",
     "linear_transition",
+    "linearisation_points",
     "newton_step",
     "node_interpolation",
     "norm_optimal_step",
@@ -98,6 +99,26 @@ def end_refinement(end: float, grid_step: float, node_step: float, grading: floa
     graded += list(grid_step * 0.5 ** np.arange(1, halvings + 1))
     points = end - np.array(graded)
     return points[points > 0]
+
+
+def linearisation_points(times: np.ndarray, nodes, refinement=None
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """(the points a trial is linearised at, the nodes' times): the nodes (indices into
+    the grid ``times``, increasing from 0 to the last) and the ``refinement`` times (s)
+    inside the trial, merged and sorted.
+
+    Raises:
+        ValueError: bad nodes or refinement times.
+    """
+    nodes = np.asarray(nodes)
+    if (nodes.ndim != 1 or nodes.size < 2 or nodes[0] != 0
+            or nodes[-1] != times.size - 1 or np.any(np.diff(nodes) <= 0)):
+        raise ValueError("the nodes must be increasing grid indices from 0 to the last")
+    node_times = times[nodes]
+    extra = np.asarray([] if refinement is None else refinement, dtype=float)
+    if np.any(extra <= 0) or np.any(extra >= node_times[-1]):
+        raise ValueError("the refinement times must lie inside the trial")
+    return np.union1d(node_times, extra), node_times
 
 
 def node_interpolation(grid: np.ndarray, nodes: np.ndarray, hold: bool) -> np.ndarray:

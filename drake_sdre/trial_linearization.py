@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from drake_sdre.dynamics import ManipulatorModel
-from drake_sdre.lifted_model import LiftedTrial
+from drake_sdre.lifted_model import LiftedTrial, linearisation_points
 from drake_sdre.trial_data import TrialData
 
 __all__ = [
@@ -112,15 +112,7 @@ class FrozenGainLinearizer:
         """
         if trial is None:
             raise ValueError("the frozen-gain linearisation needs the trial it runs along")
-        nodes = np.asarray(nodes)
-        if (nodes.ndim != 1 or nodes.size < 2 or nodes[0] != 0
-                or nodes[-1] != self._times.size - 1 or np.any(np.diff(nodes) <= 0)):
-            raise ValueError("the nodes must be increasing grid indices from 0 to the last")
-        node_times = self._times[nodes]
-        extra = np.asarray([] if refinement is None else refinement, dtype=float)
-        if np.any(extra <= 0) or np.any(extra >= node_times[-1]):
-            raise ValueError("the refinement times must lie inside the trial")
-        points = np.union1d(node_times, extra)
+        points, node_times = linearisation_points(self._times, nodes, refinement)
         logged = trial.times
 
         def at(signal: np.ndarray, t: float) -> np.ndarray:

@@ -23,6 +23,7 @@ from pydrake.trajectories import Trajectory
 
 from drake_sdre import _validation
 from drake_sdre.dynamics import ManipulatorModel
+from drake_sdre.systems.controller_ports import ControllerPorts
 
 __all__ = ["InverseDynamicsBaseline"]
 
@@ -43,7 +44,7 @@ class _MassScaledGains(LeafSystem):
                                              (mass * self._kd).ravel()]))
 
 
-class InverseDynamicsBaseline(Diagram):
+class InverseDynamicsBaseline(ControllerPorts, Diagram):
     """Computed torque by Drake's InverseDynamicsController, ports as the SDDREController's.
 
     Ports:
@@ -99,19 +100,5 @@ class InverseDynamicsBaseline(Diagram):
         builder.ExportOutput(control.get_output_port(), "control")
         builder.ExportOutput(gains.get_output_port(), "gains")
         builder.BuildInto(self)
-
-    def get_input_port_estimated_state(self):
-        """The ``estimated_state`` input x = [q; v] (2N)."""
-        return self.GetInputPort("estimated_state")
-
-    def get_input_port_desired_state(self):
-        """The ``desired_state`` input [q_d; v_d] (2N)."""
-        return self.GetInputPort("desired_state")
-
-    def get_output_port_control(self):
-        """The ``control`` output (N)."""
-        return self.GetOutputPort("control")
-
-    def get_output_port_gains(self):
-        """The ``gains`` output [vec M kp; vec M kd] (2N^2)."""
-        return self.GetOutputPort("gains")
+        self._estimated_state = self.GetInputPort("estimated_state")
+        self._desired_state = self.GetInputPort("desired_state")
