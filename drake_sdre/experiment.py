@@ -792,9 +792,10 @@ def _path_poses(scenario: Scenario, model: ManipulatorModel) -> list[np.ndarray]
     """The poses a path's first IK knot may be sought near: ``motion.initial_position``
     where given; else the default motion's target (or, under ``motion.start``, the default
     pose), the middle of the joint ranges narrower than a turn, and PATH_RANDOM_POSES poses
-    drawn uniformly within the limits (a fixed seed), each kept PATH_LIMIT_MARGIN inside
-    them. ``_tracking_trajectory`` scores each by its path, solved coarsely: the peak joint
-    acceleration per unit of the end effector's manipulability, and keeps the best
+    drawn uniformly from the middle half of each range (a fixed seed), each kept
+    PATH_LIMIT_MARGIN inside the limits. ``_tracking_trajectory`` scores each by its path,
+    solved coarsely: the peak joint acceleration per unit of the end effector's
+    manipulability, and keeps the best
     (docs/method.md §16): the default motion's target lies near a singular pose on the
     Kinova and the SO-100 (171 and 1628 rad/s^2 at its peak)."""
     motion = scenario.motion
@@ -805,7 +806,7 @@ def _path_poses(scenario: Scenario, model: ManipulatorModel) -> list[np.ndarray]
     pose = model.default_positions() if motion.start else _default_motion(model)[1]
     middle = np.where(upper - lower < 2 * np.pi, 0.5 * (lower + upper), pose)
     low, high = np.maximum(lower, -np.pi), np.minimum(upper, np.pi)
-    draws = np.random.default_rng(0).uniform(size=(PATH_RANDOM_POSES, lower.size))
+    draws = np.random.default_rng(0).uniform(0.25, 0.75, size=(PATH_RANDOM_POSES, lower.size))
     candidates = [pose, middle, *(low + draws * (high - low))]
     return [np.clip(candidate, lower + margin, upper - margin) for candidate in candidates]
 
