@@ -126,5 +126,19 @@ def test_bad_nodes_and_refinement_times_are_refused(nodes, refinement, message):
     _, trial = experiment.runner.run_trial(np.zeros((6, 11)), 1)
     with pytest.raises(ValueError, match=message):
         linearizer(np.zeros((6, 11)), np.array(nodes), refinement, trial)
-    lifted = linearizer(np.zeros((6, 11)), np.array([0, 5, 10]), [0.95], trial)
-    np.testing.assert_allclose(lifted.times, [0.0, 0.5, 0.95, 1.0])
+    lifted = linearizer(np.zeros((6, 11)), np.array([0, 5, 10]), [0.04, 0.37, 0.93], trial)
+    np.testing.assert_allclose(lifted.times, [0.0, 0.04, 0.37, 0.5, 0.93, 1.0])
+    # between two samples the logs are interpolated linearly (np.interp, independently)
+    for point, t in ((1, 0.04), (2, 0.37), (4, 0.93)):
+
+        def at(signal, t=t):
+            flat = signal if signal.ndim == 2 else signal.reshape(signal.shape[0], -1).T
+            values = np.array([np.interp(t, trial.times, row) for row in flat])
+            return values if signal.ndim == 2 else values.reshape(signal.shape[1:])
+
+        A, B = frozen_gain_jacobians(model, at(trial.position), at(trial.velocity),
+                                     at(trial.torque), at(trial.position_gain),
+                                     at(trial.velocity_gain))
+        np.testing.assert_allclose(lifted.state_matrices[point], A, rtol=0,
+                                   atol=1e-9 * np.abs(A).max())
+        np.testing.assert_allclose(lifted.input_matrices[point], B, rtol=1e-12, atol=1e-12)
