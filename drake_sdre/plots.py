@@ -7,6 +7,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+# Agg's C++ renderer is loaded here, not lazily inside the first figure: a signal re-raised
+# while that extension registers its types left it half-registered ("RendererAgg is already
+# registered"), and the run ended in an ImportError instead of the signal's exit (seen on a
+# clean-clone CI, test_a_signal_that_lands_in_a_finalizer_still_interrupts).
+import matplotlib.backends.backend_agg  # noqa: F401
 import matplotlib.pyplot as plt
 import numpy as np
 
