@@ -116,6 +116,8 @@ PATH_TRIAL_KNOTS = 30
 SIZING_POSES = 9
 
 _LOGGER = logging.getLogger(__name__)
+_INVERSE_DYNAMICS_NEEDS_BANDWIDTH = ("controller inverse_dynamics takes its gains from "
+                                     "controller.bandwidth (> 0)")
 
 
 def sized_to_model(scenario: Scenario, model: ManipulatorModel, path: np.ndarray,
@@ -495,8 +497,7 @@ def _controller(scenario: Scenario, model: ManipulatorModel,
     sample_period = scenario.controller.sample_period or scenario.model.plant_time_step
     if scenario.controller.kind is ControllerKind.INVERSE_DYNAMICS:
         if weights is None:
-            raise ScenarioError("controller inverse_dynamics takes its gains from "
-                                "controller.bandwidth (> 0)")
+            raise ScenarioError(_INVERSE_DYNAMICS_NEEDS_BANDWIDTH)
         acceleration = (None if trajectory is None else PiecewisePolynomial.FirstOrderHold(
             trajectory.times, trajectory.acceleration))
         try:
@@ -560,8 +561,7 @@ def check_scenario(scenario: Scenario) -> None:
     elif scenario.controller.kind is ControllerKind.PD:
         _pd_parameters(scenario, size)
     elif scenario.controller.bandwidth == 0:
-        raise ScenarioError("controller inverse_dynamics takes its gains from "
-                            "controller.bandwidth (> 0)")
+        raise ScenarioError(_INVERSE_DYNAMICS_NEEDS_BANDWIDTH)
     if scenario.learning.rule is not LearningKind.TRACKING:
         learning_rule(scenario, None, size)
     try:
@@ -601,9 +601,12 @@ class Experiment:
 
     def can_retune(self, scenario: Scenario) -> bool:
         """Whether ``scenario`` differs from this one in tunable settings only
-        (``drake_sdre.scenario.tunable_settings``)."""
+        (``drake_sdre.scenario.tunable_settings``). Drake's inverse dynamics controller holds
+        its gains from build, so under it the bandwidth and damping ratio are structural."""
         mine, theirs = self.scenario.settings(), scenario.settings()
         tunable = tunable_settings() | {"name", "description"}
+        if isinstance(self.controlled.controller, InverseDynamicsBaseline):
+            tunable -= {"controller.bandwidth", "controller.damping_ratio"}
         return all(mine[key] == theirs[key] for key in mine if key not in tunable)
 
     def retune(self, scenario: Scenario) -> None:

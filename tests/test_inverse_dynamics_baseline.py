@@ -94,3 +94,18 @@ def test_the_control_is_in_the_velocities_order_where_the_actuators_are_listed_r
                                                      np.concatenate([q + 0.01, 0 * q]))
     np.testing.assert_allclose(baseline.get_output_port_control().Eval(context),
                                model.mass_matrix(q) @ np.ones(size), rtol=1e-9, atol=1e-12)
+
+
+def test_a_built_inverse_dynamics_controller_is_not_retuned_to_another_bandwidth():
+    """Drake's controller holds kp, kd from build: a scenario with another bandwidth is
+    not a retune of it (a sweep rebuilds), while the SDDRE's weights are retuned."""
+    from drake_sdre.experiment import build_experiment
+    from drake_sdre.scenario import load_scenario
+
+    base = arm_settings("ur5", trials=1, t_final=0.2)
+    for kind, retunable in (("inverse_dynamics", False), ("sddre", True)):
+        experiment = build_experiment(load_scenario(
+            "robot_regulation", {**base, "controller.kind": kind}))
+        other = load_scenario("robot_regulation", {**base, "controller.kind": kind,
+                                                   "controller.bandwidth": 0.5})
+        assert experiment.can_retune(other) is retunable
