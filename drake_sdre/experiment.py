@@ -753,16 +753,15 @@ def _tracking_trajectory(scenario: Scenario, model: ManipulatorModel,
     """The desired joint trajectory of a tracking scenario on ``times``: the 3-DoF arm's
     line by its closed form, or any arm's ``motion.path`` by inverse kinematics."""
     motion = scenario.motion
-    try:
-        if not motion.path:
-            if model.num_coordinates != 3 or len(motion.start) != 3 or len(motion.target) != 3:
-                raise ScenarioError("a Cartesian trajectory needs the 3-DoF arm, start and "
-                                    "target, or motion.path (line, circle, waypoints) on any "
-                                    "arm")
+    if not motion.path:
+        if model.num_coordinates != 3 or len(motion.start) != 3 or len(motion.target) != 3:
+            raise ScenarioError("a Cartesian trajectory needs the 3-DoF arm, start and "
+                                "target, or motion.path (line, circle, waypoints) on any arm")
+        try:
             return cartesian_line(model, motion.start, motion.target,
                                   motion.trajectory_duration, times, motion.elbow)
-    except ValueError as error:
-        raise ScenarioError(f"trajectory: {error}") from None
+        except ValueError as error:
+            raise ScenarioError(f"trajectory: {error}") from None
     failures, scores = [], []
     coarse = np.linspace(0.0, motion.trajectory_duration, PATH_TRIAL_KNOTS + 1)
     poses = _path_poses(scenario, model)
@@ -798,9 +797,9 @@ def _path_poses(scenario: Scenario, model: ManipulatorModel) -> list[np.ndarray]
     drawn uniformly from the middle half of each range (a fixed seed), each kept
     PATH_LIMIT_MARGIN inside the limits. ``_tracking_trajectory`` scores each by its path,
     solved coarsely: the peak joint acceleration per unit of the end effector's
-    manipulability, and keeps the best
-    (docs/method.md §16): the default motion's target lies near a singular pose on the
-    Kinova and the SO-100 (171 and 1628 rad/s^2 at its peak)."""
+    manipulability, and keeps the best (docs/method.md §16): the default motion's target
+    lies near a singular pose on the Kinova and the SO-100 (171 and 1628 rad/s^2 at its
+    peak)."""
     motion = scenario.motion
     lower, upper = model.position_limits()
     margin = np.minimum(PATH_LIMIT_MARGIN, 0.25 * (upper - lower))

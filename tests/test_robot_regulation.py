@@ -193,3 +193,10 @@ def test_a_retuned_bandwidth_and_linearisation_give_the_numbers_of_a_fresh_build
     for a, b in zip(retuned.data, fresh.data, strict=True):
         np.testing.assert_array_equal(a.position, b.position)
         np.testing.assert_array_equal(a.torque, b.torque)
+
+
+def test_a_trajectory_without_a_path_on_another_arm_names_what_it_needs():
+    settings = arm_settings("ur5", **{"motion.trajectory_duration": 1.0})
+    with pytest.raises(ScenarioError, match=r"^a Cartesian trajectory needs the 3-DoF arm, "
+                                            r"start and target, or motion.path"):
+        check_scenario(load_scenario("robot_regulation", settings))
