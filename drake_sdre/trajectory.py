@@ -170,14 +170,11 @@ def path_trajectory(model: ManipulatorModel, path: CartesianPath, times, near,
     size = model.num_coordinates
     spline = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
         knots, np.array(solutions).T, np.zeros((size, 1)), np.zeros((size, 1)))
-    held = np.minimum(times, path.duration)
-    position = np.column_stack([spline.value(t).ravel() for t in held])
-    rate, curvature = spline.derivative(1), spline.derivative(2)
-    moving = times < path.duration
-    velocity = np.column_stack([rate.value(t).ravel() if inside else np.zeros(size)
-                                for t, inside in zip(held, moving, strict=True)])
-    acceleration = np.column_stack([curvature.value(t).ravel() if inside else np.zeros(size)
-                                    for t, inside in zip(held, moving, strict=True)])
+    held = np.minimum(times, path.duration).tolist()
+    moving = times < path.duration  # at rest once the path is run
+    position = spline.vector_values(held)
+    velocity = spline.derivative(1).vector_values(held) * moving
+    acceleration = spline.derivative(2).vector_values(held) * moving
     return JointTrajectory(times.copy(), position, velocity, acceleration)
 
 
