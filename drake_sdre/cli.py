@@ -72,10 +72,14 @@ def _build_parser() -> argparse.ArgumentParser:
                        help="whose logs each point's history.npz keeps (as for run)")
     serve = commands.add_parser(
         "serve", help="run a scenario's trials with the robot on LCM (the Panda driver's "
-                      "status and torque commands)")
+                      "status and torque commands) or on a Franka robot (libfranka)")
     serve.add_argument("scenario", help="a shipped scenario's name, or a scenario file")
-    serve.add_argument("--lcm", metavar="URL",
-                       help="the LCM URL (default LCM's, udpm://239.255.76.67:7667?ttl=0)")
+    link = serve.add_mutually_exclusive_group()
+    link.add_argument("--lcm", metavar="URL",
+                      help="the LCM URL (default LCM's, udpm://239.255.76.67:7667?ttl=0)")
+    link.add_argument("--robot", metavar="franka://HOST",
+                      help="a Franka robot at HOST through libfranka (pip install "
+                           "'drake-sdre[franka]'); ?realtime=ignore without PREEMPT_RT")
     serve.add_argument("--trials", type=int, help="override the number of trials")
     serve.add_argument("--out", type=Path, help="output folder (default results/SCENARIO)")
     serve.add_argument("--resume", action="store_true",
@@ -282,7 +286,7 @@ def _run(arguments) -> int:
 
 
 def _serve(arguments) -> int:
-    from drake_sdre.errors import WireError
+    from drake_sdre.errors import RobotUnreachableError, WireError
     from drake_sdre.results import ProgressBar
     from drake_sdre.scenario import load_scenario, scenario_label
     from drake_sdre.wire.serve import serve
@@ -291,10 +295,14 @@ def _serve(arguments) -> int:
     out = arguments.out or Path("results") / scenario_label(arguments.scenario)
     progress = None if arguments.quiet else ProgressBar(f"serve {scenario.name}")
     try:
-        serve(scenario, out, lcm_url=arguments.lcm, resume=arguments.resume,
-              progress=progress, html=arguments.html, kept=arguments.logs)
+        serve(scenario, out, lcm_url=arguments.lcm, robot_url=arguments.robot,
+              resume=arguments.resume, progress=progress, html=arguments.html,
+              kept=arguments.logs)
     except KeyboardInterrupt as interrupt:
         raise _interrupted(interrupt, _kept_trials(out)) from None
+    except RobotUnreachableError as error:
+        print(f"drake-sdre: {error}", file=sys.stderr)
+        return 2
     except WireError as error:
         print(f"drake-sdre: {error}; {_kept_trials(out)}", file=sys.stderr)
         return 1

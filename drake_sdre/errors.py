@@ -11,8 +11,8 @@ channel already in use).
 
 from __future__ import annotations
 
-__all__ = ["ModelError", "RiccatiError", "ScenarioError", "StoreError", "WireError",
-           "error_detail"]
+__all__ = ["ModelError", "RiccatiError", "RobotFaultError", "RobotUnreachableError",
+           "ScenarioError", "StoreError", "WireError", "error_detail"]
 
 
 class ModelError(ValueError):
@@ -36,6 +36,15 @@ class WireError(RuntimeError):
     """The link between the controller and the robot failed: a status or command refused
     (wrong joint count, non-finite values, not decodable), no status for too long, or a
     second controller on the channel; the message says which."""
+
+
+class RobotUnreachableError(WireError):
+    """Nothing answers at the robot's address (nothing ran)."""
+
+
+class RobotFaultError(WireError):
+    """The robot stopped a motion (a reflex: a libfranka ControlException); the message
+    names the robot's errors."""
 
 
 def error_detail(error: BaseException) -> str:

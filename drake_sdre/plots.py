@@ -23,6 +23,7 @@ __all__ = [
     "end_effector_error",
     "end_effector_error_figure",
     "final_error_figure",
+    "loop_timing_figure",
     "lyapunov_figure",
     "lyapunov_rate_figure",
     "sample_interval_figure",
@@ -177,6 +178,39 @@ def servo_command_figure(history: TrialHistory, title: str):
         for row in data.actuator_command:
             axis.step(data.times, np.degrees(row), where="post", color=color)
     _decorate(axis, "time (s)", "pitch command (deg)", _trials_title(title, history))
+    figure.tight_layout()
+    return figure
+
+
+def loop_timing_figure(cycles: list[dict[str, np.ndarray]], title: str,
+                       budget: float | None = None, success_floor: float | None = None):
+    """Each wire trial's state-to-command latency per cycle and the robot's command success
+    rate over time (trial 1 dark to the last light).
+
+    Args:
+        cycles: per trial, ``latency`` (s) and ``success_rate`` by ``robot_time`` (s)
+            (``LoopTiming.cycles``).
+        title: the figure's title.
+        budget: a latency budget to draw (s; libfranka's 300 us), or None.
+        success_floor: a success rate to draw (libfranka's 0.95), or None.
+    """
+    figure, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for color, trial in zip(trial_colors(len(cycles)), cycles, strict=True):
+        times = trial["robot_time"] - trial["robot_time"][0] if trial["robot_time"].size else []
+        top.plot(times, 1e6 * trial["latency"], ".", color=color, markersize=2)
+        bottom.plot(times, trial["success_rate"], color=color)
+    if budget is not None:
+        top.axhline(1e6 * budget, color="red", linestyle="--",
+                    label=f"budget {1e6 * budget:.0f} us")
+        top.legend(loc="upper right")
+    if success_floor is not None:
+        bottom.axhline(success_floor, color="red", linestyle="--",
+                       label=f"insufficient below {success_floor:g}")
+        bottom.legend(loc="lower right")
+    top.set_yscale("log")
+    _decorate(top, "", "state to command (us)",
+              f"{title}: trial 1 (dark) to {len(cycles)} (light)")
+    _decorate(bottom, "robot time in the trial (s)", "command success rate")
     figure.tight_layout()
     return figure
 

@@ -22,7 +22,7 @@ import shutil
 import signal
 import sys
 import zipfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TextIO
 
@@ -312,9 +312,11 @@ def prepare_output_folder(directory: str | Path) -> Path:
 
 
 def write_results(directory: str | Path, scenario: Scenario, history: TrialHistory,
-                  html: bool = False, kept: KeptLogs = KeptLogs.ALL) -> Path:
+                  html: bool = False, kept: KeptLogs = KeptLogs.ALL,
+                  extra_files: Callable[[Path], None] | None = None) -> Path:
     """Stores a run (summary.json, history.npz) with its plots and (``html``)
-    animation.html.
+    animation.html; ``extra_files(folder)`` writes more files beside them (the wire's loop
+    timing), published with the rest.
 
     ``kept`` chooses whose logs history.npz keeps (``TrialHistory.save``); the plots and
     the animation are made from the whole history first. Everything is written into a
@@ -355,6 +357,8 @@ def write_results(directory: str | Path, scenario: Scenario, history: TrialHisto
             TrialAnimator(scenario.model.source(), robot=scenario.model.robot,
                           end_effector=scenario.model.end_effector).write_html(
                 staging / "animation.html", history)
+        if extra_files is not None:
+            extra_files(staging)
         compressed.result()
         (staging / "history.npz").write_bytes(buffer.getvalue())
         (staging / "summary.json").write_text(

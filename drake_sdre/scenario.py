@@ -430,7 +430,11 @@ class WireSettings:
     trial the controller's return move takes the robot to the trial's start (a quintic
     path of ``return_duration``, PD with gravity compensation at ``return_bandwidth`` Hz)
     and waits until every joint is within ``rest_position_tolerance`` of it and slower than
-    ``rest_velocity_tolerance`` for ``rest_time``, at most ``return_timeout`` in all. The
+    ``rest_velocity_tolerance`` for ``rest_time``, at most ``return_timeout`` in all; its
+    gains take each joint's inertia as at least ``return_inertia_floor`` (kg m^2: an arm
+    whose description leaves out its rotor inertias, as Franka's does, is far heavier at
+    the wrist than its model, 0.074 against 1.2e-4 kg m^2 on the FR3's joint 7, and the
+    return's integral needs the true inertia below 9 times the one it is tuned for). The
     controller gives up when no status comes for ``status_timeout``; the simulated robot
     brakes (holds its joints) when no command comes for ``watchdog_time``, and applies each
     command ``latency`` plus a uniform draw in [0, ``latency_jitter``] after it arrives.
@@ -445,6 +449,7 @@ class WireSettings:
     rest_velocity_tolerance: float = 0.05
     rest_time: float = 0.2
     return_timeout: float = 30.0
+    return_inertia_floor: float = 0.0
     status_timeout: float = 0.5
     watchdog_time: float = 0.1
     latency: float = 0.0
@@ -821,7 +826,7 @@ def _check_wire(wire: WireSettings) -> None:
         value = getattr(wire, key)
         if not (math.isfinite(value) and value > 0):
             raise ScenarioError(f"wire.{key} must be > 0, got {value}")
-    for key in ("rest_time", "latency", "latency_jitter"):
+    for key in ("rest_time", "latency", "latency_jitter", "return_inertia_floor"):
         value = getattr(wire, key)
         if not (math.isfinite(value) and value >= 0):
             raise ScenarioError(f"wire.{key} must be >= 0, got {value}")

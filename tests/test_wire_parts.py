@@ -17,6 +17,7 @@ from drake_sdre.errors import ScenarioError, WireError
 from drake_sdre.experiment import build_experiment, build_simulated_robot, build_wire_experiment
 from drake_sdre.learning import NoLearning
 from drake_sdre.scenario import load_scenario
+from drake_sdre.wire.control_step import ControlStep
 from drake_sdre.wire.controller_node import ControllerNode
 from drake_sdre.wire.loop_timing import LoopTiming
 from drake_sdre.wire.messages import (
@@ -100,6 +101,71 @@ def test_the_loop_timing_counts_against_hand_worked_numbers():
             summary["held_commands"]) == (1, 2, 3)
     assert summary["min_command_success_rate"] == 0.98
     assert LoopTiming().summary()["period_mean_s"] is None
+
+
+def test_skipped_robot_cycles_and_runs_of_held_commands_are_counted_by_hand():
+    """Robot cycles of 1 ms: statuses at cycles 0, 1, 2, 5, 6, 7 (3 and 4 never came); the
+    one at cycle 1 answered after 1.5 ms (missed), so cycles 1, 3, 4 held the command
+    before them: 3 held by the robot's clock, the longest run 2 (3 and 4); one command
+    clipped. The success rates before the 100th status are the robot's empty window."""
+    timing = LoopTiming(capacity=2, period=0.001)  # grows past its capacity
+    cycles = [0, 1, 2, 5, 6, 7]
+    latencies = [0.0002, 0.0015, 0.0002, 0.0003, 0.0002, 0.0002]
+    for k, (cycle, latency) in enumerate(zip(cycles, latencies, strict=True)):
+        timing.add(10.0 + cycle * 0.001, 10.0 + cycle * 0.001 + latency, 3.0 + cycle * 0.001,
+                   [0.0, 0.5, 0.9, 0.95, 0.97, 0.99][k], clipped=k == 4)
+    summary = timing.summary()
+    assert (summary["missed_deadlines"], summary["skipped_cycles"],
+            summary["held_commands"], summary["longest_hold"]) == (1, 2, 3, 2)
+    assert summary["clipped_commands"] == 1
+    assert summary["min_command_success_rate"] == 0.0  # fewer than 100 statuses: all
+    assert summary["mean_command_success_rate"] == pytest.approx(4.31 / 6)
+    np.testing.assert_allclose(timing.cycles()["latency"], latencies)
+    np.testing.assert_allclose(timing.cycles()["robot_time"], 3.0 + 0.001 * np.array(cycles))
+    full = LoopTiming(period=0.001)
+    for k in range(150):  # the robot's window fills at the 100th status
+        full.add(k * 0.001, k * 0.001 + 1e-4, k * 0.001, min(1.0, k / 100) if k < 120 else 0.97)
+    assert full.summary()["min_command_success_rate"] == pytest.approx(0.97)
+    assert full.summary()["mean_command_success_rate"] == pytest.approx(
+        np.mean([min(1.0, k / 100) if k < 120 else 0.97 for k in range(99, 150)]))
+    assert full.summary()["longest_hold"] == 0
+
+
+def test_the_control_step_commands_what_a_simulator_stepping_the_diagram_does():
+    """franka_regulation's control diagram, a table and a state that move every sample:
+    stepped by its discrete update (ControlStep) or advanced by a Simulator to just past
+    each sample, the same torque (the table read 1 ns apart: 1e-8), the gravity
+    compensation that of each new reading (a fixed input changed in place must tell the
+    systems that cache on it), and with the robot's own gravity the torque less g(q)."""
+    scenario = load_scenario("franka_regulation")
+    setup = build_wire_experiment(scenario)
+    step, robot_step = ControlStep(setup.control, 7), ControlStep(
+        build_wire_experiment(scenario).control, 7, robot_gravity=True)
+    other = build_wire_experiment(scenario)
+    simulator = Simulator(other.control.diagram)
+    context = simulator.get_mutable_context()
+    table = 2.0 * np.sin(3.0 * setup.grid + np.arange(7)[:, None])
+    for stepped in (step, robot_step):
+        stepped.set_table(setup.grid, table)
+    feedforward = other.control.feedforward
+    feedforward.SetTable(feedforward.GetMyMutableContextFromRoot(context), setup.grid, table)
+    model, port = setup.model, other.control.diagram.GetOutputPort("control")
+    for k in range(40):
+        t = k * setup.sample_period
+        state = setup.initial_state + 0.05 * np.sin(0.3 * k + np.arange(14))
+        other.control.diagram.GetInputPort("estimated_state").FixValue(context, state)
+        if k == 0:
+            simulator.Initialize()
+            command, robot_command = step.start(state), robot_step.start(state)
+        else:
+            simulator.AdvanceTo(t + 1e-9)
+            command, robot_command = step.step(t, state), robot_step.step(t, state)
+        expected = port.Eval(context)
+        np.testing.assert_allclose(command, expected, rtol=1e-8, atol=1e-8)
+        np.testing.assert_allclose(step.control(), command, rtol=0, atol=0)
+        gravity = model.gravity(state[:7])
+        np.testing.assert_allclose(robot_command, expected - gravity, rtol=1e-8, atol=1e-8)
+        assert np.abs(gravity).max() > 1.0  # a reading whose gravity matters
 
 
 def test_the_quintic_path_rests_at_both_ends_and_its_rate_is_its_derivative():

@@ -5,8 +5,10 @@ computes the command on the scenario's control diagram (the sampled controller, 
 compensation, the feedforward table) and publishes it; older statuses still queued when
 it looks are superseded (counted, not answered). The controller's clock is the robot's:
 sample n of a trial falls at t_n = round((robot time - the trial's first) / h) h, or on
-the bench's clock in whole ticks; the diagram is advanced to just past t_n (1 ns) so that
-the sample at t_n runs whatever the rounding of n h.
+the bench's clock in whole ticks. A regularly sampled diagram is stepped by its discrete
+update at t_n (``ControlStep``); under the bench's irregular instants a Simulator advances
+it to just past t_n (1 ns), so that the sample at t_n runs whatever the rounding of n h.
+The logs and the loop timing go into arrays allocated before the trial.
 
 Before each trial a ReturnMove takes the robot to the trial's start and waits until it
 is at rest there. A trial is recorded like one in one process (its data on the table
@@ -29,10 +31,12 @@ from pydrake.systems.analysis import InitializeParams, Simulator
 from drake_sdre.errors import WireError
 from drake_sdre.experiment import WireExperiment
 from drake_sdre.trial_data import TrialData
-from drake_sdre.trials import TrialRecord, trial_data, trial_record
+from drake_sdre.trials import TrialRecord, trial_record
+from drake_sdre.wire.control_step import ControlStep
 from drake_sdre.wire.loop_timing import LoopTiming
 from drake_sdre.wire.messages import RobotMode, RobotStatus, decode_status, encode_command
 from drake_sdre.wire.return_move import ReturnMove, at_rest
+from drake_sdre.wire.trial_logs import LOG_NAMES, TrialLogs
 
 __all__ = [
     "ControllerNode",
@@ -40,19 +44,8 @@ __all__ = [
 
 _PAST = 1e-9  # s past a sample's instant that the control diagram is advanced to
 _CARRY_ON = InitializeParams(suppress_initialization_events=True)  # a moved clock, no reset
+LISTEN_PERIODS, LISTEN_MIN = 5, 0.3  # how long ready() listens for another controller (s)
 _LOGGED = ("desired_state", "control", "gains", "scaling", "lyapunov", "scaling_rates")
-_LOG_NAMES = {"desired_state": "desired", "control": "torque"}  # trial_data's names
-_HELD_LOGS = ("control", "gains", "scaling", "lyapunov", "scaling_rates")
-
-
-def _on_grid(times: np.ndarray, values: np.ndarray, grid: np.ndarray, held: bool,
-             resolution: float) -> np.ndarray:
-    """A log of one value per sample on the table grid: held from each sample on, or
-    interpolated (the state read at the samples)."""
-    if held:
-        index = np.searchsorted(times, grid + 1e-6 * resolution, side="right") - 1
-        return values[:, np.clip(index, 0, times.size - 1)]
-    return np.array([np.interp(grid, times, row, right=np.nan) for row in values])
 
 
 class ControllerNode:
@@ -77,13 +70,20 @@ class ControllerNode:
                       lambda data: self._statuses.append((time.monotonic(), data)))
         lcm.Subscribe(self._wire.command_channel, self._on_command)
         diagram = setup.control.diagram
-        self._simulator = Simulator(diagram)
-        self._context = self._simulator.get_mutable_context()
+        if setup.sample_timing is None:
+            self._step = ControlStep(setup.control, self._size)
+            self._context = self._step.context
+        else:
+            self._step = None
+            self._simulator = Simulator(diagram)
+            self._context = self._simulator.get_mutable_context()
         self._input = diagram.GetInputPort("estimated_state")
         self._outputs = {name: diagram.GetOutputPort(name) for name in _LOGGED
                          if diagram.HasOutputPort(name)}
         self._limits = setup.model.effort_limits()
         self._bounds = setup.scenario.divergence.bounds()
+        self.faulted = False  # an LCM robot reports no faults of its own
+        self.last_cycles: dict[str, np.ndarray] = {}  # the last trial's LoopTiming.cycles
 
     def _on_command(self, data: bytes) -> None:
         if data not in self._sent:
@@ -105,6 +105,16 @@ class ControllerNode:
         while (remaining := end - time.monotonic()) > 0:
             self._lcm.HandleSubscriptions(max(1, int(remaining * 1000)))
         self._check_alone()
+
+    def ready(self) -> None:
+        """Waits for the robot's first status (at most wire.return_timeout), then listens
+        for another controller on the command channel.
+
+        Raises:
+            WireError: no status came, or another controller commands on the channel.
+        """
+        self.next_status(self._wire.return_timeout)
+        self.check_channel_free(max(LISTEN_MIN, LISTEN_PERIODS * self._setup.sample_period))
 
     def next_status(self, timeout: float,
                     timing: LoopTiming | None = None) -> tuple[float, RobotStatus]:
@@ -152,6 +162,9 @@ class ControllerNode:
             self._command(t, setup.initial_state, instants, table)
 
     def _set_table(self, times: np.ndarray, table: np.ndarray) -> None:
+        if self._step is not None:
+            self._step.set_table(times, table)
+            return
         feedforward = self._setup.control.feedforward
         feedforward.SetTable(feedforward.GetMyMutableContextFromRoot(self._context), times,
                              table)
@@ -169,7 +182,8 @@ class ControllerNode:
         while True:
             if move is None or status.mode is RobotMode.REFLEX:  # braked: start again
                 move = ReturnMove(self._setup.model, status.position, goal[:self._size],
-                                  wire.return_duration, wire.return_bandwidth)
+                                  wire.return_duration, wire.return_bandwidth,
+                                  wire.return_inertia_floor)
                 moved = status.robot_utime
             t = (status.robot_utime - began) * 1e-6
             self.publish(status, move.torque((status.robot_utime - moved) * 1e-6,
@@ -205,14 +219,17 @@ class ControllerNode:
         """The control diagram's torque at sample instant ``t`` (the last of ``instants``)
         for the reading ``state``.
 
-        Nothing in the control diagram changes between samples (the sampled controller's
-        state is discrete, the sources have none), so its clock is moved to half a step
-        before ``t`` and advanced from there: only the sample at ``t`` runs. Under a
-        SampleTiming the controller's schedule is the instants so far (its sample number
-        is the place of ``t`` in them) and the feedforward holds the table's column of
-        this sample.
+        Regular sampling: the diagram's discrete update at ``t`` (ControlStep). Under a
+        SampleTiming nothing in the control diagram changes between samples either (the
+        sampled controller's state is discrete, the sources have none), so its clock is
+        moved to half a step before ``t`` and advanced from there: only the sample at ``t``
+        runs. The controller's schedule is the instants so far (its sample number is the
+        place of ``t`` in them) and the feedforward holds the table's column of this
+        sample.
         """
         setup, context = self._setup, self._context
+        if self._step is not None:
+            return self._step.start(state) if t == 0 else self._step.step(t, state)
         self._input.FixValue(context, state)
         timing = setup.sample_timing
         step = timing.tick if timing is not None else setup.sample_period
@@ -265,9 +282,14 @@ class ControllerNode:
         controller = control.controller
         if hasattr(controller, "evaluation_count"):
             controller.evaluation_count = 0
-        timing = LoopTiming()
+        capacity = setup.grid.size + 16
+        timing = LoopTiming(capacity)
         instants: list[float] = []
-        logs: dict[str, list] = {"state": [], **{name: [] for name in self._outputs}}
+        logs = TrialLogs({"state": 2 * self._size,
+                          **{LOG_NAMES.get(name, name): port.size()
+                             for name, port in self._outputs.items()}}, capacity)
+        outputs = [(logs.values[LOG_NAMES.get(name, name)], port)
+                   for name, port in self._outputs.items()]
         status, first_utime = "ok", None
         began = time.perf_counter()
         while True:
@@ -286,49 +308,23 @@ class ControllerNode:
             if reason is not None:
                 status = reason
                 break
-            published = self.publish(message, np.clip(torque, -self._limits, self._limits))
+            clipped = np.clip(torque, -self._limits, self._limits)
+            published = self.publish(message, clipped)
             timing.add(arrival, published, message.robot_utime * 1e-6,
-                       message.command_success_rate)
-            logs["state"].append(state)
-            for name, port in self._outputs.items():
-                logs[name].append(np.array(port.Eval(context), copy=True))
+                       message.command_success_rate, bool(np.any(clipped != torque)))
+            column = logs.add(t)
+            logs.values["state"][:, column] = state
+            for values, port in outputs:
+                values[:, column] = port.Eval(context)
             finished = (len(instants) == setup.grid.size if scheduled
                         else t >= last - 0.5 * setup.sample_period)
             if finished:
                 break
         wall_time = time.perf_counter() - began
-        data = self._data(instants, logs, scheduled)
+        data = logs.data(setup.grid, self._size, setup.sample_period, scheduled)
         record = trial_record(setup.model, number, status, data, wall_time,
                               getattr(controller, "evaluation_count", None),
                               tracking=setup.tracking, scaling_limit=setup.scaling_limit,
                               timing=timing.summary())
+        self.last_cycles = timing.cycles()
         return record, data
-
-    def _data(self, instants: list[float], logs: dict[str, list],
-              scheduled: bool) -> TrialData:
-        """The trial's TrialData on its grid: the table's, or under a SampleTiming the
-        trial's instants (those a trial that stopped did not reach a period h apart, its
-        values there NaN, as in process)."""
-        setup = self._setup
-        count = len(logs["state"])
-        times = np.asarray(instants[:count], dtype=float)
-        if scheduled:
-            missing = setup.grid.size - count
-            start = times[-1] if count else -setup.sample_period
-            grid = np.concatenate([times, start + setup.sample_period
-                                   * np.arange(1, missing + 1)])
-        else:
-            grid = setup.grid
-        gridded = {}
-        for name, rows in logs.items():
-            if not rows:
-                continue
-            values = np.array(rows).T
-            if scheduled:
-                values = np.pad(values, ((0, 0), (0, grid.size - count)),
-                                constant_values=np.nan)
-            else:
-                values = _on_grid(times, values, grid, name in _HELD_LOGS,
-                                  setup.sample_period)
-            gridded[_LOG_NAMES.get(name, name)] = (grid, values)
-        return trial_data(grid, gridded, self._size, held=False)

@@ -5,7 +5,8 @@ A quintic path from where the robot is to the start, at rest at both ends,
     q_r(t) = q_a + (q_b - q_a) s(t / T),   s(x) = 10 x^3 - 15 x^4 + 6 x^5  (x in [0, 1]),
 
 followed by PID with gravity compensation on the controller's model, its three poles at
--omega (omega = 2 pi f) for the inertia at the start, M_b = M(q_b):
+-omega (omega = 2 pi f) for the inertia at the start, M_b = M(q_b) + J_floor (J_floor the
+wire's return_inertia_floor times I, 0 by default):
 
     u = g(q) + M_b (3 omega^2 e + 3 omega e' + omega^3 integral of e),  e = q_r - q,
 
@@ -54,24 +55,27 @@ class ReturnMove:
     """The PID move of one return, from the state it starts at to ``goal``."""
 
     def __init__(self, model, start: np.ndarray, goal: np.ndarray, duration: float,
-                 bandwidth_hz: float):
+                 bandwidth_hz: float, inertia_floor: float = 0.0):
         """Args:
         model: the controller's ManipulatorModel (g(q), M(q), the effort limits).
         start: q where the move begins (N,).
         goal: the trial's start q (N,).
         duration: T (s), > 0.
         bandwidth_hz: f (Hz), > 0.
+        inertia_floor: J_floor (kg m^2), >= 0.
         """
         if not (math.isfinite(duration) and duration > 0):
             raise ValueError(f"the return's duration must be > 0, got {duration}")
         if not (math.isfinite(bandwidth_hz) and bandwidth_hz > 0):
             raise ValueError(f"the return's bandwidth must be > 0, got {bandwidth_hz}")
+        if not (math.isfinite(inertia_floor) and inertia_floor >= 0):
+            raise ValueError(f"the return's inertia floor must be >= 0, got {inertia_floor}")
         self._model = model
         self._start = np.asarray(start, dtype=float)
         self.goal = np.asarray(goal, dtype=float)
         self._duration = float(duration)
         omega = 2 * math.pi * bandwidth_hz
-        inertia = model.mass_matrix(self.goal)
+        inertia = model.mass_matrix(self.goal) + inertia_floor * np.eye(self.goal.size)
         self._gains = (3 * omega**2 * inertia, 3 * omega * inertia, omega**3 * inertia)
         self._limits = model.effort_limits()
         self._integral_limit = np.minimum(INTEGRAL_SHARE * self._limits,

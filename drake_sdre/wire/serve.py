@@ -1,13 +1,15 @@
-"""``drake-sdre serve`` and ``sim-robot``: a scenario's trials with the robot on LCM
-(docs/method.md §14).
+"""``drake-sdre serve`` and ``sim-robot``: a scenario's trials with the robot on LCM or on
+a Franka robot's own protocol (docs/method.md §14).
 
-``serve`` writes into the results store of ``run`` (summary.json, history.npz, the plots).
-Each finished trial is saved at once in OUT/.serve/ (its data, the table it ran with, the
-next table and its record, one file written atomically), with the run's settings in
-plan.json; when the run stops before its last trial (the robot stopped, an interrupt),
-the results of the finished trials are written and ``--resume`` carries on from the next
-trial with the last table. A run that ends (every trial, or one that diverged) leaves no
-.serve folder.
+``serve`` writes into the results store of ``run`` (summary.json, history.npz, the plots)
+and the loop timing of every trial (loop_timing.npz, loop_timing.png: the latency per
+cycle and the robot's command success rate). Each finished trial is saved at once in
+OUT/.serve/ (its data, the table it ran with, the next table, its record and its cycles'
+timing, one file written atomically), with the run's settings in plan.json; when the run
+stops before its last trial (the robot stopped or faulted, an interrupt), the results of
+the finished trials are written and ``--resume`` carries on from the next trial with the
+last good table. A run that ends (every trial, or one that diverged) leaves no .serve
+folder.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.lcm import DrakeLcm
 
-from drake_sdre.errors import ScenarioError, StoreError, error_detail
+from drake_sdre.errors import RobotFaultError, ScenarioError, StoreError, error_detail
 from drake_sdre.experiment import build_simulated_robot, build_wire_experiment, results_bytes
 from drake_sdre.results import (
     atomic_write,
@@ -47,7 +49,8 @@ __all__ = [
 
 _PLAN = "plan.json"
 LCM_PROVIDERS = ("udpm", "mpudpm", "memq", "tcpq", "file")  # the URL schemes LCM knows
-LISTEN_PERIODS, LISTEN_MIN = 5, 0.3  # how long serve listens for another controller (s)
+LIBFRANKA_BUDGET = 300e-6  # s of the user's code from state to command (libfranka's docs)
+LIBFRANKA_SUCCESS_FLOOR = 0.95  # libfranka calls a lower command success rate insufficient
 
 
 def lcm_link(url: str | None) -> DrakeLcm:
@@ -76,6 +79,7 @@ class ServeStore:
 
     def __init__(self, out: Path):
         self.folder = Path(out) / ".serve"
+        self.cycles: list[dict[str, np.ndarray]] = []  # each stored trial's loop timing
 
     def trial_files(self) -> list[Path]:
         """The finished trials' files, in order."""
@@ -117,21 +121,27 @@ class ServeStore:
                                     f"one {mine.get(key)!r}; resume with the same settings")
         history = TrialHistory(grid=grid.copy())
         for path in self.trial_files():
-            record, table, data, next_table = self._read(path)
+            record, table, data, next_table, cycles = self._read(path)
             history.records.append(record)
             history.tables.append(table)
             history.data.append(data)
-            history.last_good_table = next_table
+            self.cycles.append(cycles)
+            if next_table is not None:  # a trial the robot stopped keeps the last good one
+                history.last_good_table = next_table
         return history
 
     def save_trial(self, record: TrialRecord, table: np.ndarray, data: TrialData,
-                   next_table: np.ndarray | None) -> None:
-        """Stores one finished trial (atomically)."""
+                   next_table: np.ndarray | None,
+                   cycles: dict[str, np.ndarray] | None = None) -> None:
+        """Stores one finished trial (atomically), with its cycles' timing
+        (``LoopTiming.cycles``)."""
         buffer = io.BytesIO()
         np.savez(buffer, record=np.array(json.dumps(record.as_summary())), table=table,
                  next_table=np.zeros((0, 0)) if next_table is None else next_table,
-                 **{f"data/{name}": value for name, value in data.arrays().items()})
+                 **{f"data/{name}": value for name, value in data.arrays().items()},
+                 **{f"cycles/{name}": value for name, value in (cycles or {}).items()})
         atomic_write(self.folder / f"trial-{record.trial:04d}.npz", buffer.getvalue())
+        self.cycles.append(dict(cycles or {}))
 
     @staticmethod
     def _read(path: Path):
@@ -141,8 +151,10 @@ class ServeStore:
                 data = TrialData(**{name.partition("/")[2]: archive[name]
                                     for name in archive.files if name.startswith("data/")})
                 next_table = archive["next_table"]
+                cycles = {name.partition("/")[2]: archive[name] for name in archive.files
+                          if name.startswith("cycles/")}
                 return (record, archive["table"], data,
-                        next_table if next_table.size else None)
+                        next_table if next_table.size else None, cycles)
         except (OSError, EOFError, ValueError, KeyError, TypeError,
                 zipfile.BadZipFile) as error:
             raise StoreError(f"{path}: not a readable trial ({error_detail(error)})"
@@ -153,27 +165,40 @@ class ServeStore:
         shutil.rmtree(self.folder, ignore_errors=True)
 
 
-def serve(scenario: Scenario, out: Path, *, lcm_url: str | None = None, resume: bool = False,
+def serve(scenario: Scenario, out: Path, *, lcm_url: str | None = None,
+          robot_url: str | None = None, resume: bool = False,
           progress: Callable[[TrialRecord, int], None] | None = None, html: bool = False,
           kept: KeptLogs = KeptLogs.ALL, say: Callable[[str], None] | None = None
           ) -> TrialHistory:
-    """Runs ``scenario``'s trials with the robot on LCM and writes them into ``out``.
+    """Runs ``scenario``'s trials with the robot on LCM, or with ``robot_url``
+    (``franka://HOST``) on a Franka robot, and writes them into ``out``.
 
     Returns:
         The history (every trial, the resumed ones first).
 
     Raises:
-        ScenarioError: bad settings, nothing to resume, a refused LCM URL (before
-            anything runs).
-        WireError: the link failed mid-run (the finished trials are written first and
-            ``--resume`` carries on).
+        ScenarioError: bad settings, nothing to resume, a refused LCM URL or robot URL
+            (before anything runs).
+        RobotUnreachableError: nothing answers at the robot's address (nothing ran).
+        WireError: the link failed mid-run, or the robot stopped a trial
+            (RobotFaultError); the finished trials are written first and ``--resume``
+            carries on.
         KeyboardInterrupt: an interrupt (the finished trials are written first).
     """
     setup = build_wire_experiment(scenario)
     scenario = setup.scenario
-    lcm = lcm_link(lcm_url)
+    if robot_url is not None and lcm_url is not None:
+        raise ScenarioError("give --lcm or --robot, not both")
     check_free_space(out, results_bytes(scenario.trials, setup.model.num_coordinates,
                                         setup.grid.size, kept))
+    if robot_url is not None:
+        from drake_sdre.wire.franka_node import FrankaNode
+
+        node = FrankaNode(setup, robot_url, say)
+        budget, floor = LIBFRANKA_BUDGET, LIBFRANKA_SUCCESS_FLOOR
+    else:
+        node = ControllerNode(setup, lcm_link(lcm_url), say)
+        budget, floor = setup.sample_period, None
     prepare_output_folder(out)  # after every check: bad input writes nothing
     with output_lock(out):
         store = ServeStore(out)
@@ -181,38 +206,60 @@ def serve(scenario: Scenario, out: Path, *, lcm_url: str | None = None, resume: 
         if len(history.records) >= scenario.trials:
             raise ScenarioError(f"{out}: the stored run has {len(history.records)} trials "
                                 f"already; ask for more with --trials")
-        node = ControllerNode(setup, lcm, say)
         limits = setup.model.effort_limits()
         table = (history.last_good_table if history.last_good_table is not None
                  else np.zeros((setup.model.num_coordinates, setup.grid.size)))
         ended = False
+
+        def loop_timing(folder: Path) -> None:
+            _write_loop_timing(folder, store.cycles, scenario.name, budget, floor)
+
         try:
             node.warm_up()
             gc.freeze()  # what is built stays out of the collector's way (no long pauses)
-            node.next_status(scenario.wire.return_timeout)  # the robot is there
-            node.check_channel_free(max(LISTEN_MIN, LISTEN_PERIODS * setup.sample_period))
+            node.ready()
             for number in range(len(history.records) + 1, scenario.trials + 1):
                 node.return_to_start()
                 record, data = node.run_trial(table, number)
                 next_table = (learned_table(setup.rule, table, data, limits, record)
                               if record.status == "ok" else None)
                 ok = next_table is not None
-                store.save_trial(record, table, data, next_table)
+                store.save_trial(record, table, data, next_table, node.last_cycles)
                 history.records.append(record)
                 history.tables.append(table.copy())
                 history.data.append(data)
                 if progress is not None:
                     progress(record, scenario.trials)
+                if node.faulted:
+                    raise RobotFaultError(
+                        f"trial {number}: {record.status.removeprefix('failed: ')}")
                 if not ok:
                     break
                 table = history.last_good_table = next_table
             ended = True
         finally:
             if history.records:
-                write_results(out, scenario, history, html, kept)
+                write_results(out, scenario, history, html, kept, extra_files=loop_timing)
             if ended or not history.records:
                 store.finish()
     return history
+
+
+def _write_loop_timing(folder: Path, cycles: list[dict[str, np.ndarray]], title: str,
+                       budget: float, floor: float | None) -> None:
+    """loop_timing.npz (each trial's latency, robot time and success rate per cycle) and
+    loop_timing.png."""
+    from drake_sdre import plots
+
+    trials = [trial for trial in cycles if trial]
+    if not trials:
+        return
+    np.savez(folder / "loop_timing.npz", **{f"trial-{number:04d}/{name}": values
+                                           for number, trial in enumerate(trials, 1)
+                                           for name, values in trial.items()})
+    figure = plots.loop_timing_figure(trials, title, budget, floor)
+    figure.savefig(folder / "loop_timing.png", dpi=110)
+    plots.plt.close(figure)
 
 
 def run_robot(scenario: Scenario, *, lcm_url: str | None = None, duration: float | None = None,
