@@ -2,6 +2,9 @@
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 BIN := $(VENV)/bin
+# franka-sim, the Franka robot the tests drive through libfranka, in an environment of its
+# own (it pins numpy 1.26 and mujoco < 3.3), as a robot is its own machine.
+FRANKA_SIM := .venv-franka-sim
 
 .PHONY: demo test lint clean
 
@@ -16,6 +19,12 @@ $(VENV)/.installed: $(BIN)/activate pyproject.toml
 	$(BIN)/drake-sdre kernels
 	touch $@
 
+$(FRANKA_SIM)/.installed:
+	$(PYTHON) -m venv $(FRANKA_SIM)
+	$(FRANKA_SIM)/bin/python -m pip install --quiet --upgrade pip
+	$(FRANKA_SIM)/bin/python -m pip install --quiet franka-sim==1.1.7
+	touch $@
+
 # The main job: the source's regulation scenario (30 trials), its plots and its Meshcat
 # animation (animation.html), written to results/regulation.
 demo: $(VENV)/.installed
@@ -24,10 +33,10 @@ demo: $(VENV)/.installed
 # pytest exits 5 when it collects no tests; like any non-zero exit it fails the target.
 # The tests paced to the wall clock (the wire's two processes) run first, alone on the
 # machine; then the rest, two at a time (pytest-xdist).
-test: $(VENV)/.installed
+test: $(VENV)/.installed $(FRANKA_SIM)/.installed
 	$(BIN)/ruff check drake_sdre tests
 	$(BIN)/python -m pytest -m realtime --durations=10
 	$(BIN)/python -m pytest -n 2 -m "not realtime" --durations=30
 
 clean:
-	rm -rf $(VENV) build *.egg-info results
+	rm -rf $(VENV) $(FRANKA_SIM) build *.egg-info results

@@ -106,6 +106,9 @@ class ControllerNode:
             self._lcm.HandleSubscriptions(max(1, int(remaining * 1000)))
         self._check_alone()
 
+    def recover(self) -> None:
+        """Nothing to clear: an LCM robot's brakes release with the next command."""
+
     def ready(self) -> None:
         """Waits for the robot's first status (at most wire.return_timeout), then listens
         for another controller on the command channel.

@@ -25,6 +25,8 @@ import gc
 import math
 import os
 import socket
+import struct
+import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -49,8 +51,11 @@ __all__ = [
 ]
 
 COMMAND_PORT = 1337  # the robot's TCP port for commands (libfranka's)
-CONNECT_TIMEOUT = 4.0  # s: the robot unreachable within this is said (exit 2 in 5 s)
+CONNECT_TIMEOUT = 2.0  # s for each of the TCP connect and libfranka's handshake (exit 2 in 5 s)
 FIFO_PRIORITY = 80  # SCHED_FIFO priority of a trial (libfranka's own for its loop)
+PM_QOS_DEVICE = "/dev/cpu_dma_latency"  # the kernel's CPU wake-up latency request
+_PROBE = ("import sys, pylibfranka\n"
+          "pylibfranka.Robot(sys.argv[1], pylibfranka.RealtimeConfig.kIgnore)\n")
 _LOGGED = {"desired_state": "desired", "gains": "gains", "scaling": "scaling",
            "lyapunov": "lyapunov", "scaling_rates": "scaling_rates"}
 
@@ -85,22 +90,41 @@ def _libfranka():
 
 @contextlib.contextmanager
 def realtime_priority(say: Callable[[str], None]) -> Iterator[bool]:
-    """Runs the block under SCHED_FIFO (priority FIFO_PRIORITY) where permitted, else as
-    it is (``say`` gives the reason, once); yields whether it is."""
-    try:
-        previous = os.sched_getscheduler(0), os.sched_getparam(0)
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(FIFO_PRIORITY))
-    except (AttributeError, OSError) as error:
-        if not getattr(realtime_priority, "said", False):
-            say(f"drake-sdre: the trials run without SCHED_FIFO ({error}); grant it with "
-                "CAP_SYS_NICE or an rtprio limit for the loop's timing")
-            realtime_priority.said = True
-        yield False
-        return
-    try:
-        yield True
-    finally:
-        os.sched_setscheduler(0, previous[0], previous[1])
+    """Runs the block as a real-time loop where the system permits: under SCHED_FIFO
+    (priority FIFO_PRIORITY), and with the CPUs held out of their idle states
+    (/dev/cpu_dma_latency at 0 us: waking from one cost the controller's sample twice its
+    time here, docs/method.md §14 f); else as it is (``say`` gives the reason, once each).
+    Yields whether the scheduling is real-time."""
+    with contextlib.ExitStack() as stack:
+        try:
+            latency = os.open(PM_QOS_DEVICE, os.O_WRONLY)
+            stack.callback(os.close, latency)  # closing it lets the CPUs idle again
+            os.write(latency, struct.pack("i", 0))
+        except OSError as error:
+            _say_once(say, "qos", f"drake-sdre: the CPUs may idle during the trials "
+                      f"({PM_QOS_DEVICE}: {error.strerror or error}); a real-time loop wants "
+                      "write access to it")
+        try:
+            previous = os.sched_getscheduler(0), os.sched_getparam(0)
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(FIFO_PRIORITY))
+        except (AttributeError, OSError) as error:
+            _say_once(say, "fifo", f"drake-sdre: the trials run without SCHED_FIFO "
+                      f"({error}); grant it with CAP_SYS_NICE or an rtprio limit")
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            os.sched_setscheduler(0, previous[0], previous[1])
+
+
+_SAID: set[str] = set()
+
+
+def _say_once(say: Callable[[str], None], key: str, text: str) -> None:
+    if key not in _SAID:
+        _SAID.add(key)
+        say(text)
 
 
 def _errors_text(errors) -> str:
@@ -158,6 +182,7 @@ class FrankaNode:
             raise RobotUnreachableError(f"the robot at {host} does not answer on port "
                                    f"{COMMAND_PORT} ({error.strerror or error}); check its "
                                    "address and that FCI is active") from None
+        self._probe(host)
         franka = self._franka
         config = (franka.RealtimeConfig.kEnforce if self._url.enforce_realtime
                   else franka.RealtimeConfig.kIgnore)
@@ -169,7 +194,28 @@ class FrankaNode:
                                 "anyway)") from None
         except (franka.NetworkException, franka.FrankaException) as error:
             raise RobotUnreachableError(f"the robot at {host}: {str(error).splitlines()[0]}"
-                                   ) from None
+                                        ) from None
+
+    @staticmethod
+    def _probe(host: str) -> None:
+        """libfranka's handshake tried in a child process first, given CONNECT_TIMEOUT:
+        a peer that accepts and never answers holds libfranka's connect (and the GIL,
+        so no thread or signal ends it) until it hangs up.
+
+        Raises:
+            RobotUnreachableError: no answer in time, or the handshake refused.
+        """
+        try:
+            result = subprocess.run([sys.executable, "-c", _PROBE, host], capture_output=True,
+                                    text=True, timeout=CONNECT_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            raise RobotUnreachableError(
+                f"the robot at {host} accepts on port {COMMAND_PORT} but gives no answer to "
+                f"libfranka's connect within {CONNECT_TIMEOUT:g} s; check that it is a "
+                "Franka robot with FCI active") from None
+        if result.returncode != 0:
+            lines = result.stderr.strip().splitlines() or ["the handshake failed"]
+            raise RobotUnreachableError(f"the robot at {host}: {lines[-1]}")
 
     @property
     def robot(self):

@@ -231,6 +231,7 @@ def serve(scenario: Scenario, out: Path, *, lcm_url: str | None = None,
                 if progress is not None:
                     progress(record, scenario.trials)
                 if node.faulted:
+                    node.recover()  # the reflex cleared now: the next trial can start
                     raise RobotFaultError(
                         f"trial {number}: {record.status.removeprefix('failed: ')}")
                 if not ok:
