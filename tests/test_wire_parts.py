@@ -11,11 +11,15 @@ import re
 import numpy as np
 import pytest
 from pydrake.lcm import DrakeLcm
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 
+from drake_sdre.dynamics import ManipulatorModel
 from drake_sdre.errors import ScenarioError, WireError
 from drake_sdre.experiment import build_experiment, build_simulated_robot, build_wire_experiment
 from drake_sdre.learning import NoLearning
+from drake_sdre.model_files import add_model_package
 from drake_sdre.scenario import load_scenario
 from drake_sdre.wire.control_step import ControlStep
 from drake_sdre.wire.controller_node import ControllerNode
@@ -100,6 +104,8 @@ def test_the_loop_timing_counts_against_hand_worked_numbers():
     assert (summary["missed_deadlines"], summary["superseded_statuses"],
             summary["held_commands"]) == (1, 2, 3)
     assert summary["min_command_success_rate"] == 0.98
+    assert summary["latency_p99_s"] == pytest.approx(np.percentile(latencies, 99))
+    assert summary["longest_hold"] == 1  # the one missed deadline (no robot period given)
     assert LoopTiming().summary()["period_mean_s"] is None
 
 
@@ -129,6 +135,10 @@ def test_skipped_robot_cycles_and_runs_of_held_commands_are_counted_by_hand():
     assert full.summary()["mean_command_success_rate"] == pytest.approx(
         np.mean([min(1.0, k / 100) if k < 120 else 0.97 for k in range(99, 150)]))
     assert full.summary()["longest_hold"] == 0
+    exactly = LoopTiming(period=0.001)  # 100 statuses: the window is full at the last
+    for k in range(100):
+        exactly.add(k * 0.001, k * 0.001 + 1e-4, k * 0.001, 0.97 if k == 99 else k / 100)
+    assert exactly.summary()["min_command_success_rate"] == pytest.approx(0.97)
 
 
 def test_the_control_step_commands_what_a_simulator_stepping_the_diagram_does():
@@ -220,16 +230,75 @@ def test_the_return_move_brings_the_simulated_arm_to_rest_at_the_start():
                        wire.rest_velocity_tolerance)
 
 
+def _fr3_with_rotor_inertia() -> MultibodyPlant:
+    """The shipped FR3 on a 1 ms discrete plant, each joint with the rotor inertia of
+    Menagerie's franka_fr3 (armature 0.195 on joints 1-4, 0.074 on 5-7), which the
+    description leaves out."""
+    plant = MultibodyPlant(0.001)
+    parser = Parser(plant)
+    add_model_package(parser.package_map())
+    parser.AddModels(url="package://drake_sdre/fr3.urdf")
+    for index, armature in zip(plant.GetJointActuatorIndices(), [0.195] * 4 + [0.074] * 3,
+                               strict=True):
+        actuator = plant.get_joint_actuator(index)
+        actuator.set_default_rotor_inertia(armature)
+        actuator.set_default_gear_ratio(1.0)
+    plant.Finalize()
+    return plant
+
+
+@pytest.mark.parametrize("floor, rests", [(0.0, False), (0.1, True)])
+def test_the_return_move_rests_on_an_arm_heavier_than_its_model_only_with_a_floor(floor,
+                                                                                 rests):
+    """The FR3 with its rotor inertias (joint 7: 0.074 against the model's 1.2e-4 kg m^2)
+    from 0.3 rad off on every joint: tuned to the model alone the PID's integral makes
+    joint 7 unstable (Routh: k_d k_p > J k_i fails for J > 9 M), and 6 s later the arm is
+    still moving far from the start; with wire.return_inertia_floor 0.1 it rests there."""
+    model = ManipulatorModel.from_file("package://drake_sdre/fr3.urdf")
+    plant = _fr3_with_rotor_inertia()
+    simulator = Simulator(plant)
+    context = simulator.get_mutable_context()
+    home = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    plant.SetPositions(context, home + 0.3)
+    move = ReturnMove(model, home + 0.3, home, 2.0, 1.0, floor)
+    actuation = plant.get_actuation_input_port()
+    for k in range(6000):
+        actuation.FixValue(context, move.torque(k * 1e-3, plant.GetPositionsAndVelocities(
+            context)))
+        simulator.AdvanceTo((k + 1) * 1e-3)
+    state = plant.GetPositionsAndVelocities(context)
+    assert at_rest(state, home, 1e-3, 0.05) is rests
+    if not rests:
+        assert np.abs(state[:7] - home).max() > 0.1
+
+
 def test_the_return_move_refuses_a_bad_duration_or_bandwidth(literal_arm):
     with pytest.raises(ValueError, match="duration must be > 0"):
         ReturnMove(literal_arm, np.zeros(3), np.zeros(3), 0.0, 1.0)
     with pytest.raises(ValueError, match="bandwidth must be > 0"):
         ReturnMove(literal_arm, np.zeros(3), np.zeros(3), 1.0, float("nan"))
+    with pytest.raises(ValueError, match="inertia floor must be >= 0"):
+        ReturnMove(literal_arm, np.zeros(3), np.zeros(3), 1.0, 1.0, -0.1)
+
+
+def test_the_return_moves_gains_take_the_inertia_floor(literal_arm):
+    """At the path's end, 0.01 rad off on joint 1 and at rest: the command is g(q) plus
+    3 omega^2 (M(q_b) + J I) e, J the floor."""
+    goal = np.array([0.2, 0.3, -0.4])
+    reading = np.r_[goal - [0.01, 0.0, 0.0], np.zeros(3)]
+    omega = 2 * np.pi * 1.0
+    for floor in (0.0, 0.5):
+        move = ReturnMove(literal_arm, goal, goal, 1.0, 1.0, floor)
+        expected = literal_arm.gravity(reading[:3]) + 3 * omega**2 * (
+            literal_arm.mass_matrix(goal) + floor * np.eye(3)) @ (goal - reading[:3])
+        np.testing.assert_allclose(move.torque(1.0, reading), np.clip(
+            expected, -literal_arm.effort_limits(), literal_arm.effort_limits()), rtol=1e-12)
 
 
 @pytest.mark.parametrize("override, words", [
     ({"wire.status_period": 0.0}, "wire.status_period must be > 0"),
     ({"wire.latency": -1e-3}, "wire.latency must be >= 0"),
+    ({"wire.return_inertia_floor": -0.1}, "wire.return_inertia_floor must be >= 0"),
     ({"wire.command_channel": "PANDA_STATUS"},
      "wire.status_channel and wire.command_channel must differ"),
     ({"wire.status_channel": " "}, "wire.status_channel must name a channel"),

@@ -12,3 +12,5 @@ controller:
 motion:
   initial_position: [0.3, -0.4853981633974483, 0.3, -2.056194490192345, 0.3,
                      1.8707963267948966, 1.0853981633974483]
+wire:
+  return_inertia_floor: 0.1

@@ -42,11 +42,6 @@ class LoopTiming:
         self._superseded: list[float] = []
         self._period = period
 
-    @property
-    def count(self) -> int:
-        """The statuses answered so far."""
-        return self._count
-
     def add(self, arrival: float, published: float, robot_time: float,
             success_rate: float, clipped: bool = False) -> None:
         """Records one answered status.

@@ -1,0 +1,85 @@
+"""The controller on franka-sim through libfranka, timed (README "On a Franka robot").
+
+Starts franka-sim (communication constraints enforced) in a network namespace of its own,
+runs ``drake-sdre serve SCENARIO --robot franka://...`` for TRIALS trials and prints one
+row a trial: the final error, the state-to-command latency (median / 99th percentile /
+worst, us), the robot's success rate (lowest / mean), the commands held over and the
+longest run of them, the torques clipped. Beside it the floors of this hour: LAPACK's
+dgeev of the arm's 28x28 Hamiltonian and the machine's own stalls (gaps over 1 ms in a
+busy loop of one second).
+
+Usage: python tests/bench_franka.py [SCENARIO] [TRIALS]   (as root, franka-sim installed)
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from drake_sdre.results import read_summary  # noqa: E402
+from tests.franka_sim_robot import drake_sdre, franka_sim  # noqa: E402
+
+
+def dgeev_floor_us(size: int = 28, repeats: int = 2000) -> float:
+    """The median time of LAPACK's dgeev (eigenvectors) on a random size x size matrix."""
+    matrix = np.random.default_rng(0).normal(size=(size, size))
+    times = []
+    for _ in range(repeats):
+        began = time.perf_counter()
+        scipy.linalg.lapack.dgeev(matrix, compute_vl=0)
+        times.append(time.perf_counter() - began)
+    return 1e6 * float(np.median(times))
+
+
+def stalls_per_second(duration: float = 1.0) -> tuple[int, float]:
+    """(gaps over 1 ms, the longest in ms) in a busy loop of ``duration`` s."""
+    stamps = []
+    end = time.perf_counter() + duration
+    while (now := time.perf_counter()) < end:
+        stamps.append(now)
+    gaps = np.diff(stamps)
+    return int(np.count_nonzero(gaps > 1e-3)), 1e3 * float(gaps.max())
+
+
+def main(scenario: str = "franka_regulation", trials: int = 10) -> None:
+    floor_before, stalls = dgeev_floor_us(), stalls_per_second()
+    with tempfile.TemporaryDirectory() as folder:
+        out = Path(folder) / "out"
+        with franka_sim(Path(folder)) as robot:
+            result = robot.run(drake_sdre("serve", scenario, "--robot", robot.url, "--out",
+                                          str(out), "--trials", str(trials), "--quiet"),
+                               capture_output=True, text=True, timeout=60 * trials + 120)
+            violations = robot.text().count("communication_constraints_violation")
+        records = read_summary(out)["trials"] if (out / "summary.json").is_file() else []
+    floor_after = dgeev_floor_us()
+    print(f"{scenario} on franka-sim (constraints enforced), exit {result.returncode}; "
+          f"dgeev 28x28 {floor_before:.0f} us before, {floor_after:.0f} us after; "
+          f"the machine's stalls > 1 ms: {stalls[0]} in 1 s (longest {stalls[1]:.1f} ms)")
+    if result.returncode != 0:
+        print(result.stderr.strip().splitlines()[-1])
+    print("| trial | status | final error (mm) | latency p50 / p99 / worst (us) | "
+          "success lowest / mean | held | longest hold | clipped |")
+    print("|---|---|---|---|---|---|---|---|")
+    for record in records:
+        timing = record["timing"]
+        latency = " / ".join(f"{1e6 * timing[key]:.0f}" for key in
+                             ("latency_p50_s", "latency_p99_s", "latency_worst_s"))
+        print(f"| {record['trial']} | {record['status'][:40]} | "
+              f"{1e3 * record['final_ee_error_m']:.3f} | {latency} | "
+              f"{timing['min_command_success_rate']:.3f} / "
+              f"{timing['mean_command_success_rate']:.4f} | {timing['held_commands']} | "
+              f"{timing['longest_hold']} | {timing['clipped_commands']} |")
+    print(f"communication_constraints_violation in franka-sim's log: {violations}")
+
+
+if __name__ == "__main__":
+    main(*(sys.argv[1:2] or ["franka_regulation"]),
+         *([int(sys.argv[2])] if len(sys.argv) > 2 else []))

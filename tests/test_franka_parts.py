@@ -1,0 +1,72 @@
+"""The Franka transport's parts that need no robot: the robot URL, a trial's logs on its
+grid (docs/method.md §14 f)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from drake_sdre.errors import ScenarioError
+from drake_sdre.experiment import build_wire_experiment
+from drake_sdre.scenario import load_scenario
+from drake_sdre.wire.franka_node import FrankaNode, FrankaURL
+from drake_sdre.wire.trial_logs import TrialLogs
+
+
+@pytest.mark.parametrize("url, host, enforce", [
+    ("franka://robot.local", "robot.local", True),
+    ("franka://127.0.0.1?realtime=ignore", "127.0.0.1", False),
+    ("franka://127.0.0.1/?realtime=enforce", "127.0.0.1", True),
+])
+def test_a_robot_url_gives_the_host_and_the_realtime_config(url, host, enforce):
+    parsed = FrankaURL(url)
+    assert (parsed.host, parsed.enforce_realtime) == (host, enforce)
+
+
+@pytest.mark.parametrize("url, words", [
+    ("lcm://127.0.0.1", "give franka://HOST"),
+    ("franka://", "give franka://HOST"),
+    ("franka://host/path", "give franka://HOST"),
+    ("franka://host?realtime=sometimes", "the only option is realtime=enforce|ignore"),
+    ("franka://host?rate=2000", "the only option is realtime=enforce|ignore"),
+    ("franka://host?realtime=ignore&realtime=enforce",
+     "the only option is realtime=enforce|ignore"),
+])
+def test_a_bad_robot_url_is_refused_by_name(url, words):
+    with pytest.raises(ScenarioError, match=words):
+        FrankaURL(url)
+
+
+def test_a_scenario_at_another_rate_is_refused_before_connecting():
+    setup = build_wire_experiment(load_scenario("franka_regulation",
+                                                {"controller.sample_period": 0.002}))
+    with pytest.raises(ScenarioError, match=r"1 kHz: set controller.sample_period: 0.001 "
+                                            r"\(the scenario has 0.002 s\)"):
+        FrankaNode(setup, "franka://127.0.0.1?realtime=ignore")
+
+
+def test_a_scenario_with_another_joint_count_is_refused_before_connecting():
+    setup = build_wire_experiment(load_scenario("regulation", {"controller.sample_period":
+                                                               0.001}))
+    with pytest.raises(ScenarioError, match="has 7 joints; the scenario's model has 3"):
+        FrankaNode(setup, "franka://127.0.0.1?realtime=ignore")
+
+
+def test_the_logs_grow_past_their_capacity_and_land_on_the_grid():
+    """Samples at 0, 1, 3 ms (2 ms's never came) on a 1 ms grid to 4 ms: the state is
+    interpolated between samples (NaN past the last), the torque held from each sample
+    on; the arrays grow past the 2 samples allocated."""
+    logs = TrialLogs({"state": 2, "torque": 1}, capacity=2)
+    for t, state, torque in [(0.0, [0.0, 1.0], 5.0), (0.001, [1.0, 1.0], 6.0),
+                             (0.003, [3.0, 0.0], 7.0)]:
+        column = logs.add(t)
+        logs.values["state"][:, column] = state
+        logs.values["torque"][:, column] = torque
+    assert logs.count == 3 and logs.times.size >= 3
+    grid = np.arange(5) * 1e-3
+    data = logs.data(grid, 1, 1e-3, scheduled=False)
+    np.testing.assert_allclose(data.position[0], [0.0, 1.0, 2.0, 3.0, np.nan])
+    np.testing.assert_allclose(data.velocity[0], [1.0, 1.0, 0.5, 0.0, np.nan])
+    np.testing.assert_allclose(data.torque[0], [5.0, 6.0, 6.0, 7.0, 7.0])
+    empty = TrialLogs({"state": 2}, capacity=4).data(grid, 1, 1e-3, scheduled=False)
+    assert np.isnan(empty.position).all()
