@@ -62,7 +62,7 @@ def test_the_logs_grow_past_their_capacity_and_land_on_the_grid():
         column = logs.add(t)
         logs.values["state"][:, column] = state
         logs.values["torque"][:, column] = torque
-    assert logs.count == 3 and logs.times.size >= 3
+    assert logs.count == 3 and logs.times.size == 4  # doubled once
     grid = np.arange(5) * 1e-3
     data = logs.data(grid, 1, 1e-3, scheduled=False)
     np.testing.assert_allclose(data.position[0], [0.0, 1.0, 2.0, 3.0, np.nan])
@@ -70,3 +70,19 @@ def test_the_logs_grow_past_their_capacity_and_land_on_the_grid():
     np.testing.assert_allclose(data.torque[0], [5.0, 6.0, 6.0, 7.0, 7.0])
     empty = TrialLogs({"state": 2}, capacity=4).data(grid, 1, 1e-3, scheduled=False)
     assert np.isnan(empty.position).all()
+
+
+def test_on_the_bench_clock_the_logs_keep_their_instants_and_pad_the_rest():
+    """Irregular instants 0, 27 and 56 ms of a trial of 5 samples at h = 28 ms that
+    stopped after 3: the grid is the instants, then h apart from the last; the values
+    there NaN."""
+    logs = TrialLogs({"state": 2, "torque": 1}, capacity=8)
+    for t, state, torque in [(0.0, [0.0, 1.0], 5.0), (0.027, [1.0, 1.0], 6.0),
+                             (0.056, [3.0, 0.0], 7.0)]:
+        column = logs.add(t)
+        logs.values["state"][:, column] = state
+        logs.values["torque"][:, column] = torque
+    data = logs.data(np.arange(5.0), 1, 0.028, scheduled=True)
+    np.testing.assert_allclose(data.times, [0.0, 0.027, 0.056, 0.084, 0.112])
+    np.testing.assert_allclose(data.position[0], [0.0, 1.0, 3.0, np.nan, np.nan])
+    np.testing.assert_allclose(data.torque[0], [5.0, 6.0, 7.0, np.nan, np.nan])
