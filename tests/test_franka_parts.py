@@ -86,3 +86,4 @@ def test_on_the_bench_clock_the_logs_keep_their_instants_and_pad_the_rest():
     np.testing.assert_allclose(data.times, [0.0, 0.027, 0.056, 0.084, 0.112])
     np.testing.assert_allclose(data.position[0], [0.0, 1.0, 3.0, np.nan, np.nan])
     np.testing.assert_allclose(data.torque[0], [5.0, 6.0, 7.0, np.nan, np.nan])
+    assert data.torque.shape == (1, 5) and data.position.shape == (1, 5)
