@@ -14,3 +14,4 @@ motion:
                      1.8707963267948966, 1.0853981633974483]
 wire:
   return_inertia_floor: 0.1
+  return_bandwidth: 2.0
