@@ -101,11 +101,13 @@ def _host_held_real_time(trials: list[dict], period: float | None = None) -> boo
 def _judged(attempt: Callable[[int], tuple[bool, list[dict]]], period: float | None = None
             ) -> list[dict]:
     """The run to judge: the first, or, where it missed its bars while the machine did not
-    hold real time (the bars assume it does), a second one, judged whatever its timing."""
-    passed, trials = attempt(1)
-    if passed or _host_held_real_time(trials, period):
-        return trials
-    return attempt(2)[1]
+    hold real time (the bars assume it does), the next one, up to a third, judged whatever
+    its timing (this machine's speed moves 2-3x between hours, and a slow one lasts)."""
+    for number in (1, 2):
+        passed, trials = attempt(number)
+        if passed or _host_held_real_time(trials, period):
+            return trials
+    return attempt(3)[1]
 
 
 def _timed(medians: list[float], held: int = 0, period: float = 0.01) -> list[dict]:
@@ -123,6 +125,14 @@ def test_a_run_is_judged_again_only_where_it_missed_on_a_slowed_machine(first, m
                                                                          judged):
     runs = {1: first, 2: _timed([2.4e-3, 2.4e-3])}
     assert _judged(lambda number: (not missed, runs[number]), period=0.01) is runs[judged]
+
+
+def test_a_run_missed_on_a_slowed_machine_twice_is_judged_on_a_third():
+    slowed, steady = _timed([2.5e-3, 2.6e-3], period=0.0104), _timed([2.4e-3, 2.4e-3])
+    runs = {1: slowed, 2: slowed, 3: steady}
+    assert _judged(lambda number: (False, runs[number]), period=0.01) is steady
+    runs = {1: slowed, 2: _timed([2.5e-3, 2.6e-3]), 3: steady}  # the second held real time
+    assert _judged(lambda number: (False, runs[number]), period=0.01) is runs[2]
 
 
 def test_the_vp_bench_learns_on_the_wire_as_in_process(tmp_path):
