@@ -841,6 +841,7 @@ def _check_wire(wire: WireSettings) -> None:
 # for hours (a mistyped period), which a batch cannot tell from a hang.
 MAX_STEPS_PER_TRIAL = 10**7
 MIN_ACCURACY = 1e-12  # below it the integrator's steps shrink to rounding
+MIN_REALTIME_RATE = 1e-3  # a paced trial slower than this takes hours to days
 
 
 def _check_step_counts(scenario: Scenario) -> None:
@@ -858,6 +859,14 @@ def _check_step_counts(scenario: Scenario) -> None:
     if scenario.simulator.accuracy < MIN_ACCURACY:
         raise ScenarioError(f"simulator.accuracy must be >= {MIN_ACCURACY:g}, got "
                             f"{scenario.simulator.accuracy:g}")
+    rate = scenario.simulator.target_realtime_rate
+    if rate != 0 and not rate >= MIN_REALTIME_RATE:
+        raise ScenarioError(f"simulator.target_realtime_rate must be 0 (as fast as it can) "
+                            f"or >= {MIN_REALTIME_RATE:g}, got {rate:g} (a trial of "
+                            f"{scenario.t_final:g} s would take {scenario.t_final / rate:.3g} s)"
+                            if rate > 0 else
+                            f"simulator.target_realtime_rate must be 0 (as fast as it can) or "
+                            f">= {MIN_REALTIME_RATE:g}, got {rate:g}")
 
 
 def _check_bench(scenario: Scenario) -> None:

@@ -97,6 +97,11 @@ def test_run_writes_the_results_folder(tmp_path):
      "controller.sample_period = 1e-09 s gives 6.59e+09 steps per 6.5918 s trial"),
     (["run", "regulation", "--set", "max_step_size=1e-12"], "simulator.max_step_size"),
     (["run", "regulation", "--set", "accuracy=1e-20"], "simulator.accuracy must be >= 1e-12"),
+    (["run", "regulation", "--set", "simulator.target_realtime_rate=1e-9"],
+     "simulator.target_realtime_rate must be 0 (as fast as it can) or >= 0.001, got 1e-09 "
+     "(a trial of 4 s would take 4e+09 s)"),
+    (["run", "regulation", "--set", "simulator.target_realtime_rate=-1"],
+     "simulator.target_realtime_rate must be 0 (as fast as it can) or >= 0.001, got -1"),
     (["run", "regulation", "--set", "divergence.max_scaling=.inf"],
      "divergence.max_scaling must be finite"),
     (["run", "regulation", "--set", "file=/"], "model file / is a folder"),
