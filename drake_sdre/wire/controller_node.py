@@ -31,12 +31,12 @@ from pydrake.systems.analysis import InitializeParams, Simulator
 from drake_sdre.errors import WireError
 from drake_sdre.experiment import WireExperiment
 from drake_sdre.trial_data import TrialData
-from drake_sdre.trials import TrialRecord, trial_record
+from drake_sdre.trials import TrialRecord
 from drake_sdre.wire.control_step import ControlStep
 from drake_sdre.wire.loop_timing import LoopTiming
 from drake_sdre.wire.messages import RobotMode, RobotStatus, decode_status, encode_command
 from drake_sdre.wire.return_move import ReturnMove, at_rest
-from drake_sdre.wire.trial_logs import LOG_NAMES, TrialLogs
+from drake_sdre.wire.trial_logs import LOG_NAMES, TrialLogs, wire_trial
 
 __all__ = [
     "ControllerNode",
@@ -324,10 +324,7 @@ class ControllerNode:
             if finished:
                 break
         wall_time = time.perf_counter() - began
-        data = logs.data(setup.grid, self._size, setup.sample_period, scheduled)
-        record = trial_record(setup.model, number, status, data, wall_time,
-                              getattr(controller, "evaluation_count", None),
-                              tracking=setup.tracking, scaling_limit=setup.scaling_limit,
-                              timing=timing.summary())
+        record, data = wire_trial(setup, number, status, logs, timing.summary(), wall_time,
+                                  scheduled)
         self.last_cycles = timing.cycles()
         return record, data

@@ -37,11 +37,11 @@ import numpy as np
 from drake_sdre.errors import RobotFaultError, RobotUnreachableError, ScenarioError, WireError
 from drake_sdre.experiment import WireExperiment
 from drake_sdre.trial_data import TrialData
-from drake_sdre.trials import TrialRecord, trial_record
+from drake_sdre.trials import TrialRecord
 from drake_sdre.wire.control_step import ControlStep
 from drake_sdre.wire.loop_timing import LoopTiming
 from drake_sdre.wire.return_move import ReturnMove, at_rest
-from drake_sdre.wire.trial_logs import TrialLogs
+from drake_sdre.wire.trial_logs import TrialLogs, wire_trial
 
 __all__ = [
     "COMMAND_PORT",
@@ -385,11 +385,8 @@ class FrankaNode:
                 self._finish(control, franka)
             raise
         wall_time = time.perf_counter() - began
-        data = logs.data(setup.grid, size, h, scheduled=False)
-        record = trial_record(setup.model, number, status, data, wall_time,
-                              getattr(controller, "evaluation_count", None),
-                              tracking=setup.tracking, scaling_limit=setup.scaling_limit,
-                              timing=timing.summary())
+        record, data = wire_trial(setup, number, status, logs, timing.summary(), wall_time,
+                                  False)
         self.last_cycles = timing.cycles()
         return record, data
 

@@ -6,10 +6,11 @@ from __future__ import annotations
 import numpy as np
 
 from drake_sdre.trial_data import TrialData
-from drake_sdre.trials import trial_data
+from drake_sdre.trials import TrialRecord, trial_data, trial_record
 
 __all__ = [
     "TrialLogs",
+    "wire_trial",
 ]
 
 LOG_NAMES = {"desired_state": "desired", "control": "torque"}  # trial_data's names
@@ -80,3 +81,24 @@ class TrialLogs:
                 values = _on_grid(times, values, grid, name in HELD_LOGS, sample_period)
             gridded[name] = (grid, values)
         return trial_data(grid, gridded, size, held=False)
+
+
+def wire_trial(setup, number: int, status: str, logs: TrialLogs, timing_summary: dict,
+               wall_time: float, scheduled: bool) -> tuple[TrialRecord, TrialData]:
+    """A wire trial's record and data from its logs (both transports' ending).
+
+    Args:
+        setup: the WireExperiment.
+        number: the trial's number.
+        status: "ok" or the reason it stopped.
+        logs: the trial's logs.
+        timing_summary: ``LoopTiming.summary()``.
+        wall_time: the trial's wall time (s).
+        scheduled: the samples are the bench's irregular instants.
+    """
+    data = logs.data(setup.grid, setup.model.num_coordinates, setup.sample_period, scheduled)
+    record = trial_record(setup.model, number, status, data, wall_time,
+                          getattr(setup.control.controller, "evaluation_count", None),
+                          tracking=setup.tracking, scaling_limit=setup.scaling_limit,
+                          timing=timing_summary)
+    return record, data
