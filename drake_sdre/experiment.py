@@ -512,7 +512,8 @@ def _controller(scenario: Scenario, model: ManipulatorModel,
             return SDDREController(model, sddre_parameters(scenario, size),
                                    sample_period=sample_period,
                                    factor_rate=scenario.controller.factor_rate,
-                                   sample_tick=tick)
+                                   sample_tick=tick,
+                                   warm_start=scenario.controller.warm_start)
         except ValueError as error:
             raise ScenarioError(str(error)) from None
     return PDController(_pd_parameters(scenario, size), sample_period=sample_period)

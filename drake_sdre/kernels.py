@@ -199,8 +199,11 @@ def compile_kernels() -> float:
         raise RuntimeError("the tree kernels' M and C disagree with the plant's")
     weight = np.diag([1.0, 1.0, 2.0, 2.0])
     weight.setflags(write=False)  # as SDDREParameters holds Q and F
-    riccati_kernels.compiled_gains(2.0 * np.eye(2), np.zeros((2, 2)), 0.1 * np.eye(2),
-                                   np.eye(2), weight, weight, np.eye(2), 0.5, 0.5)
+    arguments = (2.0 * np.eye(2), np.zeros((2, 2)), 0.1 * np.eye(2), np.eye(2), weight,
+                 weight, np.eye(2), 0.5, 0.5)
+    gains, *_ = riccati_kernels.compiled_gains(*arguments)
+    _, modes = riccati_kernels.warm_gains(*arguments, gains[-1])  # the warm start's first
+    riccati_kernels.warm_gains(*arguments, gains[-1], modes)  # and its next samples
     top = (1.0, np.ones(2), np.ones(2))
     riccati_kernels.scaling_rate_terms(np.eye(2), np.eye(2), np.eye(2), top, np.ones(2),
                                        np.ones(2), 1.2, 1.1, 1.5, 0.1, 0.1, 0.0, True)

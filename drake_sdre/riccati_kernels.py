@@ -40,6 +40,7 @@ __all__ = [
     "modal_gains",
     "scaling_rate_terms",
     "sdc_hamiltonian",
+    "warm_gains",
 ]
 
 MODAL_OK = 0
@@ -47,6 +48,10 @@ NOT_RELIABLE = 1  # the eigenvector form does not apply here: take the robust fo
 NOT_FINITE = 2  # the gain overflowed
 
 _JACOBI_SWEEPS = 60
+# The warm start's chord steps end where one changes K_ss by at most WARM_TOLERANCE of
+# its largest entry; after WARM_ITERATIONS without, the full solve runs.
+WARM_TOLERANCE = 1e-12
+WARM_ITERATIONS = 12
 _loaded = False
 
 
@@ -441,7 +446,7 @@ def _all_finite(matrix):
 def _failed(status):
     """``modal_gains``' result for a failure: the status and empty outputs."""
     empty = np.zeros((0, 0))
-    return status, empty, empty, 0.0, np.zeros(0), np.zeros(0), empty, empty, empty
+    return status, empty, empty, 0.0, np.zeros(0), np.zeros(0), empty, empty, empty, empty
 
 
 @compiled
@@ -466,11 +471,10 @@ def modal_gains(real_parts, imaginary_parts, vectors, S, final_weight, mass_inve
 
     Returns:
         (status, K(tau), G = K12 M^-1 at the law's time-to-go, its (sigma_1, u_1, v_1),
-        K_SP, K_SD, -[K_SP, K_SD]): status MODAL_OK, NOT_RELIABLE or NOT_FINITE (then the
-        rest is empty).
+        K_SP, K_SD, -[K_SP, K_SD], K_ss): status MODAL_OK, NOT_RELIABLE or NOT_FINITE
+        (then the rest is empty).
     """
     states = S.shape[0]
-    size = states // 2
     order = real_parts.shape[0]
     count = 0
     for j in range(order):
@@ -500,6 +504,20 @@ def modal_gains(real_parts, imaginary_parts, vectors, S, final_weight, mass_inve
                 pair[column + 1] = -1
             column += width
         j += width
+    return _gains_from_modes(packed, packed_bottom, eigenvalues, pair, S, final_weight,
+                             mass_inverse, weight_inverse, time_to_go, law_time_to_go,
+                             condition_limit)
+
+
+@compiled
+def _gains_from_modes(packed, packed_bottom, eigenvalues, pair, S, final_weight,
+                      mass_inverse, weight_inverse, time_to_go, law_time_to_go,
+                      condition_limit):
+    """``modal_gains`` from the stable modes: [Y1; Y2] in LAPACK's packing (each mode's
+    vector of unit norm), their eigenvalues and ``pair`` (1 and -1 for a pair's Re and Im
+    columns, 0 for a real mode)."""
+    states = S.shape[0]
+    size = states // 2
     packed_inverse, invertible = _solve(packed, _identity(states))
     if not invertible:
         return _failed(NOT_RELIABLE)
@@ -551,7 +569,65 @@ def modal_gains(real_parts, imaginary_parts, vectors, S, final_weight, mass_inve
             feedback[i, j] = -position_gain[i, j]
             feedback[i, size + j] = -velocity_gain[i, j]
     return (MODAL_OK, gain, law_factor, sigma, left, right, position_gain, velocity_gain,
-            feedback)
+            feedback, steady_state)
+
+
+@compiled
+def _closed_loop_modes(closed_loop, stable_threshold):
+    """(all stable, modes in LAPACK's packing, eigenvalues, pair) of dgeev's
+    eigendecomposition of the closed loop A - S K (as ``_gains_from_modes`` takes them);
+    not all stable: Re >= -stable_threshold somewhere, or dgeev failed."""
+    states = closed_loop.shape[0]
+    work = np.empty((states, states)).T  # column-major, overwritten by dgeev
+    for i in range(states):
+        for j in range(states):
+            work[i, j] = closed_loop[i, j]
+    real_parts, imaginary_parts, vectors, info = _eigendecomposition(work)
+    packed = np.empty((states, states))
+    eigenvalues = np.empty(states, np.complex128)
+    pair = np.zeros(states, np.int64)
+    if info != 0:
+        return False, packed, eigenvalues, pair
+    j = 0
+    while j < states:
+        if not real_parts[j] < -stable_threshold:
+            return False, packed, eigenvalues, pair
+        width = 2 if imaginary_parts[j] != 0.0 and j + 1 < states else 1
+        for offset in range(width):
+            for i in range(states):
+                packed[i, j + offset] = vectors[j + offset, i]
+        eigenvalues[j] = complex(real_parts[j], imaginary_parts[j])
+        if width == 2:
+            eigenvalues[j + 1] = complex(real_parts[j], -imaginary_parts[j])
+            pair[j] = 1
+            pair[j + 1] = -1
+        j += width
+    return True, packed, eigenvalues, pair
+
+
+@compiled
+def _modal_lyapunov(weight, packed, packed_inverse, eigenvalues, pair):
+    """X with A^T X + X A + weight = 0, for A = V Lambda V^-1 (V = Y T: ``packed`` Y in
+    LAPACK's packing, ``_pair_transform``'s T) and a symmetric ``weight``.
+
+    In the modes X~ = V^H X V solves conj(Lambda) X~ + X~ Lambda = -V^H weight V, one entry
+    at a time; with T^H = D T^-1 (D: 2 on a pair's columns, 1 on a real mode's) the D's
+    cancel: X = Y^-T Re(T Z T^H) Y^-1, Z_ij = -(T^-1 Y^T weight Y T^-H)_ij /
+    (conj(lambda_i) + lambda_j).
+    """
+    states = weight.shape[0]
+    modal = _pair_transform(_product(_product(_transposed(packed), weight), packed), pair,
+                            True)
+    for i in range(states):
+        for j in range(states):
+            modal[i, j] = -modal[i, j] / (eigenvalues[i].conjugate() + eigenvalues[j])
+    packed_solution = _pair_transform(modal, pair, False)
+    real = np.empty((states, states))
+    for i in range(states):
+        for j in range(states):
+            real[i, j] = packed_solution[i, j].real
+    solution = _product(_product(_transposed(packed_inverse), real), packed_inverse)
+    return _symmetrized_block(solution, 0, 0, states, 1.0)
 
 
 @compiled
@@ -659,6 +735,115 @@ def _evaluation_gains(mass, coriolis, damping, riccati_weight_inverse, Q, F, wei
                         condition_limit), mass_inverse, A, B)
 
 
+@compiled
+def _closed_loop(A, S, steady_state):
+    """A - S K."""
+    closed_loop = _product(S, steady_state)
+    for i in range(A.shape[0]):
+        for j in range(A.shape[0]):
+            closed_loop[i, j] = A[i, j] - closed_loop[i, j]
+    return closed_loop
+
+
+@compiled
+def _riccati_residual(A, S, Q, steady_state):
+    """A^T K + K A - K S K + Q of [E4] for a symmetric K."""
+    states = A.shape[0]
+    transposed_product = _product(_transposed(A), steady_state)  # A^T K; K A is its transpose
+    quadratic = _product(_product(steady_state, S), steady_state)
+    residual = np.empty((states, states))
+    for i in range(states):
+        for j in range(states):
+            residual[i, j] = (transposed_product[i, j] + transposed_product[j, i]
+                              - quadratic[i, j] + Q[i, j])
+    return residual
+
+
+@compiled
+def _failed_warm(mass_inverse, A, B):
+    """``_warm_evaluation_gains``' result for a failure."""
+    return (_failed(NOT_RELIABLE), mass_inverse, A, B, np.zeros((0, 0)), np.zeros(0),
+            np.zeros(0))
+
+
+@compiled
+def _warm_evaluation_gains(mass, coriolis, damping, riccati_weight_inverse, Q, F,
+                           weight_inverse, time_to_go, law_time_to_go, axis_margin,
+                           condition_limit, previous_steady_state, previous_modes,
+                           previous_real_parts, previous_imaginary_parts, tolerance,
+                           iterations):
+    """``_evaluation_gains`` warm-started (see ``warm_gains``)."""
+    mass_inverse, A, B, S, _, largest, invertible = sdc_hamiltonian(
+        mass, coriolis, damping, riccati_weight_inverse, Q)
+    if not invertible:
+        return _failed_warm(mass_inverse, A, B)
+    states = S.shape[0]
+    threshold = axis_margin * largest
+    steady_state = previous_steady_state
+    if previous_modes.shape[0] == 0:  # no modes held: those of A - S K at the start
+        stable, modes, eigenvalues, pair = _closed_loop_modes(
+            _closed_loop(A, S, steady_state), threshold)
+        if not stable:
+            return _failed_warm(mass_inverse, A, B)
+    else:
+        modes = previous_modes
+        eigenvalues = np.empty(states, np.complex128)
+        pair = np.zeros(states, np.int64)
+        for j in range(states):
+            eigenvalues[j] = complex(previous_real_parts[j], previous_imaginary_parts[j])
+            if previous_imaginary_parts[j] != 0.0:
+                pair[j] = 1 if previous_imaginary_parts[j] > 0.0 else -1
+    modes_inverse, invertible = _solve(modes, _identity(states))
+    if not invertible:
+        return _failed_warm(mass_inverse, A, B)
+    # Chord steps: Newton's step for K_ss with its Lyapunov operator held at the start's
+    # closed loop (whose modes solve it in O(N^3), no eigendecomposition per step).
+    converged = False
+    for _ in range(iterations):
+        update = _modal_lyapunov(_riccati_residual(A, S, Q, steady_state), modes,
+                                 modes_inverse, eigenvalues, pair)
+        change = largest_entry = 0.0
+        for i in range(states):
+            for j in range(states):
+                steady_state[i, j] = steady_state[i, j] + update[i, j]
+                change = max(change, abs(update[i, j]))
+                largest_entry = max(largest_entry, abs(steady_state[i, j]))
+        if not change <= tolerance * largest_entry:
+            continue
+        converged = True
+        break
+    if not converged:
+        return _failed_warm(mass_inverse, A, B)
+    stable, packed, eigenvalues, pair = _closed_loop_modes(_closed_loop(A, S, steady_state),
+                                                           threshold)
+    if not stable:
+        return _failed_warm(mass_inverse, A, B)
+    # [Y1; K Y1], scaled to unit norm per mode as dgeev scales the Hamiltonian's vectors
+    # (the condition check reads the scale).
+    packed_bottom = _product(steady_state, packed)
+    j = 0
+    while j < states:
+        width = 1 if pair[j] == 0 else 2
+        norm = 0.0
+        for offset in range(width):
+            for i in range(states):
+                norm += packed[i, j + offset] ** 2 + packed_bottom[i, j + offset] ** 2
+        scale = 1.0 / math.sqrt(norm)
+        for offset in range(width):
+            for i in range(states):
+                packed[i, j + offset] *= scale
+                packed_bottom[i, j + offset] *= scale
+        j += width
+    real_parts = np.empty(states)
+    imaginary_parts = np.empty(states)
+    for j in range(states):
+        real_parts[j] = eigenvalues[j].real
+        imaginary_parts[j] = eigenvalues[j].imag
+    return (_gains_from_modes(packed, packed_bottom, eigenvalues, pair, S, F, mass_inverse,
+                              weight_inverse, time_to_go, law_time_to_go, condition_limit),
+            mass_inverse, A, B, packed, real_parts, imaginary_parts)
+
+
 def compiled_gains(mass, coriolis, damping, riccati_weight_inverse, Q, F, weight_inverse,
                    time_to_go: float, law_time_to_go: float):
     """One evaluation's gains on the compiled path: ``sdc_hamiltonian``, LAPACK's dgeev and
@@ -667,8 +852,8 @@ def compiled_gains(mass, coriolis, damping, riccati_weight_inverse, Q, F, weight
     so the kernels are compiled for one set of types whatever the caller passes.
 
     Returns:
-        ((status, K(tau), G, sigma_1, u_1, v_1, K_SP, K_SD, -[K_SP, K_SD]), M^-1, A, B):
-        status MODAL_OK,
+        ((status, K(tau), G, sigma_1, u_1, v_1, K_SP, K_SD, -[K_SP, K_SD], K_ss), M^-1, A,
+        B): status MODAL_OK,
         NOT_RELIABLE (M singular, dgeev failed or the eigenvector form does not apply:
         take the robust form) or NOT_FINITE.
     """
@@ -677,6 +862,43 @@ def compiled_gains(mass, coriolis, damping, riccati_weight_inverse, Q, F, weight
                  _writable(riccati_weight_inverse), _read_only(Q), _read_only(F),
                  _writable(weight_inverse), float(time_to_go), float(law_time_to_go),
                  IMAGINARY_AXIS_MARGIN, MODAL_CONDITION_LIMIT)
+
+
+def warm_gains(mass, coriolis, damping, riccati_weight_inverse, Q, F, weight_inverse,
+               time_to_go: float, law_time_to_go: float, previous_steady_state,
+               previous_modes=None):
+    """``compiled_gains`` warm-started from the previous sample (docs/method.md §3, "Warm
+    start"): K_ss by chord steps from the previous K_ss (Newton's step with the Lyapunov
+    operator of the previous closed loop, solved in its modes), then the modes of the
+    closed loop A - S K_ss at the solution (one 2N x 2N dgeev, where the Hamiltonian's is
+    4N x 4N) give the finite-horizon gain [E5] as ``compiled_gains``' do.
+
+    Args:
+        previous_steady_state: the K_ss to start from (2N x 2N, symmetric).
+        previous_modes: (vectors, real parts, imaginary parts) of the previous closed loop,
+            as this function returned them; None: those of A - S K at the start (one more
+            dgeev).
+        the others: as ``compiled_gains``.
+
+    Returns:
+        (as ``compiled_gains``' result, then the closed loop's modes for the next sample's
+        ``previous_modes``); status NOT_RELIABLE also where the chord steps do not
+        converge in WARM_ITERATIONS or a closed loop is not stable beyond the margin of
+        the Hamiltonian's: then the caller takes ``compiled_gains``.
+    """
+    if previous_modes is None:
+        previous_modes = (np.zeros((0, 0)), np.zeros(0), np.zeros(0))
+    vectors, real_parts, imaginary_parts = previous_modes
+    (gains, mass_inverse, A, B, vectors, real_parts, imaginary_parts) = _call(
+        "_warm_evaluation_gains",
+        _writable(mass), _writable(coriolis), _read_only(damping),
+        _writable(riccati_weight_inverse), _read_only(Q), _read_only(F),
+        _writable(weight_inverse), float(time_to_go), float(law_time_to_go),
+        IMAGINARY_AXIS_MARGIN, MODAL_CONDITION_LIMIT, np.array(previous_steady_state,
+                                                               dtype=np.float64),
+        _writable(vectors), _writable(real_parts), _writable(imaginary_parts),
+        WARM_TOLERANCE, WARM_ITERATIONS)
+    return (gains, mass_inverse, A, B), (vectors, real_parts, imaginary_parts)
 
 
 def scaling_rate_terms(factor, factor_rate, R0, top_singular, e, e_dot, r: float, r0: float,

@@ -231,6 +231,8 @@ class ControllerSettings:
     means (27/4) r0^2 (the source's suggestion). ``Kp`` and ``Kd`` are the PD controller's.
     ``sample_period`` > 0 samples the controller with that period (zero-order hold).
     ``factor_rate`` is the continuous controller's G' estimate (docs/method.md §11 c).
+    ``warm_start`` starts a sampled controller's Riccati solve from the previous sample's
+    (docs/method.md §3, "Warm start").
     ``bandwidth`` > 0 (Hz) sizes Q, R0 and F to the arm instead (docs/method.md §16): the
     undamped joints' natural frequency, lowered where the effort limits or the speed bound
     of the sample period (or of tau_d) ask it, with the damping ratio ``damping_ratio``;
@@ -255,6 +257,7 @@ class ControllerSettings:
     Kd: list[list[float]] = field(default_factory=list, metadata=_TUNABLE)
     sample_period: float = 0.0
     factor_rate: FactorRate = FactorRate.FILTER
+    warm_start: bool = False
     bandwidth: float = field(default=0.0, metadata=_TUNABLE)
     damping_ratio: float = field(default=0.9, metadata=_TUNABLE)
 
@@ -796,6 +799,7 @@ def _check(scenario: Scenario) -> None:
         raise ScenarioError("motion.trajectory_duration must not exceed t_final")
     _check_path(scenario.motion)
     _check_bench(scenario)
+    _check_warm_start(scenario.controller)
     _check_step_counts(scenario)
     _check_wire(scenario.wire)
 
@@ -867,6 +871,12 @@ def _check_step_counts(scenario: Scenario) -> None:
                             if rate > 0 else
                             f"simulator.target_realtime_rate must be 0 (as fast as it can) or "
                             f">= {MIN_REALTIME_RATE:g}, got {rate:g}")
+
+
+def _check_warm_start(controller: ControllerSettings) -> None:
+    if controller.warm_start and controller.kind is not ControllerKind.SDDRE:
+        raise ScenarioError(f"controller.warm_start is the SDDRE controller's Riccati solve; "
+                            f"controller.kind is {str(controller.kind)!r}")
 
 
 def _check_bench(scenario: Scenario) -> None:

@@ -33,12 +33,59 @@ from drake_sdre.sddre_parameters import GainMode, SDDREParameters
 
 __all__ = [
     "SDDREEvaluation",
+    "WarmStart",
     "directional_factor_rate",
     "evaluate",
     "filtered_dynamics",
     "law_factor_at",
     "scaling_dynamics",
 ]
+
+
+@dataclasses.dataclass(frozen=True)
+class WarmStart:
+    """What a sample's Riccati solve leaves the next one to start from (docs/method.md §3,
+    "Warm start").
+
+    Attributes:
+        steady_state: K_ss (2N x 2N).
+        modes: the closed loop's modes at K_ss (vectors in LAPACK's packing, the
+            eigenvalues' real and imaginary parts) as riccati_kernels.warm_gains gives
+            them, or None (a full solve's sample: the next finds them itself).
+    """
+
+    steady_state: np.ndarray
+    modes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    @staticmethod
+    def length(states: int) -> int:
+        """The length of ``to_vector`` for 2N = ``states``."""
+        return 2 + 2 * states * states + 2 * states
+
+    def to_vector(self) -> np.ndarray:
+        """[has K_ss, has modes, vec K_ss, vec vectors, real parts, imaginary parts]."""
+        states = self.steady_state.shape[0]
+        vector = np.zeros(self.length(states))
+        vector[0] = 1.0
+        vector[2:2 + states * states] = self.steady_state.ravel()
+        if self.modes is not None:
+            vector[1] = 1.0
+            vector[2 + states * states:] = np.concatenate(
+                [self.modes[0].ravel(), self.modes[1], self.modes[2]])
+        return vector
+
+    @classmethod
+    def from_vector(cls, vector: np.ndarray, states: int) -> WarmStart | None:
+        """``to_vector``'s inverse; None where it holds no K_ss."""
+        if vector[0] != 1.0:
+            return None
+        square = states * states
+        steady_state = vector[2:2 + square].reshape(states, states)
+        if vector[1] != 1.0:
+            return cls(steady_state)
+        rest = vector[2 + square:]
+        return cls(steady_state, (rest[:square].reshape(states, states),
+                                  rest[square:square + states], rest[square + states:]))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -53,6 +100,8 @@ class SDDREEvaluation:
         velocity_gain: K_SD [E15].
         law_factor: G = K12 M^-1 at the r law's time-to-go.
         sdc_terms: M, M^-1 and the SDC pair (A, B) of [E7] at the state.
+        warm_start: what the next sample's solve can start from (the compiled path's;
+            None on the NumPy path).
     """
 
     time_to_go: float
@@ -62,6 +111,7 @@ class SDDREEvaluation:
     velocity_gain: np.ndarray
     law_factor: np.ndarray
     sdc_terms: SdcTerms
+    warm_start: WarmStart | None = None
 
     @functools.cached_property
     def feedback_matrix(self) -> np.ndarray:
@@ -98,7 +148,8 @@ def _riccati_gains(model: ManipulatorModel, state: np.ndarray, time: float, r: f
 
 
 def evaluate(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
-             parameters: SDDREParameters) -> SDDREEvaluation:
+             parameters: SDDREParameters, warm_start: WarmStart | None = None
+             ) -> SDDREEvaluation:
     """The gains at state x, time t and scaling r (docs/method.md §§2-5).
 
     On the compiled path (drake_sdre.kernels) the eigenvector form runs in numba's kernels,
@@ -111,6 +162,9 @@ def evaluate(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
         time: t (s).
         r: the scaling factor that acts.
         parameters: the tunables.
+        warm_start: the previous sample's ``warm_start``: on the compiled path the solve
+            starts from it (docs/method.md §3, "Warm start"; the full solve where that
+            does not converge). None: the full solve.
 
     Returns:
         The SDDREEvaluation.
@@ -121,7 +175,7 @@ def evaluate(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
     """
     if (kernel_path() is KernelPath.NUMBA
             and parameters.riccati_form is RiccatiForm.EIGENVECTOR):
-        evaluation = _compiled_evaluation(model, state, time, r, parameters)
+        evaluation = _compiled_evaluation(model, state, time, r, parameters, warm_start)
         if evaluation is not None:
             return evaluation
     return _numpy_evaluation(model, state, time, r, parameters)
@@ -135,10 +189,12 @@ def _time_to_go(time: float, parameters: SDDREParameters) -> float:
 
 
 def _compiled_evaluation(model: ManipulatorModel, state: np.ndarray, time: float, r: float,
-                         parameters: SDDREParameters) -> SDDREEvaluation | None:
-    """``evaluate`` by drake_sdre.riccati_kernels; None where the NumPy path must run (a
-    non-finite input, the eigenvector form not reliable, a gain that overflows: the NumPy
-    path then solves, or raises its error)."""
+                         parameters: SDDREParameters, warm_start: WarmStart | None = None
+                         ) -> SDDREEvaluation | None:
+    """``evaluate`` by drake_sdre.riccati_kernels (warm-started from ``warm_start``, the
+    full solve where that fails); None where the NumPy path must run (a non-finite input,
+    the eigenvector form not reliable, a gain that overflows: the NumPy path then solves,
+    or raises its error)."""
     size = model.num_coordinates
     if not (math.isfinite(r) and np.isfinite(state).all()):
         return None
@@ -150,15 +206,23 @@ def _compiled_evaluation(model: ManipulatorModel, state: np.ndarray, time: float
     riccati_inverse = (weight_inverse if parameters.riccati_weight is RiccatiWeight.CURRENT
                        else parameters.riccati_weight_inverse(r))
     time_to_go = _time_to_go(time, parameters)
-    gains, mass_inverse, A, B = riccati_kernels.compiled_gains(
-        mass, coriolis, model.damping_matrix, riccati_inverse, parameters.Q, parameters.F,
-        weight_inverse, time_to_go, r_law_time_to_go(time_to_go, parameters.r_law))
+    arguments = (mass, coriolis, model.damping_matrix, riccati_inverse, parameters.Q,
+                 parameters.F, weight_inverse, time_to_go,
+                 r_law_time_to_go(time_to_go, parameters.r_law))
+    modes = None
+    if warm_start is not None:
+        (gains, mass_inverse, A, B), modes = riccati_kernels.warm_gains(
+            *arguments, warm_start.steady_state, warm_start.modes)
+    if warm_start is None or gains[0] != riccati_kernels.MODAL_OK:
+        gains, mass_inverse, A, B = riccati_kernels.compiled_gains(*arguments)
+        modes = None
     (status, gain, law_factor, sigma, left, right, position_gain, velocity_gain,
-     feedback) = gains
+     feedback, steady_state) = gains
     if status != riccati_kernels.MODAL_OK:
         return None
     evaluation = SDDREEvaluation(time_to_go, mass, gain, position_gain, velocity_gain,
-                                 law_factor, SdcTerms(mass, mass_inverse, A, B))
+                                 law_factor, SdcTerms(mass, mass_inverse, A, B),
+                                 WarmStart(steady_state, modes))
     evaluation.__dict__["law_factor_top"] = (sigma, left, right)  # the cached properties
     evaluation.__dict__["feedback_matrix"] = feedback
     return evaluation

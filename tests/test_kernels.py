@@ -6,6 +6,7 @@ from __future__ import annotations
 import copy
 import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -21,7 +22,12 @@ from drake_sdre.kernels import KERNELS_VARIABLE, KernelPath, path_override
 from drake_sdre.model_files import model_path
 from drake_sdre.scaling_law import NormOption, RiccatiWeight, RLaw, RLawOptions
 from drake_sdre.scenario import load_scenario
-from drake_sdre.sddre_evaluation import evaluate, filtered_dynamics, scaling_dynamics
+from drake_sdre.sddre_evaluation import (
+    WarmStart,
+    evaluate,
+    filtered_dynamics,
+    scaling_dynamics,
+)
 from drake_sdre.sddre_parameters import GainMode, SDDREParameters
 
 pytest.importorskip("numba")
@@ -207,8 +213,9 @@ def test_compile_kernels_covers_every_signature_an_evaluation_uses(arm_7dof):
     """After ``compile_kernels`` the controllers' evaluations add no signature: a run never
     stops to compile."""
     kernels.compile_kernels()
-    dispatchers = (riccati_kernels._evaluation_gains, riccati_kernels._scaling_rate_terms,
-                   riccati_kernels._filtered_dynamics, tree_kernels._mass_and_coriolis)
+    dispatchers = (riccati_kernels._evaluation_gains, riccati_kernels._warm_evaluation_gains,
+                   riccati_kernels._scaling_rate_terms, riccati_kernels._filtered_dynamics,
+                   tree_kernels._mass_and_coriolis)
     before = [len(dispatcher.signatures) for dispatcher in dispatchers]
     with path_override(KernelPath.NUMBA):
         short = {"t_final": 0.0625, "grid_step": 1 / 1024}
@@ -216,7 +223,9 @@ def test_compile_kernels_covers_every_signature_an_evaluation_uses(arm_7dof):
                                 ("vp_pendulum", {}),  # sampled at irregular instants
                                 ("vp_pendulum", {**short, "sample_period": 0.0}),
                                 ("regulation", {**short, "plant_time_step": 1e-3,
-                                                "r_law": "time_to_go_floor"})):
+                                                "r_law": "time_to_go_floor"}),
+                                ("regulation", {**short, "sample_period": 1 / 256,
+                                                "controller.warm_start": True})):
             experiment = build_experiment(load_scenario(name, {"trials": 1, **overrides}))
             experiment.runner.run_trial(np.zeros((experiment.runner.size,
                                                   experiment.runner.grid.size)))
@@ -354,3 +363,138 @@ def test_an_undefined_r_law_of_the_filtered_controller_names_the_time(path, arm,
             RiccatiError, match=r"the r law is undefined at t = 2\.75 s .*r = 1\.1\)"):
         filtered_dynamics(parameters, singular, 1.1, np.r_[1.1, z], rng.uniform(-1, 1, 6),
                           0.025, 2.75)
+
+
+# --- the warm start (docs/method.md §3, "Warm start") ----------------------------------------
+
+
+def _gain_arguments(model, state, time_s, r, parameters):
+    size = model.num_coordinates
+    mass, coriolis = model.mass_and_coriolis_unchecked(state[:size], state[size:])
+    weight_inverse = parameters.R0 / r
+    tau = max(parameters.t_final - time_s, 0.0)
+    return (mass, coriolis, model.damping_matrix, weight_inverse, parameters.Q, parameters.F,
+            weight_inverse, tau, tau)
+
+
+def test_the_modal_lyapunov_solve_equals_scipys(rng):
+    """A^T X + X A + W = 0 in the modes of a stable A with complex pairs and real modes,
+    against scipy's Bartels-Stewart."""
+    import scipy.linalg
+
+    riccati_kernels.load()
+    A = rng.normal(size=(6, 6)) - 3.0 * np.eye(6)
+    weight = rng.normal(size=(6, 6))
+    weight = weight @ weight.T
+    stable, packed, eigenvalues, pair = riccati_kernels._closed_loop_modes(A, 1e-9)
+    assert stable and np.any(pair != 0) and np.any(pair == 0)
+    solution = riccati_kernels._modal_lyapunov(weight, packed, np.linalg.inv(packed),
+                                               eigenvalues, pair)
+    reference = scipy.linalg.solve_continuous_lyapunov(A.T, -weight)
+    assert _relative(solution, reference) <= 1e-12
+
+
+def test_the_closed_loop_modes_refuse_an_unstable_or_marginal_loop():
+    riccati_kernels.load()
+    for shift in (0.0, 1e-10, 0.5):  # on the axis, inside the margin, unstable
+        A = np.diag([-1.0, -2.0, shift])
+        assert not riccati_kernels._closed_loop_modes(A, 1e-9)[0]
+    assert riccati_kernels._closed_loop_modes(np.diag([-1.0, -2.0, -3.0]), 1e-9)[0]
+
+
+@pytest.mark.parametrize("model_name", ["arm", "arm_7dof"])
+def test_the_warm_start_equals_the_full_solve_along_a_motion(model_name, request, rng):
+    """Each sample warm-started from the last along a motion sampled at 1 ms (r and tau
+    changing too): K(tau), the PD gains, G and K_ss equal the full solve's to 1e-10."""
+    model = request.getfixturevalue(model_name)
+    size = model.num_coordinates
+    parameters = _parameters(size)
+    start, end = rng.uniform(-1, 1, size), rng.uniform(-1, 1, size)
+    previous, modes = None, None
+    for k in range(200):
+        s = k / 199
+        state = np.r_[start + (end - start) * s, (end - start) * np.sin(np.pi * s)]
+        arguments = _gain_arguments(model, state, 1.5 + 1e-3 * k, 1.1 + 0.2 * s, parameters)
+        full = riccati_kernels.compiled_gains(*arguments)[0]
+        assert full[0] == riccati_kernels.MODAL_OK
+        if previous is not None:
+            (warm, *_), modes = riccati_kernels.warm_gains(*arguments, previous, modes)
+            assert warm[0] == riccati_kernels.MODAL_OK, k
+            for index in (1, 2, 6, 7, 8, 9):
+                assert _relative(warm[index], full[index]) <= 1e-10, (k, index)
+            assert warm[3] == pytest.approx(full[3], rel=1e-10)
+        previous = full[9]
+    assert modes is not None and modes[0].shape == (2 * size, 2 * size)
+
+
+def test_the_warm_start_gives_way_where_it_cannot_converge(arm):
+    """From K = 0 (the free arm's A - S K = A, on the imaginary axis) and from far away
+    (chord steps that do not converge in WARM_ITERATIONS): NOT_RELIABLE; then ``evaluate``
+    takes the full solve, with the same result as without a warm start."""
+    parameters = _parameters(3)
+    state = np.r_[0.2, -0.4, 0.9, 0.3, 0.0, -0.1]
+    arguments = _gain_arguments(arm, state, 1.0, 1.2, parameters)
+    full = riccati_kernels.compiled_gains(*arguments)[0]
+    for start in (np.zeros((6, 6)), 1e3 * full[9]):
+        (warm, *_), _ = riccati_kernels.warm_gains(*arguments, start)
+        assert warm[0] == riccati_kernels.NOT_RELIABLE
+        with path_override(KernelPath.NUMBA):
+            given_way = evaluate(arm, state, 1.0, 1.2, parameters, WarmStart(start))
+            reference = evaluate(arm, state, 1.0, 1.2, parameters)
+        np.testing.assert_array_equal(given_way.riccati_gain, reference.riccati_gain)
+        assert given_way.warm_start.modes is None  # the full solve's: none to hand on
+        np.testing.assert_array_equal(given_way.warm_start.steady_state,
+                                      reference.warm_start.steady_state)
+
+
+def test_a_warm_start_round_trips_through_its_vector(rng):
+    steady_state = rng.normal(size=(4, 4))
+    modes = (rng.normal(size=(4, 4)), rng.normal(size=4), np.array([1.0, -1.0, 0.0, 0.0]))
+    assert WarmStart.length(4) == 2 + 32 + 8
+    for warm_start in (WarmStart(steady_state), WarmStart(steady_state, modes)):
+        vector = warm_start.to_vector()
+        assert vector.shape == (WarmStart.length(4),)
+        back = WarmStart.from_vector(vector, 4)
+        np.testing.assert_array_equal(back.steady_state, steady_state)
+        if warm_start.modes is None:
+            assert back.modes is None
+        else:
+            for held, given in zip(back.modes, modes, strict=True):
+                np.testing.assert_array_equal(held, given)
+    assert WarmStart.from_vector(np.zeros(WarmStart.length(4)), 4) is None
+
+
+def test_a_warm_started_controller_runs_the_trial_of_the_full_solve():
+    """The 7-DoF arm sampled at 4 ms: the trial warm-started from sample to sample (held
+    in the controller's discrete state) equals the one solved in full at every sample."""
+    short = {"trials": 1, "t_final": 0.5, "grid_step": 1 / 256, "sample_period": 1 / 256}
+    data, held = {}, {}
+    with path_override(KernelPath.NUMBA):
+        for warm in (False, True):
+            experiment = build_experiment(load_scenario(
+                "regulation_7dof", {**short, "controller.warm_start": warm}))
+            runner = experiment.runner
+            record, data[warm] = runner.run_trial(np.zeros((runner.size, runner.grid.size)))
+            assert record.status == "ok"
+            controller = runner.controlled.controller
+            context = controller.GetMyContextFromRoot(runner.simulator.get_context())
+            held[warm] = controller.held(context, "gains")
+            if warm:  # the last sample was warm-started: it handed on its modes
+                assert controller.held(context, "warm_start")[:2].tolist() == [1.0, 1.0]
+    for name in ("position", "velocity", "torque", "position_gain", "scaling"):
+        assert _relative(getattr(data[True], name), getattr(data[False], name)) <= 1e-9, name
+    np.testing.assert_allclose(held[True], held[False], rtol=1e-9, atol=1e-12)
+
+
+def test_a_warm_start_is_refused_where_there_is_nothing_to_start_from():
+    from drake_sdre.errors import ScenarioError
+    from drake_sdre.systems.sddre_controller import SDDREController
+
+    arm = ManipulatorModel.from_file(model_path("spherical_3dof.urdf"))
+    with pytest.raises(ValueError, match=r"warm_start needs a sampled controller "
+                                         r"\(sample_period > 0, got 0\)"):
+        SDDREController(arm, _parameters(3), warm_start=True)
+    with pytest.raises(ScenarioError, match=re.escape(
+            "controller.warm_start is the SDDRE controller's Riccati solve; controller.kind "
+            "is 'pd'")):
+        load_scenario("regulation_pd", {"controller.warm_start": True})

@@ -12,6 +12,7 @@ model:
   file: package://drake_sdre/fr3.urdf
   actuate: transmissions
 controller:
+  warm_start: true
   sample_period: 0.001
 motion:
   initial_position: [0.0, -0.7853981633974483, 0.0, -2.356194490192345, 0.0,

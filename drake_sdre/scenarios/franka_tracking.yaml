@@ -8,6 +8,7 @@ model:
   file: package://drake_sdre/fr3.urdf
   actuate: transmissions
 controller:
+  warm_start: true
   sample_period: 0.001
 motion:
   initial_position: [0.3, -0.4853981633974483, 0.3, -2.056194490192345, 0.3,

@@ -47,6 +47,7 @@ from drake_sdre.gains import lyapunov_function
 from drake_sdre.scaling_law import effective_scaling
 from drake_sdre.sddre_evaluation import (
     SDDREEvaluation,
+    WarmStart,
     directional_factor_rate,
     evaluate,
     filtered_dynamics,
@@ -89,13 +90,17 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
 
     def __init__(self, model: ManipulatorModel, parameters: SDDREParameters,
                  sample_period: float = 0.0, factor_rate: FactorRate = FactorRate.FILTER,
-                 directional_step: float = 1e-5, sample_tick: float = 0.0):
+                 directional_step: float = 1e-5, sample_tick: float = 0.0,
+                 warm_start: bool = False):
         """Args:
         model: the controller's model.
         parameters: the default tunables (each Context may hold others).
         sample_period: h (s); 0 for the continuous controller.
         sample_tick: 0 for samples every h; > 0 the clock's resolution (s) of scheduled
             samples (sampled controller only).
+        warm_start: each sample's Riccati solve starts from the previous sample's
+            (docs/method.md §3, "Warm start"; held in the discrete state; sampled
+            controller only).
         factor_rate: the G' estimate of the continuous controller (docs/method.md §11 c).
         directional_step: the difference step (s) of the directional estimate.
         """
@@ -113,6 +118,9 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
         self._directional_step = float(directional_step)
         if sample_tick != 0 and sample_period == 0:
             raise ValueError("sample_tick needs a sampled controller (sample_period > 0)")
+        if warm_start and sample_period == 0:
+            raise ValueError("warm_start needs a sampled controller (sample_period > 0, got 0)")
+        self._warm_start = bool(warm_start)
         self._model = model
         self._size = size
         self._sample_period = float(sample_period)
@@ -167,6 +175,8 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
         lengths = {"scaling": 1, "previous_factor": size * size, "previous_time": 1,
                    "control": size, "gains": 2 * size * size, "lyapunov": 1,
                    "scaling_rates": 2}
+        if self._warm_start:
+            lengths["warm_start"] = WarmStart.length(2 * size)
         # One discrete group per held quantity: Drake serves the outputs from their groups
         # (DeclareStateOutputPort), with no Python call per output and step.
         self._groups = {name: self.DeclareDiscreteState(length)
@@ -178,7 +188,8 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
     def held(self, context, name: str) -> np.ndarray:
         """What a sampled controller holds since its last sample: ``scaling`` (r for the
         next interval), ``previous_factor`` (vec G_k), ``previous_time`` (t_k), ``control``,
-        ``gains``, ``lyapunov`` or ``scaling_rates``.
+        ``gains``, ``lyapunov``, ``scaling_rates`` or, warm-started, ``warm_start``
+        (``WarmStart.to_vector``).
 
         Raises:
             RuntimeError: a continuous controller (it holds nothing).
@@ -194,7 +205,10 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
         parameters = self.GetParameters(context)
         clock = (context.get_time() if self.sample_tick == 0
                  else self._sample_number(context) * self._sample_period)
-        evaluation = self._evaluate(self._estimated_state.Eval(context), clock, r, parameters)
+        warm_start = (WarmStart.from_vector(self.held(context, "warm_start"), 2 * self._size)
+                      if self._warm_start else None)
+        evaluation = self._evaluate(self._estimated_state.Eval(context), clock, r, parameters,
+                                    warm_start)
         error = self._tracking_error(context)
         e, e_dot = error[: self._size], error[self._size:]
         if previous_factor is None:
@@ -218,6 +232,10 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
             [evaluation.position_gain.ravel(), evaluation.velocity_gain.ravel()]))
         discrete_state.get_mutable_vector(groups["lyapunov"]).SetAtIndex(0, lyapunov)
         discrete_state.get_mutable_vector(groups["scaling_rates"]).SetFromVector(rate_terms)
+        if self._warm_start:
+            discrete_state.get_mutable_vector(groups["warm_start"]).SetFromVector(
+                np.zeros(WarmStart.length(2 * self._size)) if evaluation.warm_start is None
+                else evaluation.warm_start.to_vector())
         if self._step_times_ns is not None:
             self._step_times_ns.append(time.perf_counter_ns() - start)
 
@@ -297,9 +315,10 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
     # --- the gain evaluation ------------------------------------------------------------
 
     def _evaluate(self, state: np.ndarray, time: float, r: float,
-                  parameters: SDDREParameters) -> SDDREEvaluation:
+                  parameters: SDDREParameters, warm_start: WarmStart | None = None
+                  ) -> SDDREEvaluation:
         self.evaluation_count += 1
-        return evaluate(self._model, state, time, r, parameters)
+        return evaluate(self._model, state, time, r, parameters, warm_start)
 
     def _scaling(self, context, parameters: SDDREParameters) -> float:
         r = context.get_continuous_state_vector().GetAtIndex(0)
