@@ -576,16 +576,19 @@ def _gains_from_modes(packed, packed_bottom, eigenvalues, pair, S, final_weight,
 def _closed_loop_modes(closed_loop, stable_threshold):
     """(all stable, modes in LAPACK's packing, eigenvalues, pair) of dgeev's
     eigendecomposition of the closed loop A - S K (as ``_gains_from_modes`` takes them);
-    not all stable: Re >= -stable_threshold somewhere, or dgeev failed."""
+    not all stable: Re >= -stable_threshold somewhere, a non-finite entry, or dgeev
+    failed."""
     states = closed_loop.shape[0]
+    packed = np.empty((states, states))
+    eigenvalues = np.empty(states, np.complex128)
+    pair = np.zeros(states, np.int64)
+    if not _all_finite(closed_loop):  # a K that overflowed: LAPACK refuses it
+        return False, packed, eigenvalues, pair
     work = np.empty((states, states)).T  # column-major, overwritten by dgeev
     for i in range(states):
         for j in range(states):
             work[i, j] = closed_loop[i, j]
     real_parts, imaginary_parts, vectors, info = _eigendecomposition(work)
-    packed = np.empty((states, states))
-    eigenvalues = np.empty(states, np.complex128)
-    pair = np.zeros(states, np.int64)
     if info != 0:
         return False, packed, eigenvalues, pair
     j = 0
@@ -808,10 +811,9 @@ def _warm_evaluation_gains(mass, coriolis, damping, riccati_weight_inverse, Q, F
                 steady_state[i, j] = steady_state[i, j] + update[i, j]
                 change = max(change, abs(update[i, j]))
                 largest_entry = max(largest_entry, abs(steady_state[i, j]))
-        if not change <= tolerance * largest_entry:
-            continue
-        converged = True
-        break
+        if change <= tolerance * largest_entry:
+            converged = True
+            break
     if not converged:
         return _failed_warm(mass_inverse, A, B)
     stable, packed, eigenvalues, pair = _closed_loop_modes(_closed_loop(A, S, steady_state),

@@ -137,5 +137,55 @@ def main(samples: int = 3000) -> None:
               f"{'-' if name != names[2] else f'{worst[name] / largest:.1e}'} |")
 
 
+def kernels(samples: int = 3000) -> None:
+    """The Riccati kernels alone along the same move: the full solve (compiled_gains) and
+    the warm start (warm_gains) in turn at each sample, with dgeev beside."""
+    from drake_sdre import riccati_kernels, tree_kernels
+    from drake_sdre.scaling_law import r_law_time_to_go
+
+    setup = build_wire_experiment(load_scenario("franka_regulation"))
+    model, size, h = setup.model, setup.model.num_coordinates, setup.sample_period
+    controller = setup.control.controller
+    parameters = controller.GetParameters(controller.CreateDefaultContext())
+    tree = model.compiled_tree()
+    states = _motion(setup, samples)
+    r = parameters.r0
+
+    def arguments(k: int) -> tuple:
+        mass, coriolis = tree_kernels.mass_and_coriolis(states[k, :size], states[k, size:],
+                                                        tree)
+        tau = max(parameters.t_final - k * h, 0.0)
+        return (mass, coriolis, model.damping_matrix, parameters.riccati_weight_inverse(r),
+                parameters.Q, parameters.F, parameters.R0 / r, tau,
+                r_law_time_to_go(tau, parameters.r_law))
+
+    steady_state, modes = riccati_kernels.compiled_gains(*arguments(0))[0][-1], None
+    times = {"full": [], "warm": []}
+    floors = []
+    for k in range(1, samples):
+        if k % 500 == 0:
+            floors.append(dgeev_us(28, 200))
+        given = arguments(k)
+        began = time.perf_counter_ns()
+        riccati_kernels.compiled_gains(*given)
+        times["full"].append(time.perf_counter_ns() - began)
+        began = time.perf_counter_ns()
+        (gains, *_), modes = riccati_kernels.warm_gains(*given, steady_state, modes)
+        times["warm"].append(time.perf_counter_ns() - began)
+        assert gains[0] == riccati_kernels.MODAL_OK, k
+        steady_state = gains[-1]
+    floor = float(np.median(floors))
+    print(f"the Riccati kernels (us), {samples - 1} samples; dgeev 28x28 "
+          f"{min(floors):.0f}-{max(floors):.0f} us beside")
+    print("| kernel | median | p99 | median / dgeev 28x28 |")
+    print("|---|---|---|---|")
+    for name, label in (("full", "compiled_gains (dgeev of the 28x28 Hamiltonian)"),
+                        ("warm", "warm_gains (chord steps, dgeev of the 14x14 loop)")):
+        values = np.array(times[name]) / 1e3
+        print(f"| {label} | {np.median(values):.0f} | {np.percentile(values, 99):.0f} | "
+              f"{np.median(values) / floor:.2f} |")
+
+
 if __name__ == "__main__":
+    kernels()
     main(*(int(argument) for argument in sys.argv[1:2]))

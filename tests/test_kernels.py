@@ -399,6 +399,7 @@ def test_the_closed_loop_modes_refuse_an_unstable_or_marginal_loop():
     for shift in (0.0, 1e-10, 0.5):  # on the axis, inside the margin, unstable
         A = np.diag([-1.0, -2.0, shift])
         assert not riccati_kernels._closed_loop_modes(A, 1e-9)[0]
+    assert not riccati_kernels._closed_loop_modes(np.diag([-1.0, -np.inf, -3.0]), 1e-9)[0]
     assert riccati_kernels._closed_loop_modes(np.diag([-1.0, -2.0, -3.0]), 1e-9)[0]
 
 
@@ -428,14 +429,16 @@ def test_the_warm_start_equals_the_full_solve_along_a_motion(model_name, request
 
 
 def test_the_warm_start_gives_way_where_it_cannot_converge(arm):
-    """From K = 0 (the free arm's A - S K = A, on the imaginary axis) and from far away
-    (chord steps that do not converge in WARM_ITERATIONS): NOT_RELIABLE; then ``evaluate``
+    """From K = 0 (the free arm's A - S K = A, on the imaginary axis), from far away
+    (chord steps that do not converge in WARM_ITERATIONS), from so far that they overflow
+    and from a K whose closed loop overflows (which LAPACK must not be given): NOT_RELIABLE,
+    no error; then ``evaluate``
     takes the full solve, with the same result as without a warm start."""
     parameters = _parameters(3)
     state = np.r_[0.2, -0.4, 0.9, 0.3, 0.0, -0.1]
     arguments = _gain_arguments(arm, state, 1.0, 1.2, parameters)
     full = riccati_kernels.compiled_gains(*arguments)[0]
-    for start in (np.zeros((6, 6)), 1e3 * full[9]):
+    for start in (np.zeros((6, 6)), 1e3 * full[9], 1e150 * full[9], 1e307 * full[9]):
         (warm, *_), _ = riccati_kernels.warm_gains(*arguments, start)
         assert warm[0] == riccati_kernels.NOT_RELIABLE
         with path_override(KernelPath.NUMBA):

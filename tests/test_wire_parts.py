@@ -18,6 +18,7 @@ from pydrake.systems.analysis import Simulator
 from drake_sdre.dynamics import ManipulatorModel
 from drake_sdre.errors import ScenarioError, WireError
 from drake_sdre.experiment import build_experiment, build_simulated_robot, build_wire_experiment
+from drake_sdre.kernels import KernelPath, path_override
 from drake_sdre.learning import NoLearning
 from drake_sdre.model_files import add_model_package
 from drake_sdre.scenario import load_scenario
@@ -176,6 +177,29 @@ def test_the_control_step_commands_what_a_simulator_stepping_the_diagram_does():
         gravity = model.gravity(state[:7])
         np.testing.assert_allclose(robot_command, expected - gravity, rtol=1e-8, atol=1e-8)
         assert np.abs(gravity).max() > 1.0  # a reading whose gravity matters
+
+
+def test_a_warm_started_control_step_repeats_its_trial_whatever_came_before():
+    """franka_regulation warm-starts its Riccati solve from sample to sample; a trial's
+    first sample is solved in full, so a second trial on the same ControlStep (its state
+    holding the first trial's last solve, far from the start) commands what the first did,
+    to the bit."""
+    setup = build_wire_experiment(load_scenario("franka_regulation"))
+    assert setup.scenario.controller.warm_start
+    step = ControlStep(setup.control, 7, robot_gravity=True)
+    step.set_table(setup.grid, np.zeros((7, setup.grid.size)))
+    states = [setup.initial_state + 0.01 * k * np.sin(np.arange(14)) for k in range(30)]
+    trials = []
+    with path_override(KernelPath.NUMBA):  # the warm start's path
+        for _ in range(2):
+            commands = [step.start(states[0])]
+            commands += [step.step(k * setup.sample_period, state)
+                         for k, state in enumerate(states[1:], start=1)]
+            trials.append(np.array(commands))
+            held = setup.control.controller.held(
+                setup.control.controller.GetMyContextFromRoot(step.context), "warm_start")
+            assert held[:2].tolist() == [1.0, 1.0]  # the last sample was warm-started
+    np.testing.assert_array_equal(trials[1], trials[0])
 
 
 def test_the_quintic_path_rests_at_both_ends_and_its_rate_is_its_derivative():

@@ -205,8 +205,10 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
         parameters = self.GetParameters(context)
         clock = (context.get_time() if self.sample_tick == 0
                  else self._sample_number(context) * self._sample_period)
+        # A trial's first sample (previous_factor None) is solved in full: what the state
+        # holds then is the last trial's, and a trial must not depend on it.
         warm_start = (WarmStart.from_vector(self.held(context, "warm_start"), 2 * self._size)
-                      if self._warm_start else None)
+                      if self._warm_start and previous_factor is not None else None)
         evaluation = self._evaluate(self._estimated_state.Eval(context), clock, r, parameters,
                                     warm_start)
         error = self._tracking_error(context)
