@@ -196,8 +196,8 @@ class ControlDiagram:
     desired state summed into the commanded torque.
 
     The diagram's input is ``estimated_state`` ([q; v], 2N); its outputs ``control`` (the
-    total torque u_S + g + H, N), ``feedback`` (u_S), ``gravity`` (g), ``desired_state``
-    and those of
+    total torque u_S + g + H, N), ``feedback`` (u_S), ``gravity`` (g), ``feedforward``
+    (H), ``desired_state`` and those of
     LOGGED_CONTROLLER_PORTS that the controller has.
     """
 
@@ -265,6 +265,7 @@ def build_control_diagram(controller_model: ManipulatorModel, controller: LeafSy
     builder.ExportOutput(adder.get_output_port(), "control")
     builder.ExportOutput(controller.get_output_port_control(), "feedback")
     builder.ExportOutput(gravity.get_output_port_generalized_force(), "gravity")
+    builder.ExportOutput(feedforward.get_output_port_feedforward(), "feedforward")
     builder.ExportOutput(desired_source.get_output_port(), "desired_state")
     for name in LOGGED_CONTROLLER_PORTS:
         if controller.HasOutputPort(name):

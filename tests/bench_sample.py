@@ -187,5 +187,5 @@ def kernels(samples: int = 3000) -> None:
 
 
 if __name__ == "__main__":
-    kernels()
+    kernels(*(int(argument) for argument in sys.argv[1:2]))
     main(*(int(argument) for argument in sys.argv[1:2]))

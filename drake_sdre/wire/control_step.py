@@ -32,7 +32,8 @@ class ControlStep:
             or none for a law without state).
         size: N, the number of joints.
         robot_gravity: the robot compensates gravity itself; the command then leaves out
-            the diagram's gravity compensation (``control`` less ``gravity``).
+            the diagram's gravity compensation (u_S + H, ``feedback`` plus ``feedforward``:
+            g(q) is not computed for it).
 
         Raises:
             ValueError: the diagram has discrete updates of more than one period.
@@ -49,7 +50,8 @@ class ControlStep:
             raise ValueError("the control diagram's discrete updates have more than one "
                              "period; step it with a Simulator")
         self._control = diagram.GetOutputPort("control")
-        self._gravity = diagram.GetOutputPort("gravity")
+        self._feedback = diagram.GetOutputPort("feedback")
+        self._feedforward = diagram.GetOutputPort("feedforward")
         self._table_system = control.feedforward
         self._table_context = control.feedforward.GetMyMutableContextFromRoot(self._context)
         self.outputs = {name: diagram.GetOutputPort(name) for name in
@@ -92,7 +94,6 @@ class ControlStep:
         return self._control.Eval(self._context)
 
     def _command(self) -> np.ndarray:
-        control = self._control.Eval(self._context)
         if self._robot_gravity:
-            return control - self._gravity.Eval(self._context)
-        return control
+            return self._feedback.Eval(self._context) + self._feedforward.Eval(self._context)
+        return self._control.Eval(self._context)
