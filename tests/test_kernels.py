@@ -426,6 +426,16 @@ def test_the_warm_start_equals_the_full_solve_along_a_motion(model_name, request
             assert warm[3] == pytest.approx(full[3], rel=1e-10)
         previous = full[9]
     assert modes is not None and modes[0].shape == (2 * size, 2 * size)
+    # The modes handed on are the Hamiltonian's stable vectors' top halves, scaled as dgeev
+    # scales those: |[Y1; K_ss Y1]| = 1 per mode (a pair's two columns together).
+    vectors, _, imaginary_parts = modes
+    stacked = np.vstack([vectors, warm[9] @ vectors])
+    norms = (stacked ** 2).sum(axis=0)
+    j = 0
+    while j < 2 * size:
+        width = 2 if imaginary_parts[j] != 0 else 1
+        assert norms[j:j + width].sum() == pytest.approx(1.0, rel=1e-12), j
+        j += width
 
 
 def test_the_warm_start_gives_way_where_it_cannot_converge(arm):
@@ -448,6 +458,16 @@ def test_the_warm_start_gives_way_where_it_cannot_converge(arm):
         assert given_way.warm_start.modes is None  # the full solve's: none to hand on
         np.testing.assert_array_equal(given_way.warm_start.steady_state,
                                       reference.warm_start.steady_state)
+
+
+def test_a_warm_start_with_a_singular_mass_matrix_gives_way(arm):
+    parameters = _parameters(3)
+    state = np.r_[0.2, -0.4, 0.9, 0.3, 0.0, -0.1]
+    arguments = _gain_arguments(arm, state, 1.0, 1.2, parameters)
+    steady_state = riccati_kernels.compiled_gains(*arguments)[0][9]
+    (gains, *_), _ = riccati_kernels.warm_gains(np.zeros((3, 3)), *arguments[1:],
+                                                steady_state)
+    assert gains[0] == riccati_kernels.NOT_RELIABLE
 
 
 def test_a_warm_start_round_trips_through_its_vector(rng):
