@@ -521,3 +521,23 @@ def test_a_warm_start_is_refused_where_there_is_nothing_to_start_from():
             "controller.warm_start is the SDDRE controller's Riccati solve; controller.kind "
             "is 'pd'")):
         load_scenario("regulation_pd", {"controller.warm_start": True})
+
+
+def test_a_warm_started_controller_on_the_numpy_path_holds_no_warm_start():
+    """The NumPy path has no warm start: each sample solves in full and the held vector
+    says there is nothing to start from (zeros), the trial the plain controller's."""
+    short = {"trials": 1, "t_final": 0.125, "grid_step": 1 / 256, "sample_period": 1 / 256}
+    data = {}
+    with path_override(KernelPath.NUMPY):
+        for warm in (False, True):
+            runner = build_experiment(load_scenario(
+                "regulation", {**short, "controller.warm_start": warm})).runner
+            record, data[warm] = runner.run_trial(np.zeros((runner.size, runner.grid.size)))
+            assert record.status == "ok"
+            if warm:
+                controller = runner.controlled.controller
+                held = controller.held(
+                    controller.GetMyContextFromRoot(runner.simulator.get_context()),
+                    "warm_start")
+                np.testing.assert_array_equal(held, np.zeros(WarmStart.length(6)))
+    np.testing.assert_array_equal(data[True].torque, data[False].torque)
