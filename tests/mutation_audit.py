@@ -126,9 +126,12 @@ def _scratch_copy() -> Path:
 
 def _run_tests(copy: Path, tests: list[str], keyword: str | None, kernels: str,
                timeout: float) -> str:
-    environment = {"PYTHONPATH": str(copy), "PATH": "/usr/bin:/bin",
+    # sbin for iproute2's ip (the wire's tests make network namespaces); franka-sim's
+    # environment is the repository's own (it is not tracked, so not in the copy).
+    environment = {"PYTHONPATH": str(copy), "PATH": "/usr/sbin:/usr/bin:/sbin:/bin",
                    "OPENBLAS_NUM_THREADS": "1", "HOME": str(Path.home()),
-                   "DRAKE_SDRE_KERNELS": kernels}
+                   "DRAKE_SDRE_KERNELS": kernels,
+                   "FRANKA_SIM_VENV": str(ROOT / ".venv-franka-sim")}
     try:
         result = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q",
                                  "-p", "no:cacheprovider", *tests,
@@ -137,7 +140,10 @@ def _run_tests(copy: Path, tests: list[str], keyword: str | None, kernels: str,
                                 env=environment)
     except subprocess.TimeoutExpired:
         return "killed (timeout)"
-    return "survived" if result.returncode == 0 else "killed"
+    if result.returncode != 0:
+        return "killed"
+    # A run whose every test skipped (no network namespace, no franka-sim) checked nothing.
+    return "survived" if " passed" in result.stdout else "untested (every test skipped)"
 
 
 def audit(module: str, tests: list[str], functions: set[str] | None, most: int, seed: int,
@@ -150,8 +156,9 @@ def audit(module: str, tests: list[str], functions: set[str] | None, most: int, 
     order = list(range(len(sites)))
     random.Random(seed).shuffle(order)
     copy = _scratch_copy()
-    if _run_tests(copy, tests, keyword, kernels, timeout) != "survived":
-        raise SystemExit("the tests fail on the unmutated code")
+    baseline = _run_tests(copy, tests, keyword, kernels, timeout)
+    if baseline != "survived":
+        raise SystemExit(f"the tests on the unmutated code: {baseline}")
     mutants = []
     try:
         for index in sorted(order[:most]):
@@ -189,8 +196,10 @@ def main(argv: list[str] | None = None) -> int:
     mutants = audit(arguments.module, arguments.tests, functions, arguments.most,
                     arguments.seed, arguments.timeout, arguments.keyword, arguments.kernels, lines)
     killed = sum(mutant.verdict.startswith("killed") for mutant in mutants)
-    print(f"{arguments.module}: {len(mutants)} mutants, {killed} killed, "
-          f"{len(mutants) - killed} survived")
+    survived = sum(mutant.verdict == "survived" for mutant in mutants)
+    print(f"{arguments.module}: {len(mutants)} mutants, {killed} killed, {survived} survived"
+          + (f", {len(mutants) - killed - survived} untested" if killed + survived < len(mutants)
+             else ""))
     if arguments.json:
         arguments.json.write_text(json.dumps([asdict(mutant) for mutant in mutants],
                                              indent=2) + "\n")
