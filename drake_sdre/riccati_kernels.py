@@ -292,6 +292,23 @@ def sdc_hamiltonian(mass, coriolis, damping, riccati_weight_inverse, Q):
         (M^-1 symmetrized, A, B, S, the Hamiltonian [[A, -S], [-Q, -A^T]] in column-major
         order (LAPACK's), max |H_ij|, whether M is invertible).
     """
+    mass_inverse, A, B, S, largest, invertible = _sdc_pair(
+        mass, coriolis, damping, riccati_weight_inverse, Q)
+    states = A.shape[0]
+    hamiltonian = np.empty((2 * states, 2 * states)).T  # column-major
+    for i in range(states):
+        for j in range(states):
+            hamiltonian[i, j] = A[i, j]
+            hamiltonian[i, states + j] = -S[i, j]
+            hamiltonian[states + i, j] = -Q[i, j]
+            hamiltonian[states + i, states + j] = -A[j, i]
+    return mass_inverse, A, B, S, hamiltonian, largest, invertible
+
+
+@compiled
+def _sdc_pair(mass, coriolis, damping, riccati_weight_inverse, Q):
+    """``sdc_hamiltonian`` without the Hamiltonian: (M^-1, A, B, S, max |H_ij|, whether M
+    is invertible)."""
     size = mass.shape[0]
     states = 2 * size
     inverse, invertible = _solve(mass, _identity(size))
@@ -311,16 +328,11 @@ def sdc_hamiltonian(mass, coriolis, damping, riccati_weight_inverse, Q):
             A[size + i, size + j] = -velocity_block[i, j]
             B[size + i, j] = mass_inverse[i, j]
             S[size + i, size + j] = 0.5 * (coupling[i, j] + coupling[j, i])
-    hamiltonian = np.empty((2 * states, 2 * states)).T  # column-major
     largest = 0.0
     for i in range(states):
         for j in range(states):
-            hamiltonian[i, j] = A[i, j]
-            hamiltonian[i, states + j] = -S[i, j]
-            hamiltonian[states + i, j] = -Q[i, j]
-            hamiltonian[states + i, states + j] = -A[j, i]
             largest = max(largest, abs(A[i, j]), abs(S[i, j]), abs(Q[i, j]))
-    return mass_inverse, A, B, S, hamiltonian, largest, invertible
+    return mass_inverse, A, B, S, largest, invertible
 
 
 @compiled
@@ -450,6 +462,17 @@ def _failed(status):
 
 
 @compiled
+def _record_mode(real_part, imaginary_part, width, column, eigenvalues, pair):
+    """A mode's eigenvalue(s) at ``column`` of the packing, and its ``pair`` marks (1 and
+    -1 for a pair's Re and Im columns, 0 for a real mode)."""
+    eigenvalues[column] = complex(real_part, imaginary_part)
+    if width == 2:
+        eigenvalues[column + 1] = complex(real_part, -imaginary_part)
+        pair[column] = 1
+        pair[column + 1] = -1
+
+
+@compiled
 def modal_gains(real_parts, imaginary_parts, vectors, S, final_weight, mass_inverse,
                 weight_inverse, time_to_go, law_time_to_go, stable_threshold,
                 condition_limit):
@@ -497,11 +520,7 @@ def modal_gains(real_parts, imaginary_parts, vectors, S, final_weight, mass_inve
                 for i in range(states):
                     packed[i, column + offset] = vectors[j + offset, i]
                     packed_bottom[i, column + offset] = vectors[j + offset, states + i]
-            eigenvalues[column] = complex(real_parts[j], imaginary_parts[j])
-            if width == 2:
-                eigenvalues[column + 1] = complex(real_parts[j], -imaginary_parts[j])
-                pair[column] = 1
-                pair[column + 1] = -1
+            _record_mode(real_parts[j], imaginary_parts[j], width, column, eigenvalues, pair)
             column += width
         j += width
     return _gains_from_modes(packed, packed_bottom, eigenvalues, pair, S, final_weight,
@@ -599,11 +618,7 @@ def _closed_loop_modes(closed_loop, stable_threshold):
         for offset in range(width):
             for i in range(states):
                 packed[i, j + offset] = vectors[j + offset, i]
-        eigenvalues[j] = complex(real_parts[j], imaginary_parts[j])
-        if width == 2:
-            eigenvalues[j + 1] = complex(real_parts[j], -imaginary_parts[j])
-            pair[j] = 1
-            pair[j + 1] = -1
+        _record_mode(real_parts[j], imaginary_parts[j], width, j, eigenvalues, pair)
         j += width
     return True, packed, eigenvalues, pair
 
@@ -776,7 +791,7 @@ def _warm_evaluation_gains(mass, coriolis, damping, riccati_weight_inverse, Q, F
                            previous_real_parts, previous_imaginary_parts, tolerance,
                            iterations):
     """``_evaluation_gains`` warm-started (see ``warm_gains``)."""
-    mass_inverse, A, B, S, _, largest, invertible = sdc_hamiltonian(
+    mass_inverse, A, B, S, largest, invertible = _sdc_pair(
         mass, coriolis, damping, riccati_weight_inverse, Q)
     if not invertible:
         return _failed_warm(mass_inverse, A, B)
