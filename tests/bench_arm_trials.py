@@ -16,14 +16,13 @@ import argparse
 import math
 import statistics
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
-from scipy.linalg import lapack
 
 sys.path.insert(0, str(Path(__file__).parent))
 from example_arms import EXAMPLE_ARMS, arm_settings
+from lapack_floor import dgeev_microseconds
 from test_arm_tuning import fastest_modes
 
 from drake_sdre.experiment import build_experiment
@@ -37,17 +36,6 @@ def trial_seconds(experiment, repeats: int):
         history = experiment.runner.run(1, experiment.rule)
         times.append(history.records[0].wall_time_s)
     return statistics.median(times), history
-
-
-def dgeev_microseconds(order: int, repeats: int = 300) -> float:
-    """The median time of LAPACK's dgeev on a random order x order matrix (right vectors)."""
-    matrix = np.random.default_rng(0).normal(size=(order, order))
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        lapack.dgeev(matrix, compute_vl=0)
-        times.append(time.perf_counter() - start)
-    return 1e6 * statistics.median(times)
 
 
 def main() -> None:

@@ -19,24 +19,14 @@ import time
 from pathlib import Path
 
 import numpy as np
-import scipy.linalg
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
+
+from lapack_floor import dgeev_microseconds  # noqa: E402
 
 from drake_sdre.results import read_summary  # noqa: E402
 from tests.franka_sim_robot import drake_sdre, franka_sim  # noqa: E402
-
-
-def dgeev_floor_us(size: int = 28, repeats: int = 2000) -> float:
-    """The median time of LAPACK's dgeev (eigenvectors) on a random size x size matrix."""
-    matrix = np.random.default_rng(0).normal(size=(size, size))
-    times = []
-    for _ in range(repeats):
-        began = time.perf_counter()
-        scipy.linalg.lapack.dgeev(matrix, compute_vl=0)
-        times.append(time.perf_counter() - began)
-    return 1e6 * float(np.median(times))
 
 
 def stalls_per_second(duration: float = 1.0) -> tuple[int, float]:
@@ -49,8 +39,14 @@ def stalls_per_second(duration: float = 1.0) -> tuple[int, float]:
     return int(np.count_nonzero(gaps > 1e-3)), 1e3 * float(gaps.max())
 
 
+def latency_text(timing: dict) -> str:
+    """A trial's state-to-command latency, "median / p99 / worst" in us."""
+    return " / ".join(f"{1e6 * timing[key]:.0f}" for key in
+                      ("latency_p50_s", "latency_p99_s", "latency_worst_s"))
+
+
 def main(scenario: str = "franka_regulation", trials: int = 10) -> None:
-    floor_before, stalls = dgeev_floor_us(), stalls_per_second()
+    floor_before, stalls = dgeev_microseconds(28, 2000), stalls_per_second()
     with tempfile.TemporaryDirectory() as folder:
         out = Path(folder) / "out"
         with franka_sim(Path(folder)) as robot:
@@ -59,7 +55,7 @@ def main(scenario: str = "franka_regulation", trials: int = 10) -> None:
                                capture_output=True, text=True, timeout=60 * trials + 120)
             violations = robot.text().count("communication_constraints_violation")
         records = read_summary(out)["trials"] if (out / "summary.json").is_file() else []
-    floor_after = dgeev_floor_us()
+    floor_after = dgeev_microseconds(28, 2000)
     print(f"{scenario} on franka-sim (constraints enforced), exit {result.returncode}; "
           f"dgeev 28x28 {floor_before:.0f} us before, {floor_after:.0f} us after; "
           f"the machine's stalls > 1 ms: {stalls[0]} in 1 s (longest {stalls[1]:.1f} ms)")
@@ -70,8 +66,7 @@ def main(scenario: str = "franka_regulation", trials: int = 10) -> None:
     print("|---|---|---|---|---|---|---|---|")
     for record in records:
         timing = record["timing"]
-        latency = " / ".join(f"{1e6 * timing[key]:.0f}" for key in
-                             ("latency_p50_s", "latency_p99_s", "latency_worst_s"))
+        latency = latency_text(timing)
         print(f"| {record['trial']} | {record['status'][:40]} | "
               f"{1e3 * record['final_ee_error_m']:.3f} | {latency} | "
               f"{timing['min_command_success_rate']:.3f} / "

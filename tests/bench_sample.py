@@ -18,26 +18,16 @@ import time
 from pathlib import Path
 
 import numpy as np
-import scipy.linalg
 from pydrake.systems.analysis import Simulator
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
+
+from lapack_floor import dgeev_microseconds  # noqa: E402
 
 from drake_sdre.experiment import build_wire_experiment  # noqa: E402
 from drake_sdre.scenario import load_scenario  # noqa: E402
 from drake_sdre.wire.control_step import ControlStep  # noqa: E402
-
-
-def dgeev_us(size: int, repeats: int = 1000) -> float:
-    """The median time of LAPACK's dgeev (right eigenvectors) of a random size x size."""
-    matrix = np.random.default_rng(0).normal(size=(size, size))
-    times = []
-    for _ in range(repeats):
-        began = time.perf_counter_ns()
-        scipy.linalg.lapack.dgeev(matrix, compute_vl=0)
-        times.append(time.perf_counter_ns() - began)
-    return float(np.median(times)) / 1e3
 
 
 def _motion(setup, samples: int) -> np.ndarray:
@@ -113,7 +103,7 @@ def main(samples: int = 3000) -> None:
     for k in range(2, samples):
         if k % 500 == 0:
             for size in floors:
-                floors[size].append(dgeev_us(size, 200))
+                floors[size].append(dgeev_microseconds(size, 200))
         for name in names[k % 3:] + names[:k % 3]:  # the order rotated
             began = time.perf_counter_ns()
             commands[name] = paths[name](k * h, states[k])
@@ -164,7 +154,7 @@ def kernels(samples: int = 3000) -> None:
     floors = []
     for k in range(1, samples):
         if k % 500 == 0:
-            floors.append(dgeev_us(28, 200))
+            floors.append(dgeev_microseconds(28, 200))
         given = arguments(k)
         began = time.perf_counter_ns()
         riccati_kernels.compiled_gains(*given)

@@ -17,17 +17,18 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 
-from bench_sample import dgeev_us  # noqa: E402
+from bench_franka import latency_text  # noqa: E402
+from lapack_floor import dgeev_microseconds  # noqa: E402
 from test_wire import _on_the_wire  # noqa: E402
 
 
 def main(trials: int = 2, period: float = 0.001) -> None:
-    before = dgeev_us(28)
+    before = dgeev_microseconds(28)
     with tempfile.TemporaryDirectory() as folder:
         records = _on_the_wire(Path(folder), "franka_regulation", trials,
                                {"wire.status_period": period,
                                 "wire.return_inertia_floor": 0.0}, 0)
-    after = dgeev_us(28)
+    after = dgeev_microseconds(28)
     print(f"franka_regulation on LCM against sim-robot, status every {1e3 * period:g} ms; "
           f"dgeev 28x28 {before:.0f} us before, {after:.0f} us after")
     print("| trial | status | statuses | missed deadlines | held | latency p50 / p99 / worst "
@@ -35,8 +36,7 @@ def main(trials: int = 2, period: float = 0.001) -> None:
     print("|---|---|---|---|---|---|---|")
     for record in records:
         timing = record["timing"]
-        latency = " / ".join(f"{1e6 * timing[key]:.0f}" for key in
-                             ("latency_p50_s", "latency_p99_s", "latency_worst_s"))
+        latency = latency_text(timing)
         missed = timing["missed_deadlines"]
         print(f"| {record['trial']} | {record['status'][:40]} | {timing['statuses']} | "
               f"{missed} ({100 * missed / timing['statuses']:.0f} %) | "
