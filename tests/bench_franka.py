@@ -18,40 +18,20 @@ from __future__ import annotations
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
-
-import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 
-from lapack_floor import dgeev_microseconds  # noqa: E402
+from lapack_floor import (  # noqa: E402
+    cpu_times,
+    dgeev_microseconds,
+    stalls_per_second,
+    steal_share,
+)
 
 from drake_sdre.results import read_summary  # noqa: E402
 from tests.franka_sim_robot import drake_sdre, franka_sim  # noqa: E402
-
-
-def stalls_per_second(duration: float = 1.0) -> tuple[int, float]:
-    """(gaps over 1 ms, the longest in ms) in a busy loop of ``duration`` s."""
-    stamps = []
-    end = time.perf_counter() + duration
-    while (now := time.perf_counter()) < end:
-        stamps.append(now)
-    gaps = np.diff(stamps)
-    return int(np.count_nonzero(gaps > 1e-3)), 1e3 * float(gaps.max())
-
-
-def cpu_times() -> np.ndarray:
-    """The machine's CPU times so far (/proc/stat's first line: user ... steal), jiffies."""
-    with open("/proc/stat") as stat:
-        return np.array(stat.readline().split()[1:9], dtype=float)
-
-
-def steal_share(before: np.ndarray, after: np.ndarray) -> float:
-    """The share of the CPUs' time the hypervisor took (steal) between two cpu_times."""
-    spent = after - before
-    return float(spent[7] / spent.sum())
 
 
 def latency_text(timing: dict) -> str:
