@@ -215,12 +215,9 @@ class FrankaNode:
                 "Franka robot with FCI active") from None
         if result.returncode != 0:
             lines = result.stderr.strip().splitlines() or ["the handshake failed"]
-            raise RobotUnreachableError(f"the robot at {host}: {lines[-1]}")
-
-    @property
-    def robot(self):
-        """The pylibfranka Robot."""
-        return self._robot
+            reason = lines[-1].split(": ", 1)[-1]  # libfranka's words, not the class's
+            raise RobotUnreachableError(f"the robot at {host} refused libfranka's "
+                                        f"handshake: {reason}")
 
     def model(self):
         """The robot's own model (``pylibfranka.Model``, from the description it serves)."""
