@@ -1,7 +1,10 @@
 """The Franka transport's parts that need no robot: the robot URL, a trial's logs on its
-grid (docs/method.md §14 f)."""
+grid, the real-time scheduling of a trial (docs/method.md §14 f)."""
 
 from __future__ import annotations
+
+import os
+import struct
 
 import numpy as np
 import pytest
@@ -9,6 +12,7 @@ import pytest
 from drake_sdre.errors import ScenarioError
 from drake_sdre.experiment import build_wire_experiment
 from drake_sdre.scenario import load_scenario
+from drake_sdre.wire import franka_node
 from drake_sdre.wire.franka_node import FrankaNode, FrankaURL
 from drake_sdre.wire.trial_logs import TrialLogs
 
@@ -87,3 +91,41 @@ def test_on_the_bench_clock_the_logs_keep_their_instants_and_pad_the_rest():
     np.testing.assert_allclose(data.position[0], [0.0, 1.0, 3.0, np.nan, np.nan])
     np.testing.assert_allclose(data.torque[0], [5.0, 6.0, 7.0, np.nan, np.nan])
     assert data.torque.shape == (1, 5) and data.position.shape == (1, 5)
+
+
+def _wake_up_latency_us() -> int:
+    with open(franka_node.PM_QOS_DEVICE, "rb") as device:
+        return struct.unpack("i", device.read(4))[0]
+
+
+@pytest.mark.skipif(os.geteuid() != 0 or not os.path.exists(franka_node.PM_QOS_DEVICE),
+                    reason="SCHED_FIFO and /dev/cpu_dma_latency need root")
+def test_a_trial_runs_under_sched_fifo_with_the_cpus_kept_awake_and_both_are_undone_after():
+    before = os.sched_getscheduler(0), os.sched_getparam(0).sched_priority
+    said = []
+    with franka_node.realtime_priority(said.append) as realtime:
+        assert realtime
+        assert os.sched_getscheduler(0) == os.SCHED_FIFO
+        assert os.sched_getparam(0).sched_priority == franka_node.FIFO_PRIORITY == 80
+        assert _wake_up_latency_us() == 0
+    assert (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority) == before
+    assert _wake_up_latency_us() > 0
+    assert said == []
+
+
+def test_without_the_rights_a_trial_runs_as_it_is_and_each_reason_is_said_once(monkeypatch):
+    def refused(*_):
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(franka_node, "PM_QOS_DEVICE", "/nonexistent/cpu_dma_latency")
+    monkeypatch.setattr(franka_node, "_SAID", set())
+    monkeypatch.setattr(os, "sched_setscheduler", refused)
+    said = []
+    for _ in range(2):
+        with franka_node.realtime_priority(said.append) as realtime:
+            assert not realtime
+    assert said == [
+        "drake-sdre: the CPUs may idle during the trials (/nonexistent/cpu_dma_latency: No "
+        "such file or directory); a real-time loop wants write access to it",
+        "drake-sdre: the trials run without SCHED_FIFO ([Errno 1] Operation not permitted); "
+        "grant it with CAP_SYS_NICE or an rtprio limit"]
