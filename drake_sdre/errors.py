@@ -11,12 +11,20 @@ channel already in use).
 
 from __future__ import annotations
 
-__all__ = ["ModelError", "RiccatiError", "RobotFaultError", "RobotUnreachableError",
+__all__ = ["MeshError", "ModelError", "RiccatiError", "RobotFaultError", "RobotUnreachableError",
            "ScenarioError", "StoreError", "WireError", "error_detail"]
 
 
 class ModelError(ValueError):
     """A model (URDF or plant) that drake-sdre cannot use: the message says why."""
+
+
+class MeshError(ModelError):
+    """A mesh file that cannot be read as triangles: ``problem`` says what is wrong with it."""
+
+    def __init__(self, path, problem: str):
+        super().__init__(f"mesh {path} cannot be converted to OBJ: {problem}")
+        self.problem = problem
 
 
 class RiccatiError(ArithmeticError):

@@ -42,7 +42,7 @@ from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 
-from drake_sdre.errors import ModelError
+from drake_sdre.errors import MeshError, ModelError
 from drake_sdre.mesh_cache import MESHCAT_SUFFIXES, PROXIMITY_SUFFIXES, as_obj, cache_folder
 from drake_sdre.model_files import add_model_package, resolve_model_file
 
@@ -162,6 +162,8 @@ class LoadReport:
         locked: joint -> the position it is held at (mimic followers included).
         collisions_left_out: how many collision geometries were left out.
         converted_meshes: how many meshes were converted to OBJ (``drake_sdre.mesh_cache``).
+        visuals_left_out: mesh file -> what is wrong with it, for the visuals left out
+            (only the picture needs them: the link is drawn without).
         effort_limits: joint -> the description's effort limit (N m or N).
     """
 
@@ -174,6 +176,7 @@ class LoadReport:
     locked: dict[str, float] = dataclasses.field(default_factory=dict)
     collisions_left_out: int = 0
     converted_meshes: int = 0
+    visuals_left_out: dict[str, str] = dataclasses.field(default_factory=dict)
     effort_limits: dict[str, float] = dataclasses.field(default_factory=dict)
 
     def ignored_summary(self) -> str | None:
@@ -200,6 +203,8 @@ class LoadReport:
         if self.converted_meshes:
             lines.append(f"converted {self.converted_meshes} meshes to OBJ, the format Drake "
                          f"reads (cached in {cache_folder()})")
+        for file, problem in self.visuals_left_out.items():
+            lines.append(f"left out the visual {file}: {problem}; the picture goes without it")
         return lines
 
 
@@ -241,6 +246,7 @@ class _UrdfFacts:
     mimics: dict[str, tuple[str, float, float]]  # follower -> (leader, multiplier, offset)
     collisions_left_out: int
     converted_meshes: int
+    visuals_left_out: dict[str, str]
 
 
 def _check_inertia(link: str, element, where: str) -> None:
@@ -282,13 +288,24 @@ def _read_urdf(path: Path, package_map: PackageMap, geometry: bool, contact: boo
             if geometry and not contact:
                 link.remove(collision)
                 left_out += 1
+    visuals_left_out: dict[str, str] = {}
     if geometry:
         for role, readable in (("visual", MESHCAT_SUFFIXES), ("collision", PROXIMITY_SUFFIXES)):
-            for mesh in root.iterfind(f".//{role}/geometry/mesh"):
-                file = Path(mesh.get("filename", "")[len("file://"):])
-                if file.suffix.lower() not in readable:
-                    mesh.set("filename", "file://" + str(as_obj(file)))
-                    converted += 1
+            for link in root.iter("link"):
+                for element in link.findall(role):
+                    mesh = element.find("geometry/mesh")
+                    file = Path(mesh.get("filename", "")[len("file://"):]) \
+                        if mesh is not None else None
+                    if file is None or file.suffix.lower() in readable:
+                        continue
+                    try:
+                        mesh.set("filename", "file://" + str(as_obj(file)))
+                        converted += 1
+                    except MeshError as error:
+                        if role == "collision":  # contact needs it
+                            raise
+                        visuals_left_out[str(file)] = error.problem
+                        link.remove(element)
     limits, mimics = {}, {}
     for joint in root.iter("joint"):
         limit = joint.find("limit")
@@ -304,7 +321,7 @@ def _read_urdf(path: Path, package_map: PackageMap, geometry: bool, contact: boo
         if mimic is not None and (joint.get("name") in locked or mimic.get("joint") in locked):
             joint.remove(mimic)
     return _UrdfFacts(ElementTree.tostring(root, encoding="unicode"), limits, mimics, left_out,
-                      converted)
+                      converted, visuals_left_out)
 
 
 def _rename_conflicting_materials(root) -> None:
@@ -380,6 +397,7 @@ def _parse(source: ModelSource, path: Path, plant: MultibodyPlant,
                            source.contact, source.locked_joints)
         report.collisions_left_out = facts.collisions_left_out
         report.converted_meshes = facts.converted_meshes
+        report.visuals_left_out = facts.visuals_left_out
         report.effort_limits = dict(facts.effort_limits)
     elif path.suffix.lower() == ".sdf":
         _check_inertias(_parse_xml(path), f"model file {path}")
