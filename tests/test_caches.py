@@ -51,7 +51,7 @@ def test_an_unwritable_cache_folder_gives_way_to_a_temporary_one_said_once(
         first = user_cache.user_cache_folder("meshes")
         second = user_cache.user_cache_folder("meshes")
     assert first == second == tmp_path / "tmp" / f"drake-sdre-{os.getuid()}" / "meshes"
-    assert first.is_dir()
+    assert first.is_dir() and first.parent.stat().st_mode & 0o777 == 0o700  # the user's alone
     assert [record.getMessage() for record in caplog.records] == [
         f"the cache folder {blocked}/drake-sdre/meshes cannot be written (Not a directory); "
         f"this run caches in {first}"]
