@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import logging
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -260,3 +261,109 @@ def test_the_loader_reads_a_shipped_model_as_drakes_parser_does(name):
         assert ours[key] == theirs[key]
     if name == "arm_7dof.urdf":
         assert theirs["actuators"][0][2:] == (4e-05, 100.0)  # the reflected inertia is there
+
+
+# --- what the loader decides on small descriptions (issue 35's audit survivors) ---------
+
+_LINK = ('<link name="{name}"{extra}><inertial><mass value="1"/><inertia ixx="{ixx}" iyy="0.1" '
+         'izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>')
+
+
+def _link(name: str, extra: str = "", ixx: float = 0.1) -> str:
+    return _LINK.format(name=name, extra=extra, ixx=ixx)
+
+
+def _joint(name: str, parent: str, child: str, more: str = "", effort: float = 10) -> str:
+    return (f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child '
+            f'link="{child}"/><axis xyz="0 0 1"/><limit effort="{effort}" lower="-3" '
+            f'upper="3" velocity="5"/>{more}</joint>')
+
+
+def _urdf(folder: Path, *parts: str, name: str = "arm.urdf") -> Path:
+    path = folder / name
+    path.write_text('<robot name="arm"><link name="world"/>' + "".join(parts) + "</robot>")
+    return path
+
+
+def _mimic_arm(folder: Path) -> Path:
+    return _urdf(folder, _link("a"), _link("b"), _link("c"),
+                 _joint("leader", "world", "a"), _joint("other", "a", "b"),
+                 _joint("follower", "b", "c",
+                        '<mimic joint="leader" multiplier="2" offset="0.1"/>'))
+
+
+def test_a_locked_leader_places_its_follower_at_multiplier_times_it_plus_offset(tmp_path):
+    _, report = _loaded(ModelSource(_mimic_arm(tmp_path), actuate="all",
+                                    locked_joints={"leader": 0.3}))
+    assert report.locked == {"leader": 0.3, "follower": pytest.approx(2 * 0.3 + 0.1,
+                                                                      abs=1e-15)}
+
+
+def test_a_follower_locked_by_name_keeps_its_own_position_when_its_leader_is_locked(tmp_path):
+    plant, report = _loaded(ModelSource(_mimic_arm(tmp_path), actuate="all",
+                                        locked_joints={"leader": 0.3, "follower": -0.5}))
+    assert report.locked == {"leader": 0.3, "follower": -0.5}
+    assert plant.num_velocities() == 1  # "other" alone moves
+
+
+def test_a_drake_ignore_links_inertia_is_not_checked(tmp_path):
+    """Drake reads no drake_ignore link, so its inertia (here breaking the triangle
+    inequality) cannot refuse the model; the same inertia on a read link does."""
+    ignored = _urdf(tmp_path, _link("a"), _link("ghost", ' drake_ignore="true"', ixx=5.0),
+                    _joint("j1", "world", "a"), name="ignored.urdf")
+    plant, _ = _loaded(ModelSource(ignored, actuate="all"))
+    assert not plant.HasBodyNamed("ghost") and plant.num_velocities() == 1
+    read = _urdf(tmp_path, _link("a"), _link("ghost", ixx=5.0), _joint("j1", "world", "a"),
+                 name="read.urdf")
+    with pytest.raises(ModelError, match="link 'ghost' has a non-physical inertia"):
+        _loaded(ModelSource(read, actuate="all"))
+
+
+def test_an_effort_limit_of_zero_means_none_under_actuate_all(tmp_path):
+    """URDF's effort="0" is "no limit" in ROS's use; Drake refuses a zero limit, so the
+    actuator the loader adds has none."""
+    path = _urdf(tmp_path, _link("a"), _link("b"), _joint("j1", "world", "a", effort=0),
+                 _joint("j2", "a", "b", effort=7.5))
+    plant, report = _loaded(ModelSource(path, actuate="all"))
+    limits = [plant.get_joint_actuator(index).effort_limit()
+              for index in plant.GetJointActuatorIndices()]
+    assert report.effort_limits == {"j1": 0.0, "j2": 7.5}
+    assert limits == [np.inf, 7.5]
+
+
+def test_a_single_model_with_two_floating_bodies_is_welded_only_where_asked(tmp_path):
+    sdf = tmp_path / "two.sdf"
+    body = ('<link name="{0}"><inertial><mass>1</mass><inertia><ixx>0.1</ixx><iyy>0.1</iyy>'
+            '<izz>0.1</izz><ixy>0</ixy><ixz>0</ixz><iyz>0</iyz></inertia></inertial></link>')
+    sdf.write_text('<sdf version="1.7"><model name="m">' + body.format("one")
+                   + body.format("two") + "</model></sdf>")
+    plant, report = _loaded(ModelSource(sdf))
+    assert (report.welded, report.auto_welded) == (None, False)
+    assert plant.num_positions() == 14  # both still free
+    plant, report = _loaded(ModelSource(sdf, weld="one"))
+    assert (report.welded, report.auto_welded) == ("one", False)
+    assert plant.num_positions() == 7
+
+
+def test_model_packages_override_a_package_of_the_same_name_on_ros_package_path(
+        tmp_path, monkeypatch):
+    def package(folder: Path, joints: int) -> Path:
+        folder.mkdir(parents=True)
+        (folder / "package.xml").write_text(
+            '<?xml version="1.0"?><package format="2"><name>mine</name><version>1.0.0'
+            '</version><description>d</description><maintainer email="a@b.c">m</maintainer>'
+            '<license>BSD</license></package>')
+        links = [_link(f"l{i}") for i in range(joints)]
+        moves = [_joint(f"j{i}", "world" if i == 0 else f"l{i - 1}", f"l{i}")
+                 for i in range(joints)]
+        _urdf(folder, *links, *moves)
+        return folder
+
+    package(tmp_path / "ros" / "mine", joints=1)
+    ours = package(tmp_path / "ours" / "mine", joints=2)
+    monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "ros"))
+    source = ModelSource("package://mine/arm.urdf", actuate="all")
+    assert _loaded(source)[0].num_velocities() == 1  # ROS_PACKAGE_PATH's
+    source = ModelSource("package://mine/arm.urdf", actuate="all", packages={"mine": ours})
+    assert source.path() == ours.resolve() / "arm.urdf"
+    assert _loaded(source)[0].num_velocities() == 2
