@@ -173,7 +173,9 @@ def test_a_reflex_mid_trial_is_named_kept_and_recovered_from(tmp_path):
         assert process.returncode == 1, stderr
         last = stderr.strip().splitlines()[-1]
         assert VIOLATION in last and "trial 1" in last and "--resume" in last, stderr
-        assert "automatic error recovery" in stderr, stderr
+        # the recovery runs once, after the fault, on the robot in Reflex for it
+        assert stderr.count("automatic error recovery") == 1, stderr
+        assert f"drake-sdre: the robot is in Reflex ({VIOLATION}" in stderr, stderr
         trials = read_summary(out)["trials"]
         assert len(trials) == 1 and VIOLATION in trials[0]["status"], trials
         assert (out / ".serve" / "trial-0001.npz").is_file()
