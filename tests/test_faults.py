@@ -315,3 +315,65 @@ def test_loading_a_damaged_history_raises_one_error_naming_the_file(tmp_path, da
         path.unlink()
     with pytest.raises(StoreError, match=f"{path}: not a readable history"):
         TrialHistory.load(path)
+
+
+def test_the_free_space_refusal_gives_its_figures_in_megabytes(tmp_path, monkeypatch):
+    import shutil
+
+    from drake_sdre import results
+
+    usage = shutil.disk_usage(tmp_path)
+    monkeypatch.setattr(results.shutil, "disk_usage",
+                        lambda _: usage._replace(free=5_400_000))
+    results.check_free_space(tmp_path / "run", 5_400_000)  # just fits
+    with pytest.raises(ScenarioError) as refused:
+        results.check_free_space(tmp_path / "run", 12_000_000)
+    assert str(refused.value) == (f"{tmp_path / 'run'} has 5 MB free and the run's results "
+                                  "need up to 12 MB; free some space or choose another --out")
+
+
+def test_a_lock_file_replaced_as_it_is_opened_is_taken_anew(tmp_path, monkeypatch):
+    """Its holder removed it and another made a new one between our open and our check:
+    the descriptor kept is the new file's, and it holds the lock."""
+    import fcntl
+    import os
+
+    from drake_sdre import results
+
+    path = tmp_path / ".drake-sdre.lock"
+    inodes, holders, real_open = [], [], os.open
+
+    def open_then_replaced(name, flags, mode=0o777):
+        descriptor = real_open(name, flags, mode)
+        inodes.append(os.fstat(descriptor).st_ino)
+        if len(inodes) == 1:
+            os.unlink(name)
+            holders.append(real_open(name, os.O_RDWR | os.O_CREAT, 0o644))  # a new file
+        return descriptor
+
+    monkeypatch.setattr(results.os, "open", open_then_replaced)
+    descriptor = results._acquire(path, tmp_path)
+    try:
+        assert len(inodes) == 2 and inodes[0] != inodes[1]
+        assert os.fstat(descriptor).st_ino == inodes[1] == os.stat(path).st_ino
+        with pytest.raises(BlockingIOError):  # held: another descriptor cannot lock it
+            fcntl.flock(holders[0], fcntl.LOCK_EX | fcntl.LOCK_NB)
+    finally:
+        os.close(descriptor)
+        os.close(holders[0])
+
+
+def test_a_store_error_met_while_the_exit_code_is_decided_is_one_line_and_exit_2(
+        monkeypatch, capsys):
+    from drake_sdre import cli
+    from drake_sdre.errors import StoreError
+
+    def damaged(_):
+        raise StoreError("out/summary.json: does not load (Expecting value)\nmore")
+
+    monkeypatch.setattr(cli, "_report_failures", damaged)
+    monkeypatch.setattr(cli, "_run", lambda arguments: cli._report_failures("out"))
+    code = cli._command(cli._build_parser().parse_args(["run", "regulation"]))
+    assert code == 2
+    assert capsys.readouterr().err == ("drake-sdre: out/summary.json: does not load "
+                                       "(Expecting value)\n")

@@ -5,6 +5,8 @@ from __future__ import annotations
 import io
 import json
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -272,3 +274,40 @@ def test_the_failures_stored_in_a_run_a_series_and_a_sweep_are_named_with_their_
     assert stored_failures(sweep) == [
         f"point rho1=2 failed: ValueError: bad (record: {sweep / 'rho1=2' / 'failed.json'})",
         f"point rho1=3 did not run (no {sweep / 'rho1=3' / 'summary.json'})"]
+
+
+def test_a_history_of_other_trial_numbers_is_not_the_summarys(tmp_path):
+    _write(tmp_path, "summary.json", '{"trials": [{"trial": 1, "status": "ok"}, '
+                                     '{"trial": 2, "status": "ok"}]}')
+    for trials in ([1, 3], [2, 1]):  # as many trials, not the same ones
+        np.savez(tmp_path / "history.npz",
+                 records=np.array(json.dumps([{"trial": trial} for trial in trials])))
+        assert stored_run_problem(tmp_path) == (f"{tmp_path / 'history.npz'}: its trials "
+                                                "are not summary.json's")
+
+
+def test_publishing_removes_the_old_summary_first_and_moves_the_new_one_last(tmp_path,
+                                                                           monkeypatch):
+    from drake_sdre import results
+
+    directory, staging = tmp_path / "run", tmp_path / "run" / ".incoming-1"
+    staging.mkdir(parents=True)
+    for name in ("summary.json", "history.npz", "torques.png", "animation.html"):
+        (staging / name).write_text(name)
+    (directory / "summary.json").write_text("the run before")
+    (directory / "failed.json").write_text("the run before's failure")
+    moves = []
+    replace = os.replace
+
+    def recorded(source, target):
+        moves.append((Path(target).name, (directory / "summary.json").exists()))
+        replace(source, target)
+
+    monkeypatch.setattr(results.os, "replace", recorded)
+    results._publish(staging, directory)
+    assert moves[-1] == ("summary.json", False)  # last, the old one gone before
+    assert sorted(name for name, _ in moves[:-1]) == ["animation.html", "history.npz",
+                                                      "torques.png"]
+    assert not any(summary_there for _, summary_there in moves)
+    assert (directory / "summary.json").read_text() == "summary.json"
+    assert not (directory / "failed.json").exists()
