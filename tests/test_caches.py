@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import os
 import subprocess
@@ -86,13 +87,19 @@ def test_a_damaged_mesh_is_named_with_what_is_wrong_with_it(tmp_path, name, cont
         f"{raised.value.problem}"
 
 
-def test_a_whole_stl_is_converted_to_the_same_triangles(tmp_path):
+def test_a_whole_stl_is_converted_once_to_the_same_triangles_named_by_its_hash(
+        tmp_path, monkeypatch, fresh_choice):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     path = tmp_path / "box.stl"
     path.write_bytes(BOX_STL)
-    converted = trimesh.load(as_obj(path), force="mesh")
-    original = trimesh.load(path, force="mesh")
-    assert np.allclose(np.sort(converted.vertices, axis=0), np.sort(original.vertices, axis=0))
-    assert len(converted.faces) == 12
+    converted = as_obj(path)
+    digest = hashlib.sha256(BOX_STL).hexdigest()[:20]
+    assert converted == tmp_path / "cache" / "drake-sdre" / "meshes" / f"box-{digest}.obj"
+    mesh, original = trimesh.load(converted, force="mesh"), trimesh.load(path, force="mesh")
+    assert np.allclose(np.sort(mesh.vertices, axis=0), np.sort(original.vertices, axis=0))
+    assert len(mesh.faces) == 12
+    stamp = converted.stat().st_mtime_ns
+    assert as_obj(path) == converted and converted.stat().st_mtime_ns == stamp  # kept
 
 
 def _two_link_arm(folder: Path, visual: str, collision: str) -> Path:
