@@ -33,7 +33,7 @@ from drake_sdre.wire.messages import (
     encode_command,
     encode_status,
 )
-from drake_sdre.wire.return_move import ReturnMove, at_rest, quintic_path
+from drake_sdre.wire.return_move import RestTimer, ReturnMove, at_rest, quintic_path
 from drake_sdre.wire.robot import SimulatedRobot, status_intervals
 from drake_sdre.wire.serve import ServeStore, lcm_link
 
@@ -224,6 +224,14 @@ def test_rest_is_within_the_tolerances_inclusive():
     assert at_rest(np.array([1.001, 1.999, 0.05, -0.05]), goal, 0.001 + 1e-15, 0.05)
     assert not at_rest(np.array([1.0011, 2.0, 0.0, 0.0]), goal, 0.001, 0.05)
     assert not at_rest(np.array([1.0, 2.0, 0.0, 0.051]), goal, 0.001, 0.05)
+
+
+def test_a_return_is_done_once_the_robot_has_rested_for_the_rest_time_without_a_break():
+    timer = RestTimer(0.5)
+    steps = [(0.0, False), (1.0, True), (1.3, True), (1.4, False), (2.0, True), (2.49, True),
+             (2.5, True), (2.6, True)]
+    assert [timer.done(t, resting) for t, resting in steps] == [
+        False, False, False, False, False, False, True, True]  # 0.5 s from 2.0, not from 1.0
 
 
 def test_the_return_move_brings_the_simulated_arm_to_rest_at_the_start():

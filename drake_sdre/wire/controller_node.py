@@ -35,7 +35,7 @@ from drake_sdre.trials import TrialRecord
 from drake_sdre.wire.control_step import ControlStep
 from drake_sdre.wire.loop_timing import LoopTiming
 from drake_sdre.wire.messages import RobotMode, RobotStatus, decode_status, encode_command
-from drake_sdre.wire.return_move import ReturnMove, at_rest
+from drake_sdre.wire.return_move import RestTimer, ReturnMove, at_rest
 from drake_sdre.wire.trial_logs import LOG_NAMES, TrialLogs, wire_trial
 
 __all__ = [
@@ -181,7 +181,7 @@ class ControllerNode:
         """
         wire, goal = self._wire, self._setup.initial_state
         _, status = self.next_status(wire.status_timeout)
-        began, rest_since, move = status.robot_utime, None, None
+        began, rest, move = status.robot_utime, RestTimer(wire.rest_time), None
         while True:
             if move is None or status.mode is RobotMode.REFLEX:  # braked: start again
                 move = ReturnMove(self._setup.model, status.position, goal[:self._size],
@@ -194,8 +194,7 @@ class ControllerNode:
             resting = status.robot_utime - moved >= wire.return_duration * 1e6 and at_rest(
                 status.state, goal[:self._size], wire.rest_position_tolerance,
                 wire.rest_velocity_tolerance)
-            rest_since = (rest_since if rest_since is not None else t) if resting else None
-            if rest_since is not None and t - rest_since >= wire.rest_time:
+            if rest.done(t, resting):
                 return
             if t > wire.return_timeout:
                 error = np.abs(status.position - goal[:self._size]).max()

@@ -40,7 +40,7 @@ from drake_sdre.trial_data import TrialData
 from drake_sdre.trials import TrialRecord
 from drake_sdre.wire.control_step import ControlStep
 from drake_sdre.wire.loop_timing import LoopTiming
-from drake_sdre.wire.return_move import ReturnMove, at_rest
+from drake_sdre.wire.return_move import RestTimer, ReturnMove, at_rest
 from drake_sdre.wire.trial_logs import TrialLogs, wire_trial
 
 __all__ = [
@@ -266,14 +266,13 @@ class FrankaNode:
             reading[:size], reading[size:] = state.q, state.dq
             move = ReturnMove(model, reading[:size].copy(), goal, wire.return_duration,
                               wire.return_bandwidth, wire.return_inertia_floor)
-            began, rest_since = state.time.to_sec(), None
+            began, rest = state.time.to_sec(), RestTimer(wire.rest_time)
             while True:
                 t = state.time.to_sec() - began
                 torque = move.torque(t, reading) - model.gravity(reading[:size])
                 resting = t >= wire.return_duration and at_rest(
                     reading, goal, wire.rest_position_tolerance, wire.rest_velocity_tolerance)
-                rest_since = (rest_since if rest_since is not None else t) if resting else None
-                done = rest_since is not None and t - rest_since >= wire.rest_time
+                done = rest.done(t, resting)
                 message = franka.Torques(torque.tolist())
                 message.motion_finished = ended = done or t > wire.return_timeout
                 control.writeOnce(message)

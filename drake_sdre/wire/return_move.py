@@ -23,6 +23,7 @@ import math
 import numpy as np
 
 __all__ = [
+    "RestTimer",
     "ReturnMove",
     "at_rest",
     "quintic_path",
@@ -98,3 +99,23 @@ class ReturnMove:
         command = (self._model.gravity(q) + proportional @ error
                    + derivative @ (rate - v) + held)
         return np.clip(command, -self._limits, self._limits)
+
+
+class RestTimer:
+    """Whether a return is done: the robot at rest for ``rest_time`` without a break."""
+
+    def __init__(self, rest_time: float):
+        """Args:
+        rest_time: how long (s) the robot must rest without a break.
+        """
+        self._rest_time = rest_time
+        self._since: float | None = None
+
+    def done(self, t: float, resting: bool) -> bool:
+        """Whether the robot, ``resting`` or not at time ``t`` (s), has rested long enough."""
+        if not resting:
+            self._since = None
+            return False
+        if self._since is None:
+            self._since = t
+        return t - self._since >= self._rest_time
