@@ -142,6 +142,20 @@ def test_skipped_robot_cycles_and_runs_of_held_commands_are_counted_by_hand():
     assert exactly.summary()["min_command_success_rate"] == pytest.approx(0.97)
 
 
+def test_a_late_first_command_is_a_missed_deadline_and_a_late_last_one_is_not():
+    """Robot cycles of 1 ms: a first command after 1.5 ms came after the second status
+    (missed, held once); a last one's lateness holds nothing (no status follows it)."""
+    def summary(latencies: list[float]) -> tuple[int, int, int]:
+        timing = LoopTiming(period=0.001)
+        for k, latency in enumerate(latencies):
+            timing.add(10.0 + k * 0.001, 10.0 + k * 0.001 + latency, k * 0.001, 1.0)
+        counts = timing.summary()
+        return counts["missed_deadlines"], counts["held_commands"], counts["longest_hold"]
+
+    assert summary([0.0015, 0.0002, 0.0002, 0.0002]) == (1, 1, 1)
+    assert summary([0.0002, 0.0002, 0.0002, 0.0040]) == (0, 0, 0)
+
+
 def test_the_control_step_commands_what_a_simulator_stepping_the_diagram_does():
     """franka_regulation's control diagram, a table and a state that move every sample:
     stepped by its discrete update (ControlStep) or advanced by a Simulator to just past
