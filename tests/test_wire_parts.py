@@ -68,6 +68,10 @@ def test_a_status_and_a_command_come_back_as_they_were_sent():
      "non-finite joint_position"),
     (encode_status(_status(velocity=np.array([0.0, np.inf, 0.0]))), 3,
      "non-finite joint_velocity"),
+    (encode_status(_status(applied_torque=np.array([np.nan, 0.0, 0.0]))), 3,
+     "non-finite joint_torque [nan, 0.0, 0.0]"),
+    (encode_status(_status(commanded_torque=np.array([0.0, 0.0, -np.inf]))), 3,
+     "non-finite joint_torque_desired [0.0, 0.0, -inf]"),
     (b"not a status", 3, "a status message that does not decode (12 bytes)"),
 ])
 def test_a_bad_status_is_refused_by_name(data, size, words):
@@ -535,3 +539,28 @@ def test_the_robot_integrates_a_period_ahead_and_back_again_when_another_command
     mismatch = np.abs(published - right).max()
     assert mismatch <= 2e-3
     assert np.abs(published[4:] - wrong[4:]).max() > 10 * mismatch
+
+
+def test_a_braked_robot_holds_its_joints_still_and_says_it_is_braked():
+    """The arm at 10 ms, commanded in its first two periods only (a torque that moves it),
+    its watchdog at 25 ms: it brakes, and every status after says REFLEX with the joints
+    still (velocity 0) where they stopped."""
+    robot, initial_state = build_simulated_robot(load_scenario("regulation"))
+    period, count = 0.01, 10
+    script = [(k * period + 0.002, k * period, np.array([3.0, -2.0, 1.0])) for k in range(2)]
+    lcm = DrakeLcm("memq://")
+    statuses = []
+    lcm.Subscribe("STATUS", lambda data: statuses.append(decode_status(data, 3)))
+    simulated = SimulatedRobot(robot, initial_state, status_intervals(period), lcm,
+                               status_channel="STATUS", command_channel="COMMAND",
+                               watchdog_time=0.025, clock=_ScriptedController(lcm, script))
+    report = simulated.run(count * period)
+    lcm.HandleSubscriptions(0)
+    assert report.brakings == 1
+    modes = [status.mode for status in statuses[:count]]
+    assert modes[1] is RobotMode.MOVE and modes[-1] is RobotMode.REFLEX
+    braked = [status for status in statuses[:count] if status.mode is RobotMode.REFLEX]
+    assert len(braked) >= 4 and np.abs(statuses[1].velocity).max() > 1e-3  # it had moved
+    for status in braked:
+        np.testing.assert_array_equal(status.velocity, np.zeros(3))
+        np.testing.assert_array_equal(status.position, braked[0].position)
