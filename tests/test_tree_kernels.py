@@ -179,3 +179,34 @@ def test_a_tree_that_disagrees_with_its_plant_is_refused(slider_arm):
     assert slider_arm.tree_agrees_with_plant(tree)
     heavier = dataclasses.replace(tree, inertias=tree.inertias * (1 + 1e-8))
     assert not slider_arm.tree_agrees_with_plant(heavier)
+
+
+def test_a_model_whose_tree_disagrees_serves_the_plants_m_and_c_and_says_why(
+        tmp_path, monkeypatch, caplog):
+    """compiled_tree reaches the check: a tree read 1e-8 heavier than the plant (as a
+    misread inertia would be) is refused, logged, and the compiled path's gains are the
+    NumPy path's (the plant's M and C serve it)."""
+    import logging
+
+    from drake_sdre import dynamics
+
+    def heavier(*arguments):
+        tree = kinematic_tree(*arguments)
+        return dataclasses.replace(tree, inertias=tree.inertias * (1 + 1e-8))
+
+    monkeypatch.setattr(dynamics, "kinematic_tree", heavier)
+    model = ManipulatorModel.from_file(_model_file(tmp_path, SLIDER_ARM, "slider_arm"))
+    with caplog.at_level(logging.INFO, logger="drake_sdre"):
+        assert model.compiled_tree() is None
+    assert [record.getMessage() for record in caplog.records] == [
+        f"model file {tmp_path / 'slider_arm.urdf'}: the tree kernels' M is 1.0e-08 off the "
+        "plant's; the plant's M and C serve the compiled path"]
+    parameters = SDDREParameters(Q=np.diag([10.0, 1.0, 10.0, 1.0]),
+                                 F=np.diag([50.0, 5.0, 50.0, 5.0]), R0=np.eye(2), r0=1.1)
+    state = np.array([0.3, 0.05, -0.2, 0.1])
+    with path_override(KernelPath.NUMBA):
+        compiled = evaluate(model, state, 0.5, parameters.r0, parameters)
+    with path_override(KernelPath.NUMPY):
+        reference = evaluate(model, state, 0.5, parameters.r0, parameters)
+    np.testing.assert_array_equal(compiled.mass_matrix, reference.mass_matrix)
+    assert _relative(compiled.riccati_gain, reference.riccati_gain) < RTOL
