@@ -363,3 +363,24 @@ def test_a_second_controller_on_the_channel_refuses_to_start(tmp_path):
     assert first.returncode == 0
     assert [trial["status"] for trial in read_summary(tmp_path / "first")["trials"]] == [
         "ok"] * 3
+
+
+def test_a_trial_that_diverges_on_the_wire_stops_commanding_at_once(tmp_path):
+    """The VP bench's short trial with a velocity bound it passes early: the trial ends
+    diverged, as in one process, its record kept, and the controller answered no status
+    after the one that exceeded the bound (the trial's 40 samples not all answered)."""
+    out = tmp_path / "out"
+    settings = {**SHORT_VP, "divergence.max_abs_velocity": 0.05}
+    with private_network() as namespace, simulated_robot(namespace, "vp_pendulum",
+                                                         tmp_path / "robot.log", settings):
+        result = _serve(namespace, "vp_pendulum", out, "--trials", "1", settings=settings,
+                        timeout=300)
+    trials = read_summary(out)["trials"]
+    assert len(trials) == 1, result.stderr
+    status = trials[0]["status"]
+    assert status.startswith("diverged at t = ") and status.endswith("|v| exceeded 0.05"), (
+        status)
+    diverged_at = float(status.split("t = ")[1].split(" s")[0])
+    answered = trials[0]["timing"]["statuses"] - trials[0]["timing"]["superseded_statuses"]
+    assert answered <= round(diverged_at / 1.0546875 * 40), (answered, diverged_at)
+    assert answered < 40
