@@ -25,15 +25,15 @@ from drake_sdre.model_loading import ModelSource, load_model
 BOX_STL = trimesh.exchange.stl.export_stl(trimesh.creation.box())  # 12 triangles, 684 bytes
 
 
-@pytest.fixture
-def fresh_choice(monkeypatch):
-    """No cache folder chosen yet in this process."""
+@pytest.fixture(autouse=True)
+def fresh_choice(tmp_path, monkeypatch):
+    """A cache of the test's own (nothing converted before, the user's cache untouched), no
+    cache folder chosen yet in this process."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     monkeypatch.setattr(user_cache, "_CHOSEN", {})
 
 
-def test_the_users_cache_folder_is_made_and_used_where_it_can_be_written(
-        tmp_path, monkeypatch, fresh_choice, caplog):
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+def test_the_users_cache_folder_is_made_and_used_where_it_can_be_written(tmp_path, caplog):
     with caplog.at_level(logging.WARNING):
         folder = user_cache.user_cache_folder("meshes")
     assert folder == tmp_path / "cache" / "drake-sdre" / "meshes" and folder.is_dir()
@@ -41,7 +41,7 @@ def test_the_users_cache_folder_is_made_and_used_where_it_can_be_written(
 
 
 def test_an_unwritable_cache_folder_gives_way_to_a_temporary_one_said_once(
-        tmp_path, monkeypatch, fresh_choice, caplog):
+        tmp_path, monkeypatch, caplog):
     blocked = tmp_path / "a-file"  # a folder cannot be made under a file, even by root
     blocked.write_text("")
     monkeypatch.setenv("XDG_CACHE_HOME", str(blocked))
@@ -87,9 +87,7 @@ def test_a_damaged_mesh_is_named_with_what_is_wrong_with_it(tmp_path, name, cont
         f"{raised.value.problem}"
 
 
-def test_a_whole_stl_is_converted_once_to_the_same_triangles_named_by_its_hash(
-        tmp_path, monkeypatch, fresh_choice):
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+def test_a_whole_stl_is_converted_once_to_the_same_triangles_named_by_its_hash(tmp_path):
     path = tmp_path / "box.stl"
     path.write_bytes(BOX_STL)
     converted = as_obj(path)
