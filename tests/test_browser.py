@@ -139,8 +139,13 @@ def test_a_real_arms_page_shows_its_meshes(tmp_path):
     paths_only.meshcat.SetCameraPose(*framing_camera(paths_only.draw_paths(history)))
     paths_page = tmp_path / "paths_only.html"
     paths_page.write_text(paths_only.meshcat.StaticHtml())
-    # This page is 11 MB: it is given 15 s to load and draw.
-    arm = screenshot(browser, out / "animation.html", ARTIFACTS / "ur5_animation.png", 15000)
+    # This page is 11 MB: it is given 15 s to load and draw, and once more 40 s where it
+    # was not drawn by then (with both cores busy its camera and poses came late: 2.4 %)
     paths = screenshot(browser, paths_page, ARTIFACTS / "ur5_paths_only.png", 15000)
-    changed = np.abs(arm - paths).max(axis=-1) > 0.15
+    for wait_ms in (15000, 40000):
+        arm = screenshot(browser, out / "animation.html", ARTIFACTS / "ur5_animation.png",
+                         wait_ms)
+        changed = np.abs(arm - paths).max(axis=-1) > 0.15
+        if changed.mean() > ARM_SHARE:
+            break
     assert changed.mean() > ARM_SHARE, f"the UR5 covers {changed.mean():.2%} of the view"
