@@ -261,30 +261,37 @@ def _startup_seconds() -> float:
     return time.monotonic() - began
 
 
-def test_a_peer_that_hangs_up_on_the_handshake_is_said_in_libfrankas_words(tmp_path):
-    """A port that accepts, writes a few bytes and hangs up (not a robot): exit 2 at once,
-    one line naming the address and libfranka's reason, and nothing written."""
-    out = tmp_path / "out"
+def _serve_against_listener(listener: str, out: Path) -> tuple[subprocess.CompletedProcess,
+                                                                float]:
+    """``serve`` pointed at a Python ``listener`` program on port 1337 (not a robot), in a
+    namespace of its own: (the command's result, its seconds)."""
     with private_network() as prefix:
-        listener = subprocess.Popen([*prefix, sys.executable, "-c",
-                                     "import socket\n"
-                                     "s = socket.create_server(('127.0.0.1', 1337))\n"
-                                     "print('listening', flush=True)\n"
-                                     "while True:\n"
-                                     "    peer, _ = s.accept()\n"
-                                     "    peer.sendall(bytes(8))\n"
-                                     "    peer.close()\n"], stdout=subprocess.PIPE, text=True)
+        peer = subprocess.Popen([*prefix, sys.executable, "-c",
+                                 "import socket, time\n"
+                                 "s = socket.create_server(('127.0.0.1', 1337))\n"
+                                 "print('listening', flush=True)\n" + listener],
+                                stdout=subprocess.PIPE, text=True)
         try:
-            assert listener.stdout.readline().strip() == "listening"
+            assert peer.stdout.readline().strip() == "listening"
             began = time.monotonic()
             result = subprocess.run([*prefix, *drake_sdre(
                 "serve", "franka_regulation", "--robot",
                 "franka://127.0.0.1?realtime=ignore", "--out", str(out))],
                 capture_output=True, text=True, timeout=120)
-            elapsed = time.monotonic() - began
+            return result, time.monotonic() - began
         finally:
-            listener.kill()
-            listener.wait()
+            peer.kill()
+            peer.wait()
+
+
+def test_a_peer_that_hangs_up_on_the_handshake_is_said_in_libfrankas_words(tmp_path):
+    """A port that accepts, writes a few bytes and hangs up (not a robot): exit 2 at once,
+    one line naming the address and libfranka's reason, and nothing written."""
+    out = tmp_path / "out"
+    result, elapsed = _serve_against_listener("while True:\n"
+                                              "    peer, _ = s.accept()\n"
+                                              "    peer.sendall(bytes(8))\n"
+                                              "    peer.close()\n", out)
     assert result.returncode == 2, result.stderr
     assert result.stderr.strip().splitlines()[-1] == (
         "drake-sdre: the robot at 127.0.0.1 refused libfranka's handshake: libfranka: TCP "
@@ -296,22 +303,6 @@ def test_a_peer_that_hangs_up_on_the_handshake_is_said_in_libfrankas_words(tmp_p
 def test_a_listener_that_never_answers_is_said_within_five_seconds(tmp_path):
     """A port that accepts and then says nothing (not a robot): exit 2 within the connect
     timeout, not libfranka's minute."""
-    with private_network() as prefix:
-        listener = subprocess.Popen([*prefix, sys.executable, "-c",
-                                     "import socket, time\n"
-                                     "s = socket.create_server(('127.0.0.1', 1337))\n"
-                                     "print('listening', flush=True)\n"
-                                     "time.sleep(60)\n"], stdout=subprocess.PIPE, text=True)
-        try:
-            assert listener.stdout.readline().strip() == "listening"
-            began = time.monotonic()
-            result = subprocess.run([*prefix, *drake_sdre(
-                "serve", "franka_regulation", "--robot",
-                "franka://127.0.0.1?realtime=ignore", "--out", str(tmp_path / "out"))],
-                capture_output=True, text=True, timeout=120)
-            elapsed = time.monotonic() - began
-        finally:
-            listener.kill()
-            listener.wait()
+    result, elapsed = _serve_against_listener("time.sleep(60)\n", tmp_path / "out")
     assert result.returncode == 2, result.stderr
     assert elapsed < 5.0 + _startup_seconds(), elapsed
