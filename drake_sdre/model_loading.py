@@ -294,9 +294,10 @@ def _read_urdf(path: Path, package_map: PackageMap, geometry: bool, contact: boo
             for link in root.iter("link"):
                 for element in link.findall(role):
                     mesh = element.find("geometry/mesh")
-                    file = Path(mesh.get("filename", "")[len("file://"):]) \
-                        if mesh is not None else None
-                    if file is None or file.suffix.lower() in readable:
+                    if mesh is None:
+                        continue
+                    file = Path(mesh.get("filename", "")[len("file://"):])
+                    if file.suffix.lower() in readable:
                         continue
                     try:
                         mesh.set("filename", "file://" + str(as_obj(file)))
