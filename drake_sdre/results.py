@@ -70,14 +70,24 @@ LEARNED_BELOW_M = 1e-5
 
 def atomic_write(path: Path, data: bytes) -> None:
     """Writes ``data`` to ``path`` through a temporary file and a rename; a write that fails
-    or is interrupted leaves neither (``path`` as it was)."""
+    or is interrupted leaves neither (``path`` as it was). The file and then its folder are
+    flushed to the disk (fsync) before the call returns: what it wrote survives a crash
+    or a power cut, and no deferred write-back lands later, in a robot's trial."""
     temporary = path.with_name(f".{path.name}.tmp{os.getpid()}")
     try:
-        temporary.write_bytes(data)
+        with temporary.open("wb") as sink:
+            sink.write(data)
+            sink.flush()
+            os.fsync(sink.fileno())
         os.replace(temporary, path)
     except BaseException:
         temporary.unlink(missing_ok=True)
         raise
+    folder = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(folder)  # the rename itself on the disk
+    finally:
+        os.close(folder)
 
 
 def is_finished(folder: Path) -> bool:

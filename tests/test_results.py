@@ -6,6 +6,7 @@ import io
 import json
 import math
 import os
+import stat
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,7 @@ import pytest
 from drake_sdre.errors import StoreError
 from drake_sdre.results import (
     ProgressBar,
+    atomic_write,
     falls_every_trial,
     is_finished,
     markdown_table,
@@ -147,6 +149,41 @@ def test_every_table_row_has_the_headers_columns(layout, keys):
     lines = markdown_table([row, missing], layout, keys=keys).splitlines()
     columns = [line.count("|") - 1 for line in lines]
     assert columns == [columns[0]] * 4 and set(lines[1]) == {"|", "-"}
+
+
+def test_atomic_write_flushes_the_file_and_then_its_folder_to_the_disk(tmp_path, monkeypatch):
+    path = tmp_path / "record.json"
+    path.write_bytes(b"old")
+    synced = []
+    real_fsync = os.fsync
+
+    def recording_fsync(descriptor):
+        status = os.fstat(descriptor)
+        synced.append(("folder" if stat.S_ISDIR(status.st_mode) else "file",
+                       status.st_size, status.st_ino))
+        real_fsync(descriptor)
+
+    monkeypatch.setattr(os, "fsync", recording_fsync)
+    atomic_write(path, b"new bytes")
+    assert path.read_bytes() == b"new bytes"
+    # the file's bytes first (the inode that now holds the name), then the rename's folder
+    assert synced == [("file", 9, path.stat().st_ino),
+                      ("folder", tmp_path.stat().st_size, tmp_path.stat().st_ino)]
+    assert sorted(item.name for item in tmp_path.iterdir()) == ["record.json"]
+
+
+def test_atomic_write_that_fails_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch):
+    path = tmp_path / "record.json"
+    path.write_bytes(b"old")
+
+    def failing_fsync(descriptor):
+        raise OSError(5, "Input/output error")
+
+    monkeypatch.setattr(os, "fsync", failing_fsync)
+    with pytest.raises(OSError, match="Input/output error"):
+        atomic_write(path, b"new bytes")
+    assert path.read_bytes() == b"old"
+    assert sorted(item.name for item in tmp_path.iterdir()) == ["record.json"]
 
 
 def test_store_run_writes_the_summary_last_and_atomically(tmp_path):
