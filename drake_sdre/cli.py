@@ -56,6 +56,8 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--logs", choices=_LOGS, default="all",
                      help="whose logs history.npz keeps: every trial's (default), the first "
                           "and the last trial's, or none (the records alone)")
+    run.add_argument("--resume", action="store_true",
+                     help="carry on an unfinished run in --out from its last finished trial")
     sweep = commands.add_parser("sweep", help="run the cartesian product of settings")
     sweep.add_argument("scenario")
     sweep.add_argument("--param", action="append", default=[], metavar="KEY=V1,V2,...",
@@ -227,8 +229,9 @@ def _interrupted(interrupt: KeyboardInterrupt, kept: str) -> SystemExit:
     return SystemExit(128 + number)
 
 
-def _write_failed(error: OSError, out: Path) -> SystemExit:
-    """The one line (the folder and the cause) and exit code 1 of a write that failed."""
+def _write_failed(error: OSError, out: Path, command: str | None = None) -> SystemExit:
+    """The one line (the folder, the cause and what ``command``, "run" or "serve", kept of
+    its trials) and exit code 1 of a write that failed."""
     from drake_sdre.errors import error_detail
     from drake_sdre.results import leftover_staging
 
@@ -236,6 +239,8 @@ def _write_failed(error: OSError, out: Path) -> SystemExit:
     left = leftover_staging(out)
     kept = (f"the folder refused the removal of the empty {', '.join(left)} (remove it "
             "by hand)" if left else "nothing half-written is left")
+    if command is not None and _stored_trials(out, command):
+        kept += f"; {_kept_trials(out, command)}"
     print(f"drake-sdre: cannot write the results to {out} ({where}: "
           f"{error_detail(error)}); {kept}", file=sys.stderr)
     return SystemExit(1)
@@ -273,12 +278,12 @@ def _run(arguments) -> int:
     out = arguments.out or Path("results") / scenario_label(arguments.scenario)
     try:
         table = study.run_named(arguments.scenario, overrides, out, quiet=arguments.quiet,
-                                html=arguments.html, kept=arguments.logs)
+                                html=arguments.html, kept=arguments.logs,
+                                resume=arguments.resume)
     except KeyboardInterrupt as interrupt:
-        raise _interrupted(interrupt, f"{out} holds no unfinished run (a series keeps its "
-                                      "finished runs)") from None
+        raise _interrupted(interrupt, _kept_trials(out, "run")) from None
     except OSError as error:
-        raise _write_failed(error, out) from None
+        raise _write_failed(error, out, "run") from None
     if table is not None:
         print(table)
     print(f"results written to {out.resolve()}")
@@ -299,24 +304,34 @@ def _serve(arguments) -> int:
               resume=arguments.resume, progress=progress, html=arguments.html,
               kept=arguments.logs)
     except KeyboardInterrupt as interrupt:
-        raise _interrupted(interrupt, _kept_trials(out)) from None
+        raise _interrupted(interrupt, _kept_trials(out, "serve")) from None
     except RobotUnreachableError as error:
         print(f"drake-sdre: {error}", file=sys.stderr)
         return 2
     except WireError as error:
-        print(f"drake-sdre: {error}; {_kept_trials(out)}", file=sys.stderr)
+        print(f"drake-sdre: {error}; {_kept_trials(out, 'serve')}", file=sys.stderr)
         return 1
     except OSError as error:
-        raise _write_failed(error, out) from None
+        raise _write_failed(error, out, "serve") from None
     print(f"results written to {out.resolve()}")
     return _report_failures(out)
 
 
-def _kept_trials(out: Path) -> str:
-    """What a stopped ``serve`` kept in ``out``, in a few words."""
-    from drake_sdre.wire.serve import ServeStore
+def _stored_trials(out: Path, command: str) -> int:
+    """How many finished trials an unfinished ``command`` ("run" or "serve") stored in
+    ``out`` (a series: in its variants' folders)."""
+    from drake_sdre.trial_store import TrialStore
 
-    count = len(ServeStore(out).trial_files())
+    try:
+        folders = [out, *sorted(path for path in out.iterdir() if path.is_dir())]
+    except OSError:  # no folder, or one that cannot be listed
+        folders = [out]
+    return sum(len(TrialStore(folder, command).trial_files()) for folder in folders)
+
+
+def _kept_trials(out: Path, command: str) -> str:
+    """What a stopped ``command`` kept in ``out``, in a few words."""
+    count = _stored_trials(out, command)
     if count == 0:
         return f"no trial finished; {out} is as it was"
     return (f"{out} keeps the {count} finished trial{'s' if count > 1 else ''}; "

@@ -84,7 +84,7 @@ from drake_sdre.trajectory import (
 )
 from drake_sdre.trial_data import TrialData
 from drake_sdre.trial_linearization import FrozenGainLinearizer
-from drake_sdre.trials import KeptLogs, TrialHistory, TrialRunner
+from drake_sdre.trials import KeptLogs, TrialHistory, TrialRunner, TrialSink
 
 __all__ = [
     "Experiment",
@@ -268,14 +268,16 @@ def _grid(scenario: Scenario, size: int) -> np.ndarray:
 
 def results_bytes(trials: int, size: int, points: int,
                   kept: KeptLogs = KeptLogs.ALL) -> int:
-    """An upper bound on what ``drake_sdre.results.write_results`` writes for ``trials``
-    trials of ``size`` joints on ``points`` grid points: history.npz uncompressed (each
-    logged trial's signals and table, float64) and 16 MB for the plots, the summary and the
-    animation."""
+    """An upper bound on what a run writes for ``trials`` trials of ``size`` joints on
+    ``points`` grid points: the trial store's files, kept until the results are written
+    (``drake_sdre.trial_store``: every trial's signals, its table and the next one,
+    float64, uncompressed), history.npz uncompressed (each logged trial's signals and
+    table) and 16 MB for the plots, the summary and the animation."""
     per_trial = 8 * points * (7 + 9 * size + 2 * size * size)
     logged = {KeptLogs.ALL: trials, KeptLogs.FIRST_LAST: min(trials, 2),
               KeptLogs.NONE: 0}[KeptLogs(kept)]
-    return logged * per_trial + 16_000_000
+    stored = trials * (per_trial + 8 * points * size)
+    return stored + logged * per_trial + 16_000_000
 
 
 def history_bytes(trials: int, size: int, points: int) -> int:
@@ -591,9 +593,12 @@ class Experiment:
     sizing: tuple = ()
     arm_weights: ArmWeights | None = None
 
-    def run(self, progress=None) -> TrialHistory:
-        """Runs the scenario's trials."""
-        return self.runner.run(self.scenario.trials, self.rule, progress=progress)
+    def run(self, progress=None, *, resumed: TrialHistory | None = None,
+            on_trial: TrialSink | None = None) -> TrialHistory:
+        """Runs the scenario's trials (``TrialRunner.run``: ``resumed`` carries on an
+        interrupted run, ``on_trial`` stores each trial as it ends)."""
+        return self.runner.run(self.scenario.trials, self.rule, progress=progress,
+                               resumed=resumed, on_trial=on_trial)
 
     def results_bytes(self, kept: KeptLogs = KeptLogs.ALL) -> int:
         """``results_bytes`` for this scenario's trials."""

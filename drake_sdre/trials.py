@@ -36,6 +36,9 @@ from drake_sdre.learning import LearningRule
 from drake_sdre.sample_timing import SampleTiming
 from drake_sdre.trial_data import TrialData
 
+# What a run calls as each trial ends: record, table run with, data, table learned from it.
+TrialSink = Callable[["TrialRecord", np.ndarray, TrialData, "np.ndarray | None"], None]
+
 __all__ = [
     "DivergenceBounds",
     "KeptLogs",
@@ -414,7 +417,9 @@ class TrialRunner:
         return self._record(number, status, data, wall_time, evaluations), data
 
     def run(self, trials: int, rule: LearningRule, initial_table: np.ndarray | None = None,
-            progress: Callable[[TrialRecord, int], None] | None = None) -> TrialHistory:
+            progress: Callable[[TrialRecord, int], None] | None = None, *,
+            resumed: TrialHistory | None = None,
+            on_trial: TrialSink | None = None) -> TrialHistory:
         """Runs up to ``trials`` trials, learning between them.
 
         Args:
@@ -422,22 +427,33 @@ class TrialRunner:
             rule: the learning rule.
             initial_table: H^1 (N x K; zeros if None).
             progress: called with each trial's record and the total.
+            resumed: the finished trials of an interrupted run (``TrialStore.begin``): the
+                run carries on from the next trial with their last good table
+                (``initial_table`` is then unused), to the numbers of an uninterrupted run.
+            on_trial: called as each trial ends, before the next begins, with its record,
+                the table it ran with, its data and the table learned from it (None where
+                the run stops there): ``TrialStore.save_trial``.
 
         Returns:
             The TrialHistory (it ends at the first trial that did not complete).
         """
         if trials < 1:
             raise ValueError(f"trials must be >= 1, got {trials}")
-        table = (np.zeros((self.size, self._grid.size)) if initial_table is None
-                 else np.asarray(initial_table, dtype=float))
-        history = TrialHistory(grid=self._grid.copy(), last_good_table=table.copy())
-        for number in range(1, trials + 1):
+        if resumed is not None and resumed.records:
+            history, table = resumed, resumed.last_good_table
+        else:
+            table = (np.zeros((self.size, self._grid.size)) if initial_table is None
+                     else np.asarray(initial_table, dtype=float))
+            history = TrialHistory(grid=self._grid.copy(), last_good_table=table.copy())
+        for number in range(len(history.records) + 1, trials + 1):
             record, data = self.run_trial(table, number)
             history.records.append(record)
             history.tables.append(table.copy())
             history.data.append(data)
             learned = (learned_table(rule, table, data, self._table_limits[:, 0], record)
                        if record.status == "ok" else None)
+            if on_trial is not None:
+                on_trial(record, table, data, learned)
             if progress is not None:
                 progress(record, trials)
             if learned is None:

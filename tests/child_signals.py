@@ -1,8 +1,10 @@
-"""The signal dispositions a test's child process starts with."""
+"""The signal dispositions a test's child process starts with, and what an interrupted
+run leaves."""
 
 from __future__ import annotations
 
 import signal
+from pathlib import Path
 
 
 def with_ctrl_c() -> None:
@@ -10,3 +12,14 @@ def with_ctrl_c() -> None:
     KeyboardInterrupt there even where the test runs with SIGINT ignored (a shell's
     background job, ``nohup``), which a child would otherwise inherit and keep."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def assert_keeps_the_finished_trials(out: Path, stderr: str) -> None:
+    """The interrupted run's folder holds its finished trials' store alone, and the line
+    says how many."""
+    kept = len(list((out / ".run").glob("trial-*.npz")))
+    assert sorted(path.name for path in out.iterdir()) == ([".run"] if kept else [])
+    line = stderr.strip().splitlines()[-1]
+    assert line.endswith(f"{out} keeps the {kept} finished trial{'s' if kept > 1 else ''}; "
+                         "--resume carries on" if kept else
+                         f"no trial finished; {out} is as it was"), stderr

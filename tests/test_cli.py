@@ -7,7 +7,7 @@ import subprocess
 import sys
 
 import pytest
-from child_signals import with_ctrl_c
+from child_signals import assert_keeps_the_finished_trials, with_ctrl_c
 
 from drake_sdre import __version__
 from drake_sdre.bench import (
@@ -265,7 +265,7 @@ def test_a_reader_that_leaves_early_gets_no_traceback():
     assert stderr == "", stderr
 
 
-def test_ctrl_c_during_run_leaves_no_unfinished_folder_and_says_so(tmp_path):
+def test_ctrl_c_during_run_keeps_the_finished_trials_and_says_so(tmp_path):
     import signal
     import time
 
@@ -283,7 +283,8 @@ def test_ctrl_c_during_run_leaves_no_unfinished_folder_and_says_so(tmp_path):
     _, stderr = process.communicate(timeout=120)
     assert process.returncode == 130, stderr
     assert "Traceback" not in stderr and "interrupted" in stderr
-    assert sorted(path.name for path in out.iterdir()) == []
+    assert_keeps_the_finished_trials(out, stderr)
+
 
 
 def test_an_interrupted_rewrite_leaves_the_run_before_untouched(tmp_path, monkeypatch):

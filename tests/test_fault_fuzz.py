@@ -24,6 +24,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from child_signals import with_ctrl_c
 from hypothesis import HealthCheck, event, given, settings
@@ -31,6 +32,8 @@ from hypothesis import strategies as st
 from permissions import honouring_permissions
 
 from drake_sdre.results import stored_run_problem
+from drake_sdre.scenario import load_scenario
+from drake_sdre.trial_store import TrialStore
 
 COMMAND = [sys.executable, "-m", "drake_sdre.cli", "run", "vp_pendulum", "--trials", "2",
            "--quiet"]
@@ -62,9 +65,25 @@ def finished_run(tmp_path_factory) -> Path:
 
 
 def _contents(folder: Path, left: tuple[str, ...] = ()) -> dict[str, bytes]:
-    """The folder's files by name (but ``left``, and the lock a read-only folder keeps)."""
+    """The folder's files by name (but ``left``, the lock a read-only folder keeps, and the
+    finished trials' store)."""
     return {path.name: path.read_bytes() for path in folder.iterdir()
-            if path.name not in left and path.name != ".drake-sdre.lock"}
+            if path.name not in (*left, ".drake-sdre.lock", ".run")}
+
+
+def _check_kept_trials(out: Path, line: str) -> None:
+    """The finished trials a stopped run keeps load, one per trial in order, and the line
+    says how many (or that there are none)."""
+    store = TrialStore(out)
+    files = store.trial_files()
+    if files:
+        assert f"keeps the {len(files)} finished trial" in line, line
+        history = store.begin(load_scenario("vp_pendulum", {"trials": 2}),
+                              np.zeros(1), resume=True)
+        assert [record.trial for record in history.records] == list(
+            range(1, len(files) + 1))
+    else:
+        assert "keeps the" not in line, line
 
 
 def _wait_for_folder(process: subprocess.Popen, folder: Path) -> None:
@@ -160,6 +179,7 @@ def _check_outcome(fault: tuple, out: Path, before: dict[str, bytes] | None,
     if not out.exists():
         assert kind == "vanish" or before is None
         return
+    _check_kept_trials(out, lines[0])
     leftovers = tuple(path.name for path in out.iterdir()
                       if path.name.startswith(".incoming-") or ".tmp" in path.name)
     for name in leftovers:  # only a read-only folder's empty staging, named in the line

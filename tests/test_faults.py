@@ -14,12 +14,13 @@ import time
 
 import numpy as np
 import pytest
+from child_signals import assert_keeps_the_finished_trials
 from permissions import honouring_permissions, in_a_read_only_mount
 
 from drake_sdre.errors import StoreError
 from drake_sdre.results import output_lock, stored_failures
 from drake_sdre.scenario import ScenarioError
-from drake_sdre.trials import TrialHistory
+from drake_sdre.trials import KeptLogs, TrialHistory
 
 COMMAND = [sys.executable, "-m", "drake_sdre.cli"]
 OVERFLOWING_Q = "Q=[1e300,1e300,1e300,1e300,1e300,1e300]"  # no stabilizing Riccati solution
@@ -68,7 +69,7 @@ def test_a_run_whose_trials_all_finish_exits_0(tmp_path):
 
 @pytest.mark.parametrize(("number", "code"), [(signal.SIGTERM, 143), (signal.SIGHUP, 129)])
 def test_sigterm_and_sighup_are_handled_like_ctrl_c(tmp_path, number, code):
-    """Nothing unfinished left (the folder is empty: no lock, no half-written file)."""
+    """No lock, no half-written file: the finished trials' store alone, named."""
     out = tmp_path / "run"
     process = subprocess.Popen([*COMMAND, "run", "regulation", "--trials", "30", "--out",
                                 str(out), "--quiet"], stdout=subprocess.PIPE,
@@ -80,7 +81,7 @@ def test_sigterm_and_sighup_are_handled_like_ctrl_c(tmp_path, number, code):
     assert process.returncode == code, stderr
     assert f"interrupted ({signal.Signals(number).name})" in stderr
     assert_one_line_each(stderr)
-    assert sorted(path.name for path in out.iterdir()) == []
+    assert_keeps_the_finished_trials(out, stderr)
 
 
 _SIGNAL_IN_A_FINALIZER = """
@@ -106,14 +107,15 @@ sys.exit(cli.main(["run", "vp_pendulum", "--trials", "1", "--quiet", "--out", sy
 def test_a_signal_that_lands_in_a_finalizer_still_interrupts(tmp_path):
     """Python swallows an exception raised inside a weakref callback ("Exception ignored
     in ..."): a signal handled there would be lost and the run go on. It is sent again and
-    interrupts the command as any other: exit 129, one line, no unfinished run."""
+    interrupts the command as any other: exit 129, one line, its one trial kept."""
     out = tmp_path / "run"
     result = subprocess.run([sys.executable, "-c", _SIGNAL_IN_A_FINALIZER, str(out)],
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 128 + signal.SIGHUP, result.stderr
     assert_one_line_each(result.stderr)
     assert "interrupted (SIGHUP)" in result.stderr
-    assert [path.name for path in out.iterdir()] == []
+    assert_keeps_the_finished_trials(out, result.stderr)
+    assert len(list((out / ".run").glob("trial-*.npz"))) == 1  # stopped in its plots
 
 
 def test_a_second_command_on_the_same_folder_refuses_naming_the_holder(tmp_path):
@@ -252,10 +254,17 @@ def test_the_space_a_run_asks_for_bounds_what_it_writes(tmp_path, kept):
     from drake_sdre.experiment import build_experiment
     from drake_sdre.results import write_results
     from drake_sdre.scenario import load_scenario
+    from drake_sdre.trial_store import TrialStore
 
     experiment = build_experiment(load_scenario("vp_pendulum", {"trials": 3}))
-    out = write_results(tmp_path / "run", experiment.scenario, experiment.run(), kept=kept)
-    written = sum(path.stat().st_size for path in out.iterdir())
+    store = TrialStore(tmp_path / "run")  # its trials stay on disk till the results are in
+    history = experiment.run(resumed=store.begin(experiment.scenario, experiment.runner.grid,
+                                                 resume=False), on_trial=store.save_trial)
+    out = write_results(tmp_path / "run", experiment.scenario, history, kept=kept)
+    written = sum(path.stat().st_size for path in out.rglob("*") if path.is_file())
+    assert len(store.trial_files()) == 3
+    stored = sum(path.stat().st_size for path in store.trial_files())
+    assert stored <= experiment.results_bytes(KeptLogs.NONE) - 16_000_000
     assert written <= experiment.results_bytes(kept)
     history = (out / "history.npz").stat().st_size
     assert history <= experiment.results_bytes(kept) - 16_000_000 or kept == "none"

@@ -1,11 +1,10 @@
-"""The wire's parts, each alone: the messages, the loop timing, the return move, the store
-of unfinished trials, the settings, and the controller node's commands against the
+"""The wire's parts, each alone: the messages, the loop timing, the return move, the
+settings, and the controller node's commands against the
 in-process sampled controller's (docs/method.md §14)."""
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import re
 
 import numpy as np
@@ -35,7 +34,7 @@ from drake_sdre.wire.messages import (
 )
 from drake_sdre.wire.return_move import RestTimer, ReturnMove, at_rest, quintic_path
 from drake_sdre.wire.robot import SimulatedRobot, status_intervals
-from drake_sdre.wire.serve import ServeStore, lcm_link
+from drake_sdre.wire.serve import lcm_link
 
 SHORT_REGULATION = {"controller.sample_period": 0.002, "t_final": 0.2, "trials": 1}
 
@@ -435,36 +434,6 @@ def test_on_the_bench_clock_the_node_commands_what_the_controller_computes_in_pr
                                    atol=1e-12)
         np.testing.assert_allclose(command, u_s + model.gravity(reading[:1]) + table[:, k],
                                    rtol=1e-12, atol=1e-12)
-
-
-def test_the_store_keeps_a_trial_and_refuses_what_it_cannot_carry_on(tmp_path):
-    scenario = load_scenario("regulation", SHORT_REGULATION)
-    experiment = build_experiment(scenario)
-    history = experiment.run()
-    store = ServeStore(tmp_path)
-    grid = experiment.runner.grid
-    assert store.begin(scenario, grid, resume=False).records == []
-    table = history.tables[0]
-    store.save_trial(history.records[0], table, history.data[0], 2 * table)
-    with pytest.raises(ScenarioError, match=re.escape("holds an unfinished serve run "
-                                                      "(1 trials); give --resume")):
-        store.begin(scenario, grid, resume=False)
-    resumed = store.begin(scenario, grid, resume=True)
-    assert [r.as_summary() for r in resumed.records] == [history.records[0].as_summary()]
-    for name, value in history.data[0].arrays().items():
-        np.testing.assert_array_equal(resumed.data[0].arrays()[name], value)
-    np.testing.assert_array_equal(resumed.last_good_table, 2 * table)
-    other = load_scenario("regulation", {**SHORT_REGULATION, "rho1": 2.0})
-    with pytest.raises(ScenarioError, match=re.escape("controller.rho1 = 1.5, this one 2.0")):
-        store.begin(other, grid, resume=True)
-    more_trials = load_scenario("regulation", {**SHORT_REGULATION, "trials": 5})
-    assert len(store.begin(more_trials, grid, resume=True).records) == 1
-    assert json.loads((tmp_path / ".serve" / "plan.json").read_text())["scenario"] == (
-        "regulation")
-    store.finish()
-    assert not (tmp_path / ".serve").exists()
-    with pytest.raises(ScenarioError, match="nothing to resume"):
-        store.begin(scenario, grid, resume=True)
 
 
 class _ScriptedController:

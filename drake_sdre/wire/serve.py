@@ -4,8 +4,7 @@ a Franka robot's own protocol (docs/method.md §14).
 ``serve`` writes into the results store of ``run`` (summary.json, history.npz, the plots)
 and the loop timing of every trial (loop_timing.npz, loop_timing.png: the latency per
 cycle and the robot's command success rate). Each finished trial is saved at once in
-OUT/.serve/ (its data, the table it ran with, the next table, its record and its cycles'
-timing, one file written atomically), with the run's settings in plan.json; when the run
+OUT/.serve/ (``drake_sdre.trial_store``, with its cycles' timing); when the run
 stops before its last trial (the robot stopped or faulted, an interrupt), the results of
 the finished trials are written and ``--resume`` carries on from the next trial with the
 last good table. A run that ends (every trial, or one that diverged) leaves no .serve
@@ -15,39 +14,32 @@ folder.
 from __future__ import annotations
 
 import gc
-import io
-import json
-import shutil
-import zipfile
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 from pydrake.lcm import DrakeLcm
 
-from drake_sdre.errors import RobotFaultError, ScenarioError, StoreError, error_detail
+from drake_sdre.errors import RobotFaultError, ScenarioError, error_detail
 from drake_sdre.experiment import build_simulated_robot, build_wire_experiment, results_bytes
 from drake_sdre.results import (
-    atomic_write,
     check_free_space,
     output_lock,
     prepare_output_folder,
     write_results,
 )
 from drake_sdre.scenario import Scenario
-from drake_sdre.trial_data import TrialData
+from drake_sdre.trial_store import TrialStore
 from drake_sdre.trials import KeptLogs, TrialHistory, TrialRecord, learned_table
 from drake_sdre.wire.controller_node import ControllerNode
 from drake_sdre.wire.robot import RobotReport, SimulatedRobot, status_intervals
 
 __all__ = [
-    "ServeStore",
     "lcm_link",
     "run_robot",
     "serve",
 ]
 
-_PLAN = "plan.json"
 LCM_PROVIDERS = ("udpm", "mpudpm", "memq", "tcpq", "file")  # the URL schemes LCM knows
 LIBFRANKA_BUDGET = 300e-6  # s of the user's code from state to command (libfranka's docs)
 LIBFRANKA_SUCCESS_FLOOR = 0.95  # libfranka calls a lower command success rate insufficient
@@ -66,103 +58,6 @@ def lcm_link(url: str | None) -> DrakeLcm:
         return DrakeLcm() if url is None else DrakeLcm(url)
     except RuntimeError as error:
         raise ScenarioError(f"--lcm {url}: {error_detail(error)}") from None
-
-
-def _comparable(scenario: Scenario) -> dict:
-    settings = json.loads(json.dumps(scenario.settings(), default=str))
-    settings.pop("trials")
-    return settings
-
-
-class ServeStore:
-    """The unfinished trials of a ``serve`` run, in OUT/.serve/."""
-
-    def __init__(self, out: Path):
-        self.folder = Path(out) / ".serve"
-        self.cycles: list[dict[str, np.ndarray]] = []  # each stored trial's loop timing
-
-    def trial_files(self) -> list[Path]:
-        """The finished trials' files, in order."""
-        return sorted(self.folder.glob("trial-*.npz"))
-
-    def begin(self, scenario: Scenario, grid: np.ndarray, resume: bool) -> TrialHistory:
-        """The history to carry on from: empty for a new run, the stored trials with
-        ``resume``.
-
-        Raises:
-            ScenarioError: an unfinished run is there and no ``resume``; ``resume`` with
-                nothing to resume, or with other settings than the stored run's.
-            StoreError: a stored trial does not load.
-        """
-        if not resume:
-            if self.trial_files():
-                raise ScenarioError(f"{self.folder.parent} holds an unfinished serve run "
-                                    f"({len(self.trial_files())} trials); give --resume to "
-                                    "carry on, or choose another --out")
-            shutil.rmtree(self.folder, ignore_errors=True)
-            self.folder.mkdir()
-            atomic_write(self.folder / _PLAN, (json.dumps(
-                {"scenario": scenario.name, "settings": _comparable(scenario)}, indent=2)
-                + "\n").encode())
-            return TrialHistory(grid=grid.copy())
-        plan_path = self.folder / _PLAN
-        if not plan_path.is_file():
-            raise ScenarioError(f"nothing to resume in {self.folder.parent} (no unfinished "
-                                "serve run); run without --resume")
-        try:
-            plan = json.loads(plan_path.read_text())
-        except (OSError, ValueError) as error:
-            raise StoreError(f"{plan_path}: not a readable plan ({error_detail(error)})"
-                             ) from None
-        mine = _comparable(scenario)
-        for key, value in plan["settings"].items():
-            if mine.get(key) != value:
-                raise ScenarioError(f"--resume: the stored run has {key} = {value!r}, this "
-                                    f"one {mine.get(key)!r}; resume with the same settings")
-        history = TrialHistory(grid=grid.copy())
-        for path in self.trial_files():
-            record, table, data, next_table, cycles = self._read(path)
-            history.records.append(record)
-            history.tables.append(table)
-            history.data.append(data)
-            self.cycles.append(cycles)
-            if next_table is not None:  # a trial the robot stopped keeps the last good one
-                history.last_good_table = next_table
-        return history
-
-    def save_trial(self, record: TrialRecord, table: np.ndarray, data: TrialData,
-                   next_table: np.ndarray | None,
-                   cycles: dict[str, np.ndarray] | None = None) -> None:
-        """Stores one finished trial (atomically), with its cycles' timing
-        (``LoopTiming.cycles``)."""
-        buffer = io.BytesIO()
-        np.savez(buffer, record=np.array(json.dumps(record.as_summary())), table=table,
-                 next_table=np.zeros((0, 0)) if next_table is None else next_table,
-                 **{f"data/{name}": value for name, value in data.arrays().items()},
-                 **{f"cycles/{name}": value for name, value in (cycles or {}).items()})
-        atomic_write(self.folder / f"trial-{record.trial:04d}.npz", buffer.getvalue())
-        self.cycles.append(dict(cycles or {}))
-
-    @staticmethod
-    def _read(path: Path):
-        try:
-            with np.load(path) as archive:
-                record = TrialRecord.from_summary(json.loads(str(archive["record"])))
-                data = TrialData(**{name.partition("/")[2]: archive[name]
-                                    for name in archive.files if name.startswith("data/")})
-                next_table = archive["next_table"]
-                cycles = {name.partition("/")[2]: archive[name] for name in archive.files
-                          if name.startswith("cycles/")}
-                return (record, archive["table"], data,
-                        next_table if next_table.size else None, cycles)
-        except (OSError, EOFError, ValueError, KeyError, TypeError,
-                zipfile.BadZipFile) as error:
-            raise StoreError(f"{path}: not a readable trial ({error_detail(error)})"
-                             ) from None
-
-    def finish(self) -> None:
-        """Removes the unfinished-run files (the run's results are written)."""
-        shutil.rmtree(self.folder, ignore_errors=True)
 
 
 def serve(scenario: Scenario, out: Path, *, lcm_url: str | None = None,
@@ -201,7 +96,7 @@ def serve(scenario: Scenario, out: Path, *, lcm_url: str | None = None,
         budget, floor = setup.sample_period, None
     prepare_output_folder(out)  # after every check: bad input writes nothing
     with output_lock(out):
-        store = ServeStore(out)
+        store = TrialStore(out, "serve")
         history = store.begin(scenario, setup.grid, resume)
         if len(history.records) >= scenario.trials:
             raise ScenarioError(f"{out}: the stored run has {len(history.records)} trials "
