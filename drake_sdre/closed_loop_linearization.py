@@ -49,7 +49,8 @@ class ModelLoopLinearizer:
         self._times = np.asarray(table_times, dtype=float)
         self._hold = bool(hold)
         self._simulator = Simulator(model_loop.diagram)
-        ApplySimulatorConfig(simulator_config or SimulatorConfig(), self._simulator)
+        self._simulator_config = simulator_config or SimulatorConfig()
+        ApplySimulatorConfig(self._simulator_config, self._simulator)
         root = self._simulator.get_mutable_context()
         if root.num_discrete_state_groups() or root.num_abstract_states():
             raise ValueError("the model loop must have continuous state only (a continuous "
@@ -130,6 +131,9 @@ class ModelLoopLinearizer:
         """
         points, node_times = linearisation_points(self._times, nodes, refinement)
         loop, simulator = self._loop, self._simulator
+        # A fresh integrator each call (its step-size memory would carry over from the
+        # call before): the lifted trial depends on the table and the trial alone.
+        ApplySimulatorConfig(self._simulator_config, simulator)
         root = simulator.get_mutable_context()
         root.SetTime(0.0)
         loop.apply_plant_settings(root)

@@ -288,3 +288,18 @@ def test_the_model_based_rules_bring_the_vp_bench_below_one_encoder_count(rule):
     assert all(record.status == "ok" for record in history.records)
     errors = [record.final_joint_error for record in history.records]
     assert max(errors[1:]) < errors[0] and errors[-1] < 2 * np.pi / 10000, errors
+
+
+def test_the_model_loops_lifted_trial_depends_on_its_table_alone():
+    """The same table linearised fresh, and again after another table's call (whose
+    integrator would leave its step size behind), gives the same matrices: what a run
+    resumed in a new process learns equals what the run never stopped learns."""
+    scenario = load_scenario("regulation", {"controller.sample_period": 0.002,
+                                            "t_final": 0.2, "learning.rule": "norm_optimal"})
+    loop, step = build_experiment(scenario).model_loop, scenario.learning.lifted_node_step
+    nodes = loop.nodes(step)
+    table = np.zeros((3, loop.linearizer.table_times.size))
+    fresh = loop.linearize(table, nodes, node_step=step).lifted()
+    loop.linearize(table + 20.0, nodes, node_step=step)
+    np.testing.assert_array_equal(loop.linearize(table, nodes, node_step=step).lifted(),
+                                  fresh)

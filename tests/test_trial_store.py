@@ -124,17 +124,26 @@ def test_a_stored_trial_out_of_order_or_damaged_is_named(tmp_path):
         TrialStore(tmp_path).begin(scenario, grid, resume=True)
 
 
-def test_a_run_resumed_after_any_trial_equals_the_run_uninterrupted(tmp_path):
+RULES = {"E31": {},
+         "pd_type": {"learning.rule": "pd_type", "learning.ilc_gain_P": [5, 5, 5],
+                     "learning.ilc_gain_D": [1, 1, 1], "learning.q_filter_cutoff": 5.0},
+         "norm_optimal": {"learning.rule": "norm_optimal"},
+         "newton": {"learning.rule": "newton"}}
+
+
+@pytest.mark.parametrize("rule", RULES)
+def test_a_run_resumed_after_any_trial_equals_the_run_uninterrupted(tmp_path, rule):
     """Stopped after trial k (the store as a crash leaves it), resumed from the store in a
     new experiment: every trial's record (but its seconds), data and table equal the
-    uninterrupted run's to 1e-12."""
-    scenario = load_scenario("regulation", {**SHORT_REGULATION, "trials": 4})
+    uninterrupted run's to 1e-12, whatever the rule (none keeps a memory of its own)."""
+    settings = {**SHORT_REGULATION, **RULES[rule]}
+    scenario = load_scenario("regulation", {**settings, "trials": 4})
     whole = build_experiment(scenario).run()
     for stopped_after in (1, 3):
         out = tmp_path / f"after-{stopped_after}"
         out.mkdir()
         first = build_experiment(load_scenario(
-            "regulation", {**SHORT_REGULATION, "trials": stopped_after}))
+            "regulation", {**settings, "trials": stopped_after}))
         store = TrialStore(out)
         first.run(resumed=store.begin(first.scenario, first.runner.grid, resume=False),
                   on_trial=store.save_trial)
