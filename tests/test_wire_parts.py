@@ -436,6 +436,41 @@ def test_on_the_bench_clock_the_node_commands_what_the_controller_computes_in_pr
                                    rtol=1e-12, atol=1e-12)
 
 
+def test_the_node_clips_commands_past_the_effort_limits_and_counts_each():
+    """A robot (on memq) that answers each command with its next status, at rest; a table of three times the effort limits: every command sent is the control
+    diagram's torque clipped at the limits, each counted as clipped, and the trial goes on
+    to its end (a command past a limit saturates; it is no divergence)."""
+    scenario = load_scenario("regulation", SHORT_REGULATION)
+    setup = build_wire_experiment(scenario)
+    lcm = DrakeLcm("memq://")
+    node = ControllerNode(setup, lcm, say=lambda line: None)
+    limits = setup.model.effort_limits()
+    period_us = round(setup.sample_period * 1e6)
+    robot_utime = [1_000_000]
+
+    def status() -> bytes:  # at rest
+        return encode_status(_status(utime=robot_utime[0], robot_utime=robot_utime[0],
+                                     velocity=np.zeros(3)))
+
+    sent, commands = node.publish, []
+
+    def publish_and_answer(message, torque):
+        published = sent(message, torque)
+        commands.append(decode_command(node._sent[-1], 3)[1])  # the bytes on the wire
+        robot_utime[0] += period_us
+        lcm.Publish(scenario.wire.status_channel, status())
+        return published
+
+    node.publish = publish_and_answer
+    lcm.Publish(scenario.wire.status_channel, status())
+    table = np.tile(3.0 * limits[:, None], (1, setup.grid.size))
+    record, _ = node.run_trial(table, 1)
+    assert record.status == "ok"
+    assert len(commands) == round(0.2 / 0.002) + 1 == record.timing["statuses"]
+    np.testing.assert_array_equal(commands, np.tile(limits, (len(commands), 1)))
+    assert record.timing["clipped_commands"] == len(commands)
+
+
 class _ScriptedController:
     """A clock for SimulatedRobot that steps 50 us a reading and, as it passes each
     scripted instant, publishes that command on the robot's own memq link: the controller
