@@ -1,20 +1,25 @@
 """Meshes in the formats Drake's consumers read, converted once into a cache.
 
-Drake's Meshcat draws OBJ, glTF and DAE meshes only (an STL visual is not drawn), and its
-proximity geometry reads OBJ, VTK and glTF only. Robot descriptions ship STL and DAE; the
-well-kept ``trimesh`` library converts them to OBJ, kept in
+Drake's Meshcat draws OBJ, glTF and DAE meshes only (an STL or a GLB visual is not drawn),
+and its proximity geometry reads OBJ, VTK and glTF only. Robot descriptions ship STL and
+DAE; the well-kept ``trimesh`` library converts the others to OBJ, kept in
 ``$XDG_CACHE_HOME/drake-sdre/meshes`` (``~/.cache`` by default) under the hash of the
 source file's bytes, so a mesh is converted once per machine and a changed file is
-converted again.
+converted again. A file Meshcat would draw as it is, is checked first
+(``visual_problem``): the browser draws a damaged one as nothing, and says nothing.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import json
+import math
 import os
 import struct
 import tempfile
 from pathlib import Path
+from xml.etree import ElementTree
 
 from drake_sdre.errors import MeshError
 from drake_sdre.user_cache import user_cache_folder
@@ -24,9 +29,10 @@ __all__ = [
     "PROXIMITY_SUFFIXES",
     "as_obj",
     "cache_folder",
+    "visual_problem",
 ]
 
-MESHCAT_SUFFIXES = (".obj", ".gltf", ".glb", ".dae")  # what Drake's Meshcat draws
+MESHCAT_SUFFIXES = (".obj", ".gltf", ".dae")  # what Drake 1.51's Meshcat draws
 PROXIMITY_SUFFIXES = (".obj", ".vtk", ".gltf")  # what Drake's collision geometry reads
 _STL_HEADER, _STL_TRIANGLE = 84, 50  # a binary STL: 80 bytes, a count, 50 bytes a triangle
 
@@ -102,3 +108,89 @@ def _reader_problem(path: Path, error: Exception) -> str:
             return f"its bytes are neither a binary {kind} mesh nor text"
         return f"trimesh cannot read {kind} files here ({text})"
     return f"trimesh cannot read it as {kind} ({text})"
+
+
+def visual_problem(path: Path) -> str | None:
+    """What is wrong with a mesh Meshcat draws as it is (OBJ, glTF, DAE), None if nothing
+    is found: an OBJ must be text with a face and its vertices finite numbers that its faces
+    refer to, a DAE well-formed COLLADA XML, a glTF JSON whose buffers and images are
+    there. Checked once per file version (its size and time)."""
+    try:
+        stat = path.stat()
+    except OSError as error:
+        return f"it cannot be read ({error.strerror or error})"
+    return _visual_problem(path, stat.st_size, stat.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=1024)
+def _visual_problem(path: Path, size: int, mtime_ns: int) -> str | None:
+    try:
+        data = path.read_bytes()
+    except OSError as error:
+        return f"it cannot be read ({error.strerror or error})"
+    kind = path.suffix.lower()
+    if kind == ".obj":
+        return _obj_problem(data)
+    if kind == ".dae":
+        try:
+            root = ElementTree.fromstring(data)
+        except ElementTree.ParseError as error:
+            return f"it is not well-formed XML ({error})"
+        return None if root.tag.rpartition("}")[2] == "COLLADA" else (
+            f"its root element is <{root.tag.rpartition('}')[2]}>, not <COLLADA>")
+    if kind == ".gltf":
+        return _gltf_problem(path, data)
+    return None
+
+
+def _obj_problem(data: bytes) -> str | None:
+    """What is wrong with an OBJ file's bytes (None: nothing found)."""
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        return "it is not text (OBJ is a text format)"
+    vertices, faces = 0, 0
+    for number, line in enumerate(text.splitlines(), 1):
+        words = line.split()
+        if not words:
+            continue
+        if words[0] == "v":
+            try:
+                values = [float(word) for word in words[1:4]]
+            except ValueError:
+                values = []
+            if len(values) < 3 or not all(map(math.isfinite, values)):
+                return f"line {number}: a vertex that is not three finite numbers"
+            vertices += 1
+        elif words[0] == "f":
+            try:
+                indices = [int(word.split("/")[0]) for word in words[1:]]
+            except ValueError:
+                indices = []
+            if len(indices) < 3:
+                return f"line {number}: a face that is not three or more vertex numbers"
+            for index in indices:
+                if not (1 <= index <= vertices or -vertices <= index <= -1):
+                    return (f"line {number}: a face refers to vertex {index}, of "
+                            f"{vertices} given before it")
+            faces += 1
+    return None if faces else "it holds no faces"
+
+
+def _gltf_problem(path: Path, data: bytes) -> str | None:
+    """What is wrong with a glTF file (None: nothing found): JSON, and the files its
+    buffers and images name are there."""
+    try:
+        document = json.loads(data)
+    except (UnicodeDecodeError, ValueError) as error:
+        return f"it is not JSON ({str(error).splitlines()[0]})"
+    if not isinstance(document, dict):
+        return "it is not a glTF document (a JSON object)"
+    for group in ("buffers", "images"):
+        items = document.get(group, [])
+        for item in items if isinstance(items, list) else []:
+            uri = item.get("uri") if isinstance(item, dict) else None
+            if isinstance(uri, str) and not uri.startswith("data:") and not (
+                    path.parent / uri).is_file():
+                return f"its {group[:-1]} {uri} is not there"
+    return None

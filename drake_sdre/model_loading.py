@@ -43,7 +43,13 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 
 from drake_sdre.errors import MeshError, ModelError
-from drake_sdre.mesh_cache import MESHCAT_SUFFIXES, PROXIMITY_SUFFIXES, as_obj, cache_folder
+from drake_sdre.mesh_cache import (
+    MESHCAT_SUFFIXES,
+    PROXIMITY_SUFFIXES,
+    as_obj,
+    cache_folder,
+    visual_problem,
+)
 from drake_sdre.model_files import add_model_package, resolve_model_file
 
 __all__ = [
@@ -298,6 +304,10 @@ def _read_urdf(path: Path, package_map: PackageMap, geometry: bool, contact: boo
                         continue
                     file = Path(mesh.get("filename", "")[len("file://"):])
                     if file.suffix.lower() in readable:
+                        problem = visual_problem(file) if role == "visual" else None
+                        if problem is not None:  # the browser would draw it as nothing
+                            visuals_left_out[str(file)] = problem
+                            link.remove(element)
                         continue
                     try:
                         mesh.set("filename", "file://" + str(as_obj(file)))

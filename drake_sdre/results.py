@@ -17,7 +17,6 @@ import itertools
 import json
 import math
 import os
-import re
 import shutil
 import signal
 import sys
@@ -29,7 +28,7 @@ from typing import TextIO
 import numpy as np
 
 from drake_sdre.errors import ScenarioError, StoreError, error_detail
-from drake_sdre.scenario import Scenario
+from drake_sdre.scenario import Scenario, folder_name
 from drake_sdre.trials import KeptLogs, TrialHistory, TrialRecord
 
 __all__ = [
@@ -393,11 +392,6 @@ def _publish(staging: Path, directory: Path) -> None:
             os.replace(path, directory / path.name)
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, held)
-
-
-def folder_name(label: str) -> str:
-    """A label as a folder name (letters, digits, '.', '=', '-', '_')."""
-    return re.sub(r"[^A-Za-z0-9.=_-]+", "_", label).strip("_")
 
 
 # --- tables ----------------------------------------------------------------------------------

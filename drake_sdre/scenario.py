@@ -25,15 +25,17 @@ import dataclasses
 import enum
 import functools
 import inspect
+import json
 import math
 import os
+import re
 import typing
 from dataclasses import field
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
+from pydrake.common.yaml import yaml_dump, yaml_load_typed
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from drake_sdre import _validation
@@ -48,6 +50,7 @@ from drake_sdre.scaling_law import NormOption, RiccatiWeight, RLaw, RLawOptions
 from drake_sdre.sddre_parameters import FactorRate, GainMode, SDDREParameters
 from drake_sdre.trials import DivergenceBounds
 from drake_sdre.vp_hardware import BenchEffects, PivotFriction, RotorActuator
+from drake_sdre.yaml_reading import parse_yaml_value, read_yaml_mapping
 
 __all__ = [
     "MATRIX_SETTINGS",
@@ -67,6 +70,7 @@ __all__ = [
     "ScenarioError",
     "Variant",
     "WireSettings",
+    "folder_name",
     "is_scenario_file",
     "load_scenario",
     "load_series",
@@ -658,15 +662,7 @@ def _scenario_path(name: str) -> Path:
 
 
 def _read(name: str) -> dict:
-    path = _scenario_path(name)
-    try:
-        data = yaml_load(filename=str(path))
-    except RuntimeError as error:
-        raise ScenarioError(f"scenario file {path} is not valid YAML: "
-                            f"{str(error).splitlines()[0]}") from None
-    if not isinstance(data, dict):
-        raise ScenarioError(f"scenario file {path} must hold a mapping")
-    return data
+    return read_yaml_mapping(_scenario_path(name))
 
 
 def _as_matrix_setting(key: str, value):
@@ -690,6 +686,9 @@ def _merged_settings(name: str, depth: int = 0) -> dict[str, object]:
     if "series" in data:
         raise ScenarioError(f"{name!r} is a series; it has no settings of its own")
     base = data.pop("base", None)
+    if base is not None and not isinstance(base, str):
+        raise ScenarioError(f"scenario {name!r}: base must name a scenario or a scenario "
+                            f"file, got {base!r}")
     if base is not None and is_scenario_file(str(base)) and is_scenario_file(name):
         base = str(Path(name).parent / base)  # a file's base file: beside it
     merged = _merged_settings(str(base), depth + 1) if base is not None else {}
@@ -710,11 +709,7 @@ def parse_override(text: str) -> tuple[str, object]:
         raise ScenarioError(f"--set takes KEY=VALUE, got {text!r}")
     if key not in _groups():
         resolve_setting(key)
-    try:
-        return key, yaml_load(data=f"value: {value}")["value"]
-    except Exception as error:  # the YAML parser's own error types
-        reason = str(error).splitlines()[0] if str(error) else type(error).__name__
-        raise ScenarioError(f"bad YAML value for {key}: {value!r} ({reason})") from None
+    return key, parse_yaml_value(value, f"--set {key}={value[:80]}")
 
 
 def _nested(flat: dict[str, object]) -> dict:
@@ -904,10 +899,84 @@ def _check_bench(scenario: Scenario) -> None:
                             f"whole number of bench.sample_tick {timing.tick}")
 
 
+def folder_name(label: str) -> str:
+    """A variant's or a sweep point's label as a folder name (letters, digits, '.', '=',
+    '-', '_')."""
+    return re.sub(r"[^A-Za-z0-9.=_-]+", "_", label).strip("_")
+
+
+_SERIES_KEYS = {"series", "description", "table", "variants", "parameter", "values"}
+_VARIANT_KEYS = {"label", "base", "set"}
+
+
+def _series(name: str) -> dict | None:
+    """The series document ``name`` holds, checked (None if it is a scenario).
+
+    Raises:
+        ScenarioError: a series that is not one: unknown keys, no variants or values or
+            both, a variant that is not a mapping with a label, labels that share a folder.
+    """
+    data = _read(name)
+    if "series" not in data:
+        return None
+    where = f"series {name!r}"
+    unknown = sorted(set(data) - _SERIES_KEYS)
+    if unknown:
+        raise ScenarioError(f"{where}: unknown key {unknown[0]!r} (a series has "
+                            f"{', '.join(sorted(_SERIES_KEYS))})")
+    if not isinstance(data["series"], str):
+        raise ScenarioError(f"{where}: series must name the base scenario, got "
+                            f"{data['series']!r}")
+    if ("variants" in data) == ("parameter" in data or "values" in data):
+        raise ScenarioError(f"{where}: give either variants, or parameter and values")
+    if "variants" in data:
+        _check_variants(data["variants"], where)
+    else:
+        _check_values(data, where)
+    return data
+
+
+def _check_variants(variants, where: str) -> None:
+    if not isinstance(variants, list) or not variants:
+        raise ScenarioError(f"{where}: variants must be a list of at least one variant")
+    folders = {}
+    for number, item in enumerate(variants, 1):
+        if not isinstance(item, dict):
+            raise ScenarioError(f"{where}: variant {number} must be a mapping (label, base, "
+                                f"set), got {item!r}")
+        unknown = sorted(set(item) - _VARIANT_KEYS)
+        if unknown:
+            raise ScenarioError(f"{where}: variant {number} has unknown key {unknown[0]!r} "
+                                "(a variant has label, base, set)")
+        label = item.get("label")
+        if not isinstance(label, str) or not label.strip():
+            raise ScenarioError(f"{where}: variant {number} needs a label (text)")
+        if not isinstance(item.get("base", ""), str):
+            raise ScenarioError(f"{where}: variant {label!r}: base must name a scenario")
+        if not isinstance(item.get("set", {}), dict):
+            raise ScenarioError(f"{where}: variant {label!r}: set must be a mapping of "
+                                "settings")
+        folder = folder_name(label)
+        if folder in folders:
+            raise ScenarioError(f"{where}: variants {folders[folder]!r} and {label!r} would "
+                                f"share the folder {folder!r}; give them distinct labels")
+        folders[folder] = label
+
+
+def _check_values(data: dict, where: str) -> None:
+    if not isinstance(data.get("parameter"), str):
+        raise ScenarioError(f"{where}: parameter must name a setting")
+    values = data.get("values")
+    if not isinstance(values, list) or not values:
+        raise ScenarioError(f"{where}: values must be a list of at least one value")
+    if len({json.dumps(value, sort_keys=True) for value in values}) < len(values):
+        raise ScenarioError(f"{where}: values repeat a value")
+
+
 def series_parameter(name: str) -> tuple[str, list] | None:
     """(setting, values) of a one-parameter series (``parameter`` and ``values``), else None."""
-    data = _read(name)
-    if "series" not in data or "parameter" not in data:
+    data = _series(name)
+    if data is None or "parameter" not in data:
         return None
     key, _ = parse_override(f"{data['parameter']}=0")
     return key, list(data["values"])
@@ -916,7 +985,7 @@ def series_parameter(name: str) -> tuple[str, list] | None:
 def load_series_layout(name: str) -> str:
     """The table layout a series asks for: "trials" (default), "first_last", "learning"
     or "comparison" (``drake_sdre.results.markdown_table``)."""
-    layout = _read(name).get("table", "trials")
+    layout = (_series(name) or {}).get("table", "trials")
     if layout not in ("trials", "first_last", "learning", "comparison"):
         raise ScenarioError(f"series {name!r}: table must be 'trials', 'first_last', "
                             "'learning' or 'comparison'")
@@ -927,14 +996,17 @@ def load_series(name: str) -> tuple[str, list[Variant]] | None:
     """Returns (default base scenario, variants) if ``name`` is a series, else None.
 
     A variant may name its own ``base`` scenario (a comparison across scenarios).
+
+    Raises:
+        ScenarioError: a series that is not one (``_series``).
     """
-    data = _read(name)
-    if "series" not in data:
+    data = _series(name)
+    if data is None:
         return None
     base = data["series"]
     if "variants" in data:
-        variants = [Variant(str(item["label"]), str(item.get("base", base)),
-                            dict(item.get("set", {}))) for item in data["variants"]]
+        variants = [Variant(item["label"], item.get("base", base), dict(item.get("set", {})))
+                    for item in data["variants"]]
     else:
         parameter = data["parameter"]
         variants = [Variant(f"{parameter}={value}", base, {parameter: value})

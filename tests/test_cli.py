@@ -76,7 +76,7 @@ def test_run_writes_the_results_folder(tmp_path):
     (["run", "regulation", "--set", "file=absent.urdf"], "model file not found"),
     (["run", "regulation", "--set", "rho1=[1]"], "Expected a <class 'float'> value"),
     (["frobnicate"], "invalid choice"),
-    (["run", "regulation", "--set", "Q=[1,2"], "bad YAML value for Q"),
+    (["run", "regulation", "--set", "Q=[1,2"], "--set Q=[1,2 is not valid YAML"),
     (["run", "regulation", "--set", "R0=[1,-1,1]"], "R0 must be positive definite"),
     (["run", "regulation", "--set",
       "Q=[[10,1,0,0,0,0],[0,10,0,0,0,0],[0,0,10,0,0,0],[0,0,0,20,0,0],[0,0,0,0,20,0],"

@@ -55,7 +55,7 @@ def test_every_example_arm_loads_fully_actuated_with_its_geometry(name, meshcat,
     assert inspector.NumGeometriesWithRole(Role.kProximity) == 0
     meshes = [inspector.GetShape(geometry) for geometry in inspector.GetAllGeometryIds()
               if isinstance(inspector.GetShape(geometry), Mesh)]
-    drawn = {".obj", ".gltf", ".glb", ".dae"}  # Drake 1.51's Meshcat draws these alone
+    drawn = {".obj", ".gltf", ".dae"}  # Drake 1.51's Meshcat draws these alone
     assert meshes and all(mesh.extension() in drawn for mesh in meshes)
     MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
     diagram = builder.Build()

@@ -171,7 +171,8 @@ def test_short_names_are_unique_and_complete():
     ("rho1", "--set takes KEY=VALUE, got 'rho1'"),
     ("=1.5", "--set takes KEY=VALUE, got '=1.5'"),
     ("rho2=1", "unknown setting 'rho2'"),
-    ("rho1=[1, 2", "bad YAML value for rho1: '[1, 2' (while parsing a flow sequence)"),
+    ("rho1=[1, 2",
+     "--set rho1=[1, 2 is not valid YAML (expected ',' or ']', but got '<stream end>')"),
 ])
 def test_a_bad_override_names_the_problem(text, message):
     with pytest.raises(ScenarioError) as raised:

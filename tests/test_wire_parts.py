@@ -437,9 +437,10 @@ def test_on_the_bench_clock_the_node_commands_what_the_controller_computes_in_pr
 
 
 def test_the_node_clips_commands_past_the_effort_limits_and_counts_each():
-    """A robot (on memq) that answers each command with its next status, at rest; a table of three times the effort limits: every command sent is the control
-    diagram's torque clipped at the limits, each counted as clipped, and the trial goes on
-    to its end (a command past a limit saturates; it is no divergence)."""
+    """A robot (on memq) that answers each command with its next status, at rest; a table
+    of three times the effort limits: every command sent is the control diagram's torque
+    clipped at the limits, each counted as clipped, and the trial goes on to its end (a
+    command past a limit saturates; it is no divergence)."""
     scenario = load_scenario("regulation", SHORT_REGULATION)
     setup = build_wire_experiment(scenario)
     lcm = DrakeLcm("memq://")

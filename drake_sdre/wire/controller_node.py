@@ -214,6 +214,11 @@ class ControllerNode:
         if instants and t <= instants[-1]:
             raise WireError(f"a status whose robot time {status.robot_utime} us does not "
                             f"advance the trial's clock past {instants[-1]:.6f} s")
+        end = setup.grid[-1]
+        if t > end + step:
+            raise WireError(f"a status whose robot time {status.robot_utime} us puts its "
+                            f"sample at {t:.6g} s, past the trial's end at {end:.6g} s (the "
+                            "robot's clock jumped)")
         return t
 
     def _command(self, t: float, state: np.ndarray, instants: list[float],
@@ -301,6 +306,10 @@ class ControllerNode:
             t = self._sample_time(message, first_utime, instants)
             instants.append(t)
             state = message.state
+            reason = self._divergence(t, state, np.zeros(self._size))  # the reading alone
+            if reason is not None:  # as in one process: no sample past the bounds
+                status = reason
+                break
             try:
                 torque = self._command(t, state, instants, table)
             except (RuntimeError, ArithmeticError, ValueError) as error:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import struct
 
 import numpy as np
 from drake import lcmt_panda_command, lcmt_panda_status
@@ -30,6 +31,9 @@ __all__ = [
 ]
 
 _TORQUE_MODE = lcmt_panda_status.CONTROL_MODE_TORQUE
+# What LCM's Python decoder raises on bytes that are not its message: a wrong fingerprint
+# (ValueError), an array length past the end or negative (struct.error).
+_UNDECODABLE = (ValueError, struct.error)
 _UNUSED_STATUS_ARRAYS = ("joint_position_desired", "joint_velocity_desired",
                          "joint_acceleration_desired", "joint_torque_external")
 
@@ -94,11 +98,12 @@ def decode_status(data: bytes, size: int) -> RobotStatus:
 
     Raises:
         WireError: not a status, another joint count, not torque mode, a robot mode
-            drake-sdre does not know, or non-finite joint values; the message says which.
+            drake-sdre does not know, non-finite joint values or a success rate outside
+            [0, 1]; the message says which.
     """
     try:
         message = lcmt_panda_status.decode(data)
-    except ValueError:
+    except _UNDECODABLE:
         raise WireError(f"a status message that does not decode ({len(data)} bytes)") from None
     if message.num_joints != size:
         raise WireError(f"a status with {message.num_joints} joints; the controller's model "
@@ -118,6 +123,10 @@ def decode_status(data: bytes, size: int) -> RobotStatus:
             raise WireError(f"a status at robot time {message.robot_utime} us with non-finite "
                             f"{name} {values.tolist()}")
         arrays[name] = values
+    rate = message.control_command_success_rate
+    if not 0.0 <= rate <= 1.0:  # NaN too
+        raise WireError(f"a status at robot time {message.robot_utime} us with command "
+                        f"success rate {rate}, outside [0, 1]")
     return RobotStatus(message.utime, message.robot_utime, arrays["joint_position"],
                        arrays["joint_velocity"], arrays["joint_torque"],
                        arrays["joint_torque_desired"], mode,
@@ -144,7 +153,7 @@ def decode_command(data: bytes, size: int) -> tuple[int, np.ndarray]:
     """
     try:
         message = lcmt_panda_command.decode(data)
-    except ValueError:
+    except _UNDECODABLE:
         raise WireError(f"a command message that does not decode ({len(data)} bytes)"
                         ) from None
     if message.control_mode_expected != _TORQUE_MODE:
