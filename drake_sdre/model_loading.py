@@ -271,6 +271,18 @@ def _check_inertia(link: str, element, where: str) -> None:
                          f"moments {moments.tolist()} break the triangle inequality)")
 
 
+def _check_limit_order(joint: str, limit, path: Path) -> None:
+    """Refuses a joint whose lower limit is above its upper one (Drake's Joint aborts the
+    process on it, past any handler)."""
+    try:
+        lower, upper = float(limit.get("lower", 0.0)), float(limit.get("upper", 0.0))
+    except ValueError:
+        return  # Drake's parser names a limit that is not a number
+    if lower > upper:
+        raise ModelError(f"model file {path}: joint {joint!r} has its lower limit {lower:g} "
+                         f"above its upper limit {upper:g}")
+
+
 def _read_urdf(path: Path, package_map: PackageMap, geometry: bool, contact: bool,
                locked: Mapping[str, float]) -> _UrdfFacts:
     """Reads a URDF: mesh and texture URIs made absolute, inertias checked, effort limits and mimics
@@ -320,6 +332,8 @@ def _read_urdf(path: Path, package_map: PackageMap, geometry: bool, contact: boo
     limits, mimics = {}, {}
     for joint in root.iter("joint"):
         limit = joint.find("limit")
+        if limit is not None:
+            _check_limit_order(joint.get("name"), limit, path)
         if limit is not None and limit.get("effort") is not None:
             limits[joint.get("name")] = float(limit.get("effort"))
         mimic = joint.find("mimic")
@@ -536,6 +550,11 @@ def load_model(source: ModelSource, plant: MultibodyPlant) -> LoadReport:
                 joint = plant.get_joint(index)
                 if joint.num_velocities() == 0 or index in actuated:
                     continue
+                if joint.num_velocities() > 1:  # Drake actuates one-DoF joints alone
+                    raise ModelError(
+                        f"model file {path}: joint {joint.name()!r} ({joint.type_name()}) has "
+                        f"{joint.num_velocities()} degrees of freedom, and an actuator drives "
+                        "one; model it as one-DoF joints")
                 limit = report.effort_limits.get(joint.name(), math.inf)
                 plant.AddJointActuator(f"{joint.name()}_actuator", joint,
                                        limit if limit > 0 else math.inf)

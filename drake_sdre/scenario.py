@@ -745,6 +745,9 @@ def load_scenario(name: str, overrides: dict | None = None) -> Scenario:
                 choices[path] = _validation.choice(path, kind, flat.pop(path))
             except ValueError as error:
                 raise ScenarioError(str(error)) from None
+        elif kind in _SCALAR_WORDS and not _is_scalar(flat[path], kind):
+            raise ScenarioError(f"{path} must be {_SCALAR_WORDS[kind]}, got "
+                                f"{_shown(flat[path])}")
     try:
         scenario = yaml_load_typed(schema=Scenario, data=yaml_dump(_nested(flat)))
     except (RuntimeError, ValueError, TypeError) as error:
@@ -755,6 +758,31 @@ def load_scenario(name: str, overrides: dict | None = None) -> Scenario:
         setattr(getattr(scenario, group) if group else scenario, leaf, member)
     _check(scenario)
     return scenario
+
+
+_SCALAR_WORDS = {int: "a whole number", float: "a number", bool: "true or false",
+                 str: "text"}
+
+
+def _is_scalar(value, kind: type) -> bool:
+    """Whether ``value`` (as YAML gave it) is a ``kind`` setting's value: a bool is no
+    number, a whole number is a number, and a number may come as text that reads as one
+    (YAML 1.1 reads ``1e-9`` as text; Drake's typed loader reads it as the number)."""
+    if isinstance(value, bool) or kind is str:
+        return isinstance(value, kind)
+    if isinstance(value, str):
+        try:
+            kind(value)
+        except ValueError:
+            return False
+        return True
+    return isinstance(value, int) if kind is int else isinstance(value, int | float)
+
+
+def _shown(value) -> str:
+    """A value as the user gave it, at most 60 characters."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _non_finite(value) -> bool:

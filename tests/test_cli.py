@@ -74,7 +74,7 @@ def test_run_writes_the_results_folder(tmp_path):
     (["run", "regulation", "--set", "beta_R=1.5"], "beta_R must lie in (0, 1)"),
     (["run", "regulation", "--set", "target=[2,0,0.6]"], "out of reach"),
     (["run", "regulation", "--set", "file=absent.urdf"], "model file not found"),
-    (["run", "regulation", "--set", "rho1=[1]"], "Expected a <class 'float'> value"),
+    (["run", "regulation", "--set", "rho1=[1]"], "controller.rho1 must be a number, got [1]"),
     (["frobnicate"], "invalid choice"),
     (["run", "regulation", "--set", "Q=[1,2"], "--set Q=[1,2 is not valid YAML"),
     (["run", "regulation", "--set", "R0=[1,-1,1]"], "R0 must be positive definite"),
