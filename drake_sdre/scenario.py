@@ -768,8 +768,10 @@ def _is_scalar(value, kind: type) -> bool:
     """Whether ``value`` (as YAML gave it) is a ``kind`` setting's value: a bool is no
     number, a whole number is a number, and a number may come as text that reads as one
     (YAML 1.1 reads ``1e-9`` as text; Drake's typed loader reads it as the number)."""
-    if isinstance(value, bool) or kind is str:
-        return isinstance(value, kind)
+    if kind is bool or isinstance(value, bool):
+        return kind is bool and isinstance(value, bool)
+    if kind is str:
+        return isinstance(value, str)
     if isinstance(value, str):
         try:
             kind(value)

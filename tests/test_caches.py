@@ -167,3 +167,47 @@ def test_a_run_with_its_page_goes_on_through_an_unwritable_cache_and_a_damaged_m
     assert sum(f"the cache folder {blocked}/drake-sdre/meshes cannot be written" in line
                for line in lines) == 1, result.stderr
     assert sum("left out the visual" in line and "cut.stl" in line for line in lines) >= 1
+
+
+@pytest.mark.parametrize(("name", "content", "problem"), [
+    ("edge.obj", b"# a comment\nv 0 0 0\nv 1 0 0 1.0\nv 0 1 0\nvn 0 0 1\nf 1/1/1 2//1 3\n"
+                 b"f -1 -2 -3\n", None),
+    ("last.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 4\n",
+     "line 5: a face refers to vertex 4, of 3 given before it"),
+    ("zero.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n",
+     "line 4: a face refers to vertex 0, of 3 given before it"),
+    ("behind.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf -4 1 2\n",
+     "line 4: a face refers to vertex -4, of 3 given before it"),
+    ("two.obj", b"v 0 0 0\nv 1 0 0\nf 1 2\n",
+     "line 3: a face that is not three or more vertex numbers"),
+    ("words.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf a b c\n",
+     "line 4: a face that is not three or more vertex numbers"),
+    ("inf.obj", b"v inf 0 0\n", "line 1: a vertex that is not three finite numbers"),
+    ("short.obj", b"v 0 0\n", "line 1: a vertex that is not three finite numbers"),
+    ("faceless.obj", b"v 0 0 0\n", "it holds no faces"),
+    ("spaced.dae", b"<?xml version='1.0'?><COLLADA xmlns='http://www.collada.org/2005/11/"
+                   b"COLLADASchema' version='1.4.1'/>", None),
+    ("inline.gltf", b'{"asset": {"version": "2.0"}, "buffers": [{"uri": "data:application/'
+                    b'octet-stream;base64,AAAA", "byteLength": 3}]}', None),
+    ("beside.gltf", b'{"buffers": [{"uri": "beside.bin"}], "images": [{"uri": "t.png"}]}',
+     "its image t.png is not there"),
+    ("list.gltf", b"[1, 2]", "it is not a glTF document (a JSON object)"),
+])
+def test_a_visual_meshcat_draws_as_it_is_is_checked_to_its_edges(tmp_path, name, content,
+                                                                  problem):
+    from drake_sdre.mesh_cache import visual_problem
+
+    (tmp_path / "beside.bin").write_bytes(b"\0\0\0")
+    path = tmp_path / name
+    path.write_bytes(content)
+    assert visual_problem(path) == problem
+
+
+def test_a_visual_is_checked_again_once_it_changes(tmp_path):
+    from drake_sdre.mesh_cache import visual_problem
+
+    path = tmp_path / "arm.obj"
+    path.write_bytes(b"v 0 0 0\n")
+    assert visual_problem(path) == "it holds no faces"
+    path.write_bytes(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    assert visual_problem(path) is None

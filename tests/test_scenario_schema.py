@@ -267,3 +267,73 @@ def test_every_setting_the_readme_names_loads():
             load_scenario("regulation", {key: parsed})
             checked += 1
     assert checked >= 15
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ({"trials": True}, "trials must be a whole number, got True"),
+    ({"trials": 2.0}, "trials must be a whole number, got 2.0"),
+    ({"trials": "1e400"}, "trials must be a whole number, got '1e400'"),
+    ({"rho1": "abc"}, "controller.rho1 must be a number, got 'abc'"),
+    ({"rho1": False}, "controller.rho1 must be a number, got False"),
+    ({"description": 5}, "description must be text, got 5"),
+    ({"model.strict": 1}, "model.strict must be true or false, got 1"),
+    ({"rho1": "x" * 100}, "controller.rho1 must be a number, got '" + "x" * 56 + "..."),
+])
+def test_a_scalar_setting_of_another_type_is_refused_by_its_path(override, message):
+    with pytest.raises(scenario_module.ScenarioError) as raised:
+        scenario_module.load_scenario("vp_pendulum", override)
+    assert str(raised.value) == message
+
+
+def test_a_number_given_as_text_that_reads_as_one_is_taken():
+    """YAML 1.1 reads 1e-3 as text; Drake's typed loader reads it as the number."""
+    loaded = scenario_module.load_scenario("vp_pendulum", {"rho1": "1e-3", "trials": "3",
+                                                           "t_final": 2})
+    assert (loaded.controller.rho1, loaded.trials, loaded.t_final) == (1e-3, 3, 2.0)
+
+
+@pytest.mark.parametrize(("document", "message"), [
+    ("series: vp_pendulum\nvariants: {a: 1}\n",
+     "variants must be a list of at least one variant"),
+    ("series: vp_pendulum\nvariants: [{label: a, sett: {}}]\n",
+     "variant 1 has unknown key 'sett' (a variant has label, base, set)"),
+    ("series: vp_pendulum\nvariants: [{label: ' '}]\n", "variant 1 needs a label (text)"),
+    ("series: vp_pendulum\nvariants: [{label: 3}]\n", "variant 1 needs a label (text)"),
+    ("series: vp_pendulum\nvariants: [{label: a}, {label: b, base: [x]}]\n",
+     "variant 'b': base must name a scenario"),
+    ("series: vp_pendulum\nvariants: [{label: a, set: [1]}]\n",
+     "variant 'a': set must be a mapping of settings"),
+    ("series: vp_pendulum\nvariants: [{label: 'a/b'}, {label: c}, {label: 'a b'}]\n",
+     "variants 'a/b' and 'a b' would share the folder 'a_b'; give them distinct labels"),
+    ("series: 5\nvariants: [{label: a}]\n", "series must name the base scenario, got 5"),
+    ("series: vp_pendulum\n", "give either variants, or parameter and values"),
+    ("series: vp_pendulum\nvalues: [1]\n", "parameter must name a setting"),
+    ("series: vp_pendulum\nparameter: rho1\n", "values must be a list of at least one value"),
+    ("series: vp_pendulum\nparameter: rho1\nvalues: []\n",
+     "values must be a list of at least one value"),
+    ("series: vp_pendulum\nparameter: rho1\nvalues: [[1, 2], [1, 2]]\n",
+     "values repeat a value"),
+    ("series: vp_pendulum\ntable: trials\nlabel: x\nvariants: [{label: a}]\n",
+     "unknown key 'label' (a series has description, parameter, series, table, values, "
+     "variants)"),
+])
+def test_a_series_that_is_not_one_is_refused_by_name(tmp_path, document, message):
+    path = tmp_path / "mine.yaml"
+    path.write_text(document)
+    with pytest.raises(scenario_module.ScenarioError) as raised:
+        scenario_module.load_series(str(path))
+    assert str(raised.value) == f"series {str(path)!r}: {message}"
+
+
+def test_a_series_at_its_edges_loads(tmp_path):
+    path = tmp_path / "mine.yaml"
+    path.write_text("series: vp_pendulum\ndescription: d\ntable: first_last\nvariants:\n"
+                    "  - {label: 'a b'}\n  - {label: 'a-b', base: regulation, set: {rho1: 2}}\n")
+    base, variants = scenario_module.load_series(str(path))
+    assert base == "vp_pendulum"
+    assert [(v.label, v.base, v.overrides) for v in variants] == [
+        ("a b", "vp_pendulum", {}), ("a-b", "regulation", {"rho1": 2})]
+    assert scenario_module.load_series_layout(str(path)) == "first_last"
+    path.write_text("series: vp_pendulum\nparameter: rho1\nvalues: [1, 1.5]\n")
+    assert scenario_module.series_parameter(str(path)) == ("rho1", [1, 1.5])
+    assert scenario_module.series_parameter("vp_pendulum") is None
