@@ -367,3 +367,40 @@ def test_model_packages_override_a_package_of_the_same_name_on_ros_package_path(
     source = ModelSource("package://mine/arm.urdf", actuate="all", packages={"mine": ours})
     assert source.path() == ours.resolve() / "arm.urdf"
     assert _loaded(source)[0].num_velocities() == 2
+
+
+def _one_joint_arm(folder: Path, joint: str, limit: str) -> Path:
+    urdf = folder / "arm.urdf"
+    urdf.write_text(f"""<robot name="arm"><link name="base"/>
+  <link name="upper"><inertial><mass value="1"/>
+    <inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="shoulder" type="{joint}"><parent link="base"/><child link="upper"/>
+    <axis xyz="0 0 1"/><limit {limit}/></joint></robot>""")
+    return urdf
+
+
+@pytest.mark.parametrize(("lower", "upper", "refused"), [
+    (3.0, -3.0, True), (0.5, 0.4999, True), (0.5, 0.5, False), (-1.0, 1.0, False)])
+def test_limits_the_wrong_way_round_are_refused_before_drake_reads_them(tmp_path, lower,
+                                                                        upper, refused):
+    """Drake's Joint aborts the whole process on them (past any handler); an equal pair
+    (a joint held still) is Drake's to take."""
+    urdf = _one_joint_arm(tmp_path, "revolute",
+                          f'effort="10" lower="{lower}" upper="{upper}" velocity="5"')
+    if not refused:
+        plant, _ = _loaded(ModelSource(urdf, weld="base", actuate=Actuation.ALL))
+        assert plant.num_actuators() == 1
+        return
+    with pytest.raises(ModelError) as raised:
+        _loaded(ModelSource(urdf, weld="base", actuate=Actuation.ALL))
+    assert str(raised.value) == (f"model file {urdf}: joint 'shoulder' has its lower limit "
+                                 f"{lower:g} above its upper limit {upper:g}")
+
+
+def test_a_joint_of_several_degrees_of_freedom_is_refused_under_actuate_all(tmp_path):
+    urdf = _one_joint_arm(tmp_path, "planar", 'effort="10"')
+    with pytest.raises(ModelError) as raised:
+        _loaded(ModelSource(urdf, weld="base", actuate=Actuation.ALL))
+    assert str(raised.value) == (f"model file {urdf}: joint 'shoulder' (planar) has 3 "
+                                 "degrees of freedom, and an actuator drives one; model it "
+                                 "as one-DoF joints")
