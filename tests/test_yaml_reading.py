@@ -33,6 +33,8 @@ def test_a_mapping_of_names_is_read_as_it_is_and_root_underscores_dropped(tmp_pa
     ("? [a]\n: 1\n", "a key must be a name, got a list, line 1, column 3"),
     ("? {a: 1}\n: 1\n", "a key must be a name, got a mapping, line 1, column 3"),
     ("a: [1\n", "expected ',' or ']', but got '<stream end>', line 2, column 1"),
+    (f"{'9' * 50}: 1\n", f"a key must be a name, got '{'9' * 40}', line 1, column 1"),
+    ("a: \x07\n", "unacceptable character #x0007: special characters are not allowed"),
 ])
 def test_a_document_that_is_not_settings_is_refused_with_its_place(tmp_path, content, message):
     path = _file(tmp_path, content)
@@ -48,21 +50,22 @@ def test_a_key_merged_in_and_given_again_is_the_one_given(tmp_path):
 
 
 def _aliases(values: int) -> str:
-    """A document of exactly ``values`` values with aliases expanded: the mapping, its
-    list and the list's items (one anchor of ten, repeated)."""
-    tens, rest = divmod(values - 2 - 11, 11)
-    assert rest == 0
-    return "_t: &t [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\nv: [" + ", ".join(["*t"] * tens) + "]\n"
+    """A document of exactly ``values`` values with aliases expanded: the root mapping (1),
+    an anchored list of ten (11), a list of its aliases (1 + 11 each) and a list of zeros
+    (1 + 1 each)."""
+    tens, ones = divmod(values - 14, 11)
+    return ("_t: &t [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\nv: [" + ", ".join(["*t"] * tens)
+            + "]\nw: [" + ", ".join(["0"] * ones) + "]\n")
 
 
 def test_a_document_of_the_most_values_is_read_and_one_more_refused(tmp_path):
     """The count is of every value once the aliases are expanded, the root mapping and the
     root "_" keys among them (they are dropped after)."""
-    most = 2 + 11 + 11 * ((MAX_NODES - 13) // 11)
-    assert len(read_yaml_mapping(_file(tmp_path, _aliases(most)))["v"]) == (most - 13) // 11
+    loaded = read_yaml_mapping(_file(tmp_path, _aliases(MAX_NODES)))
+    assert 14 + 11 * len(loaded["v"]) + len(loaded["w"]) == MAX_NODES
     with pytest.raises(ScenarioError, match=re.escape(
             f"holds more than {MAX_NODES:,} values once its aliases are expanded")):
-        read_yaml_mapping(_file(tmp_path, _aliases(most + 11)))
+        read_yaml_mapping(_file(tmp_path, _aliases(MAX_NODES + 1)))
 
 
 def test_a_file_of_the_most_bytes_is_read_and_one_more_refused(tmp_path):
