@@ -278,6 +278,8 @@ def test_every_setting_the_readme_names_loads():
     ({"description": 5}, "description must be text, got 5"),
     ({"model.strict": 1}, "model.strict must be true or false, got 1"),
     ({"rho1": "x" * 100}, "controller.rho1 must be a number, got '" + "x" * 56 + "..."),
+    ({"rho1": "x" * 58}, "controller.rho1 must be a number, got '" + "x" * 58 + "'"),
+    ({"rho1": "x" * 59}, "controller.rho1 must be a number, got '" + "x" * 56 + "..."),
 ])
 def test_a_scalar_setting_of_another_type_is_refused_by_its_path(override, message):
     with pytest.raises(scenario_module.ScenarioError) as raised:
