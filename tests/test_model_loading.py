@@ -380,13 +380,16 @@ def _one_joint_arm(folder: Path, joint: str, limit: str) -> Path:
 
 
 @pytest.mark.parametrize(("lower", "upper", "refused"), [
-    (3.0, -3.0, True), (0.5, 0.4999, True), (0.5, 0.5, False), (-1.0, 1.0, False)])
+    (3.0, -3.0, True), (0.5, 0.4999, True), (0.5, 0.5, False), (-1.0, 1.0, False),
+    (None, 0.5, False), (None, -0.5, True)])
 def test_limits_the_wrong_way_round_are_refused_before_drake_reads_them(tmp_path, lower,
                                                                         upper, refused):
     """Drake's Joint aborts the whole process on them (past any handler); an equal pair
-    (a joint held still) is Drake's to take."""
+    (a joint held still) is Drake's to take. A limit not given is 0, as URDF has it."""
+    given = "" if lower is None else f'lower="{lower}" '
     urdf = _one_joint_arm(tmp_path, "revolute",
-                          f'effort="10" lower="{lower}" upper="{upper}" velocity="5"')
+                          f'effort="10" {given}upper="{upper}" velocity="5"')
+    lower = 0.0 if lower is None else lower
     if not refused:
         plant, _ = _loaded(ModelSource(urdf, weld="base", actuate=Actuation.ALL))
         assert plant.num_actuators() == 1
