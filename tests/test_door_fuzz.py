@@ -457,3 +457,18 @@ def test_a_reading_past_the_bounds_ends_the_trial_before_it_is_commanded():
     assert record.status == "diverged at t = 0.0400 s: |v| exceeded 100", record.status
     assert record.timing["statuses"] == 20  # the 21st, the bad one, not answered
     assert _trial_with(None).status == "ok"
+
+
+@pytest.mark.parametrize(("skipped", "ends"), [(1, "ok"), (2, "a status whose robot time")])
+def test_a_status_one_period_past_the_end_is_the_last_sample_and_two_are_a_jump(skipped,
+                                                                                 ends):
+    """In place of the trial's last but one status (t = 0.198 s), one ``skipped`` periods
+    past the end: one (t = 0.202 s, the robot's cycles at 0.2 s skipped) is still the
+    trial's last sample; two (0.204 s) are a clock that jumped."""
+    late = encode_status(_status(1_000_000 + (100 + skipped) * PERIOD_US))
+    outcome = _trial_with(late, at=99)
+    if ends == "ok":
+        assert outcome.status == "ok" and outcome.timing["statuses"] == 100, outcome
+    else:
+        assert isinstance(outcome, WireError) and str(outcome).startswith(ends), outcome
+        assert "puts its sample at 0.204 s, past the trial's end at 0.2 s" in str(outcome)
