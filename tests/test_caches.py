@@ -170,8 +170,8 @@ def test_a_run_with_its_page_goes_on_through_an_unwritable_cache_and_a_damaged_m
 
 
 @pytest.mark.parametrize(("name", "content", "problem"), [
-    ("edge.obj", b"# a comment\nv 0 0 0\nv 1 0 0 1.0\nv 0 1 0\nvn 0 0 1\nf 1/1/1 2//1 3\n"
-                 b"f -1 -2 -3\n", None),
+    ("edge.obj", b"# a comment\nv 0 0 0\nv 1 0 0 1.0\nv 0 1 0 # the third\nvn 0 0 1\n"
+                 b"f 1/1/1 2//1 3\nf -1 -2 -3\n", None),
     ("last.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 4\n",
      "line 5: a face refers to vertex 4, of 3 given before it"),
     ("zero.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n",

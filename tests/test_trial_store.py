@@ -241,12 +241,16 @@ variants:
   - {label: "first", set: {controller.sample_period: 0.002, t_final: 0.5, trials: 3}}
   - {label: "second", set: {controller.sample_period: 0.002, t_final: 0.5, trials: 3,
                             rho1: 2.0}}
+  - {label: "third", set: {controller.sample_period: 0.002, t_final: 0.5, trials: 2,
+                           rho1: 1.0}}
 """
+LABELS = ("first", "second", "third")
 
 
 def test_a_series_killed_in_its_second_variant_resumes_there(tmp_path):
     """The finished variant is kept as it is (not run again), the unfinished one carries on
-    from its stored trials: both end as in the series uninterrupted."""
+    from its stored trials and the one not begun runs afresh: all end as in the series
+    uninterrupted."""
     from drake_sdre.results import folder_name
 
     series = tmp_path / "two.yaml"
@@ -278,12 +282,12 @@ def test_a_series_killed_in_its_second_variant_resumes_there(tmp_path):
     resumed = _cli("run", str(series), "--quiet", "--resume", "--out", str(out))
     assert resumed.returncode == 0, resumed.stderr
     assert (first / "summary.json").read_bytes() == finished
-    for label in ("first", "second"):
+    for label in LABELS:
         ours = json.loads((out / folder_name(label) / "summary.json").read_text())
         theirs = json.loads((whole / folder_name(label) / "summary.json").read_text())
         assert ([_numbers(trial) for trial in ours["trials"]]
                 == [_numbers(trial) for trial in theirs["trials"]]), label
     rows = json.loads((out / "series.json").read_text())["rows"]
-    assert [row["label"] for row in rows] == ["first", "second"]
+    assert [row["label"] for row in rows] == list(LABELS)
     assert ([row["final_ee_error_m"] for row in rows] == [
         row["final_ee_error_m"] for row in json.loads((whole / "series.json").read_text())["rows"]])
