@@ -14,10 +14,11 @@ def with_ctrl_c() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def assert_keeps_the_finished_trials(out: Path, stderr: str) -> None:
-    """The interrupted run's folder holds its finished trials' store alone, and the line
-    says how many."""
+def assert_keeps_the_finished_trials(out: Path, stderr: str, at_least: int = 0) -> None:
+    """The interrupted run's folder holds its finished trials' store alone (``at_least``
+    of them), and the line says how many."""
     kept = len(list((out / ".run").glob("trial-*.npz")))
+    assert kept >= at_least, stderr
     assert sorted(path.name for path in out.iterdir()) == ([".run"] if kept else [])
     line = stderr.strip().splitlines()[-1]
     assert line.endswith(f"{out} keeps the {kept} finished trial{'s' if kept > 1 else ''}; "

@@ -275,15 +275,14 @@ def test_ctrl_c_during_run_keeps_the_finished_trials_and_says_so(tmp_path):
          "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         preexec_fn=with_ctrl_c)
     deadline = time.monotonic() + 120
-    while not out.is_dir():  # made once every setting is checked, just before trial 1
+    while not (out / ".run" / "trial-0001.npz").is_file():  # trial 1 of 30 stored
         assert process.poll() is None and time.monotonic() < deadline
         time.sleep(0.05)
-    time.sleep(2.0)  # a few of the 30 trials (about 1 s each)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=120)
     assert process.returncode == 130, stderr
     assert "Traceback" not in stderr and "interrupted" in stderr
-    assert_keeps_the_finished_trials(out, stderr)
+    assert_keeps_the_finished_trials(out, stderr, at_least=1)
 
 
 

@@ -74,14 +74,13 @@ def test_sigterm_and_sighup_are_handled_like_ctrl_c(tmp_path, number, code):
     process = subprocess.Popen([*COMMAND, "run", "regulation", "--trials", "30", "--out",
                                 str(out), "--quiet"], stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
-    wait_for(out.is_dir, process)
-    time.sleep(2.0)  # a few of the 30 trials
+    wait_for((out / ".run" / "trial-0001.npz").is_file, process)  # trial 1 of 30 stored
     process.send_signal(number)
     _, stderr = process.communicate(timeout=120)
     assert process.returncode == code, stderr
     assert f"interrupted ({signal.Signals(number).name})" in stderr
     assert_one_line_each(stderr)
-    assert_keeps_the_finished_trials(out, stderr)
+    assert_keeps_the_finished_trials(out, stderr, at_least=1)
 
 
 _SIGNAL_IN_A_FINALIZER = """

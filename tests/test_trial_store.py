@@ -291,3 +291,53 @@ def test_a_series_killed_in_its_second_variant_resumes_there(tmp_path):
     assert [row["label"] for row in rows] == list(LABELS)
     assert ([row["final_ee_error_m"] for row in rows] == [
         row["final_ee_error_m"] for row in json.loads((whole / "series.json").read_text())["rows"]])
+
+
+def _stored_run(out, trials: int, last_status: str | None = None):
+    """``trials`` trials of the short regulation stored in ``out`` as a crash before the
+    results leaves them (the last one's status replaced with ``last_status``)."""
+    experiment = build_experiment(load_scenario("regulation", {**SHORT_REGULATION,
+                                                               "trials": trials}))
+    store = TrialStore(out)
+    history = experiment.run(resumed=store.begin(experiment.scenario, experiment.runner.grid,
+                                                 resume=False))
+    for number, record in enumerate(history.records, 1):
+        if number == trials and last_status is not None:
+            record.status = last_status
+        learned = None if record.status != "ok" else history.tables[min(number, trials - 1)]
+        store.save_trial(record, history.tables[number - 1], history.data[number - 1],
+                         learned)
+    return history
+
+
+@pytest.mark.parametrize(("stored", "asked", "last_status"), [
+    (2, 2, None),  # every trial ended, the results not written
+    (2, 4, "diverged at t = 0.1000 s: |v| exceeded 100"),  # the run ended at a failure
+])
+def test_a_resumed_run_whose_trials_all_ended_only_writes_them(tmp_path, stored, asked,
+                                                               last_status):
+    from drake_sdre import study
+    from drake_sdre.results import read_summary
+
+    out = tmp_path / "run"
+    out.mkdir()
+    history = _stored_run(out, stored, last_status)
+    study.run_named("regulation", {**SHORT_REGULATION, "trials": asked}, out, quiet=True,
+                    resume=True)
+    trials = read_summary(out)["trials"]
+    assert [trial for trial in trials] == [record.as_summary() for record in history.records]
+    assert not (out / ".run").exists()
+
+
+def test_a_resumed_run_asking_fewer_trials_than_stored_is_refused(tmp_path):
+    from drake_sdre import study
+
+    out = tmp_path / "run"
+    out.mkdir()
+    _stored_run(out, 2)
+    with pytest.raises(ScenarioError) as raised:
+        study.run_named("regulation", {**SHORT_REGULATION, "trials": 1}, out, quiet=True,
+                        resume=True)
+    assert str(raised.value) == (f"{out}: the stored run has 2 trials, more than the 1 asked "
+                                 "for; resume with --trials 2 or more")
+    assert len(TrialStore(out).trial_files()) == 2
