@@ -341,3 +341,20 @@ def test_a_resumed_run_asking_fewer_trials_than_stored_is_refused(tmp_path):
     assert str(raised.value) == (f"{out}: the stored run has 2 trials, more than the 1 asked "
                                  "for; resume with --trials 2 or more")
     assert len(TrialStore(out).trial_files()) == 2
+
+
+def test_what_a_stopped_command_kept_is_counted_in_its_variants_folders_too(tmp_path):
+    from drake_sdre.cli import _kept_trials
+
+    out = tmp_path / "out"
+    assert _kept_trials(out, "run") == f"no trial finished; {out} is as it was"
+    for folder, names in ((out / ".run", ["trial-0001.npz"]),
+                          (out / "b" / ".run", ["trial-0001.npz", "trial-0002.npz"]),
+                          (out / "c" / ".serve", ["trial-0001.npz"])):
+        folder.mkdir(parents=True)
+        for name in names:
+            (folder / name).write_bytes(b"")
+    assert _kept_trials(out, "run") == (f"{out} keeps the 3 finished trials; --resume "
+                                        "carries on")
+    assert _kept_trials(out, "serve") == (f"{out} keeps the 1 finished trial; --resume "
+                                          "carries on")
