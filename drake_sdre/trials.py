@@ -45,6 +45,7 @@ __all__ = [
     "TrialHistory",
     "TrialRecord",
     "TrialRunner",
+    "TrialSink",
     "learned_table",
     "trial_data",
     "trial_record",
