@@ -155,7 +155,8 @@ class TrialStore:
                         next_table if next_table.size else None, cycles)
         except (OSError, EOFError, ValueError, KeyError, TypeError,
                 zipfile.BadZipFile) as error:
-            raise StoreError(f"{path}: not a readable trial ({error_detail(error)})"
+            raise StoreError(f"{path}: not a readable trial ({error_detail(error)}); remove "
+                             "it and the trials after it to resume from the one before"
                              ) from None
 
     def finish(self) -> None:

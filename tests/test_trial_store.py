@@ -116,8 +116,10 @@ def test_a_stored_trial_out_of_order_or_damaged_is_named(tmp_path):
             f"{path}: holds trial 2 where trial 1 belongs; the stored run is incomplete")):
         TrialStore(tmp_path).begin(scenario, grid, resume=True)
     path.write_bytes(path.read_bytes()[:100])
-    with pytest.raises(StoreError, match=re.escape(f"{path}: not a readable trial (")):
+    with pytest.raises(StoreError, match=re.escape(f"{path}: not a readable trial (")) as raised:
         TrialStore(tmp_path).begin(scenario, grid, resume=True)
+    assert str(raised.value).endswith("; remove it and the trials after it to resume from the "
+                                      "one before")
     (tmp_path / ".run" / "plan.json").write_text("[1, 2]")
     with pytest.raises(StoreError, match=re.escape(
             f"{tmp_path / '.run' / 'plan.json'}: not a readable plan (")):
