@@ -81,6 +81,7 @@ class ControllerNode:
         self._outputs = {name: diagram.GetOutputPort(name) for name in _LOGGED
                          if diagram.HasOutputPort(name)}
         self._limits = setup.model.effort_limits()
+        self._no_torque = np.zeros(self._size)  # a reading judged alone
         self._bounds = setup.scenario.divergence.bounds()
         self.faulted = False  # an LCM robot reports no faults of its own
         self.last_cycles: dict[str, np.ndarray] = {}  # the last trial's LoopTiming.cycles
@@ -256,12 +257,17 @@ class ControllerNode:
             self._simulator.AdvanceTo(t + _PAST)
         return self._outputs["control"].Eval(context)
 
-    def _divergence(self, t: float, state: np.ndarray, torque: np.ndarray) -> str | None:
+    def _divergence(self, t: float, state: np.ndarray,
+                    torque: np.ndarray | None = None) -> str | None:
         """The in-process monitor's reasons (DivergenceBounds.exceeded), on the reading and
-        the command."""
-        scaling = (self._outputs["scaling"].Eval(self._context)[0]
-                   if "scaling" in self._outputs else None)
-        reason = self._bounds.exceeded(state, torque, self._limits, scaling)
+        the command and r it gave (``torque`` None: on the reading alone, before the
+        controller computes on it)."""
+        if torque is None:
+            reason = self._bounds.exceeded(state, self._no_torque, self._limits)
+        else:
+            scaling = (self._outputs["scaling"].Eval(self._context)[0]
+                       if "scaling" in self._outputs else None)
+            reason = self._bounds.exceeded(state, torque, self._limits, scaling)
         return None if reason is None else f"diverged at t = {t:.4f} s: {reason}"
 
     def run_trial(self, table: np.ndarray, number: int) -> tuple[TrialRecord, TrialData]:
@@ -306,7 +312,7 @@ class ControllerNode:
             t = self._sample_time(message, first_utime, instants)
             instants.append(t)
             state = message.state
-            reason = self._divergence(t, state, np.zeros(self._size))  # the reading alone
+            reason = self._divergence(t, state)
             if reason is not None:  # as in one process: no sample past the bounds
                 status = reason
                 break
