@@ -688,7 +688,7 @@ def _merged_settings(name: str, depth: int = 0) -> dict[str, object]:
     base = data.pop("base", None)
     if base is not None and not isinstance(base, str):
         raise ScenarioError(f"scenario {name!r}: base must name a scenario or a scenario "
-                            f"file, got {base!r}")
+                            f"file, got {_shown(base)}")
     if base is not None and is_scenario_file(str(base)) and is_scenario_file(name):
         base = str(Path(name).parent / base)  # a file's base file: beside it
     merged = _merged_settings(str(base), depth + 1) if base is not None else {}
@@ -956,7 +956,7 @@ def _series(name: str) -> dict | None:
                             f"{', '.join(sorted(_SERIES_KEYS))})")
     if not isinstance(data["series"], str):
         raise ScenarioError(f"{where}: series must name the base scenario, got "
-                            f"{data['series']!r}")
+                            f"{_shown(data['series'])}")
     if ("variants" in data) == ("parameter" in data or "values" in data):
         raise ScenarioError(f"{where}: give either variants, or parameter and values")
     if "variants" in data:
@@ -973,7 +973,7 @@ def _check_variants(variants, where: str) -> None:
     for number, item in enumerate(variants, 1):
         if not isinstance(item, dict):
             raise ScenarioError(f"{where}: variant {number} must be a mapping (label, base, "
-                                f"set), got {item!r}")
+                                f"set), got {_shown(item)}")
         unknown = sorted(set(item) - _VARIANT_KEYS)
         if unknown:
             raise ScenarioError(f"{where}: variant {number} has unknown key {unknown[0]!r} "

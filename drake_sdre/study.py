@@ -107,8 +107,7 @@ def _check_resumable(folders: list[Path], resume: bool, series: bool = False) ->
         raise ScenarioError(unfinished[0].unfinished_message())
     if resume and not unfinished and not (series and any(map(is_finished, folders))):
         where = folders[0].parent if series else folders[0]
-        raise ScenarioError(f"nothing to resume in {where} (no unfinished run); run without "
-                            "--resume")
+        raise ScenarioError(TrialStore(where).nothing_to_resume_message())
 
 
 def _finished_as(folder: Path, scenario) -> bool:

@@ -114,11 +114,15 @@ class TrialStore:
                 f"trial{'' if count == 1 else 's'} finished); give --resume to carry on, or "
                 "choose another --out")
 
+    def nothing_to_resume_message(self) -> str:
+        """The one line that refuses ``--resume`` where no run is unfinished."""
+        return (f"nothing to resume in {self.folder.parent} (no unfinished {self._run}); run "
+                "without --resume")
+
     def _plan(self) -> dict:
         path = self.folder / _PLAN
         if not path.is_file():
-            raise ScenarioError(f"nothing to resume in {self.folder.parent} (no unfinished "
-                                f"{self._run}); run without --resume")
+            raise ScenarioError(self.nothing_to_resume_message())
         try:
             plan = json.loads(path.read_text())
             if not isinstance(plan.get("settings"), dict):
