@@ -54,7 +54,7 @@ def as_obj(path: Path) -> Path:
     try:
         data = path.read_bytes()
     except OSError as error:
-        raise MeshError(path, f"it cannot be read ({error.strerror or error})") from None
+        raise MeshError(path, _unreadable(error)) from None
     digest = hashlib.sha256(data).hexdigest()[:20]
     target = cache_folder() / f"{path.stem}-{digest}.obj"
     if target.is_file():
@@ -110,6 +110,11 @@ def _reader_problem(path: Path, error: Exception) -> str:
     return f"trimesh cannot read it as {kind} ({text})"
 
 
+def _unreadable(error: OSError) -> str:
+    """A mesh file the system would not read, in the words of the problems above."""
+    return f"it cannot be read ({error.strerror or error})"
+
+
 def visual_problem(path: Path) -> str | None:
     """What is wrong with a mesh Meshcat draws as it is (OBJ, glTF, DAE), None if nothing
     is found: an OBJ must be text with a face and its vertices finite numbers that its faces
@@ -118,7 +123,7 @@ def visual_problem(path: Path) -> str | None:
     try:
         stat = path.stat()
     except OSError as error:
-        return f"it cannot be read ({error.strerror or error})"
+        return _unreadable(error)
     return _visual_problem(path, stat.st_size, stat.st_mtime_ns)
 
 
@@ -127,7 +132,7 @@ def _visual_problem(path: Path, size: int, mtime_ns: int) -> str | None:
     try:
         data = path.read_bytes()
     except OSError as error:
-        return f"it cannot be read ({error.strerror or error})"
+        return _unreadable(error)
     kind = path.suffix.lower()
     if kind == ".obj":
         return _obj_problem(data)
