@@ -180,6 +180,24 @@ def _stored_trials(out) -> int:
     return len(list((out / ".run").glob("trial-*.npz")))
 
 
+def _kill_once_stored(arguments: list[str], folder, count: int) -> None:
+    """Runs the command and SIGKILLs it (the OOM killer, a power cut) once ``folder``'s
+    store holds ``count`` trials."""
+    process = subprocess.Popen([*COMMAND, *arguments], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 300
+        while _stored_trials(folder) < count:
+            assert process.poll() is None, process.communicate()
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+        process.send_signal(signal.SIGKILL)
+        process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+
+
 def test_a_run_killed_mid_way_and_resumed_equals_the_run_uninterrupted(tmp_path):
     """SIGKILL (the OOM killer, a power cut) once trial 2 of 4 is stored: the folder keeps
     the finished trials, a new run there is refused, ``--resume`` with other settings is
@@ -190,19 +208,7 @@ def test_a_run_killed_mid_way_and_resumed_equals_the_run_uninterrupted(tmp_path)
     result = _cli("run", "regulation", *settings, "--out", str(whole))
     assert result.returncode == 0, result.stderr
     out = tmp_path / "killed"
-    process = subprocess.Popen([*COMMAND, "run", "regulation", *settings, "--out", str(out)],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 300
-        while _stored_trials(out) < 2:
-            assert process.poll() is None, process.communicate()
-            assert time.monotonic() < deadline
-            time.sleep(0.01)
-        process.send_signal(signal.SIGKILL)
-        process.communicate(timeout=60)
-    finally:
-        if process.poll() is None:
-            process.kill()
+    _kill_once_stored(["run", "regulation", *settings, "--out", str(out)], out, 2)
     assert 2 <= _stored_trials(out) < 4 and not (out / "summary.json").exists()
     kept = _stored_trials(out)
 
@@ -262,19 +268,7 @@ def test_a_series_killed_in_its_second_variant_resumes_there(tmp_path):
     assert result.returncode == 0, result.stderr
     out = tmp_path / "killed"
     first, second = out / folder_name("first"), out / folder_name("second")
-    process = subprocess.Popen([*COMMAND, "run", str(series), "--quiet", "--out", str(out)],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 300
-        while _stored_trials(second) < 1:
-            assert process.poll() is None, process.communicate()
-            assert time.monotonic() < deadline
-            time.sleep(0.01)
-        process.send_signal(signal.SIGKILL)
-        process.communicate(timeout=60)
-    finally:
-        if process.poll() is None:
-            process.kill()
+    _kill_once_stored(["run", str(series), "--quiet", "--out", str(out)], second, 1)
     finished = (first / "summary.json").read_bytes()
     assert not (second / "summary.json").exists()
     again = _cli("run", str(series), "--quiet", "--out", str(out))

@@ -11,6 +11,13 @@ from drake_sdre.errors import ScenarioError
 from drake_sdre.yaml_reading import MAX_BYTES, MAX_NODES, parse_yaml_value, read_yaml_mapping
 
 
+def _refusal(path) -> str:
+    """The one line ``read_yaml_mapping`` refuses ``path`` with."""
+    with pytest.raises(ScenarioError) as raised:
+        read_yaml_mapping(path)
+    return str(raised.value)
+
+
 def _file(tmp_path, content: str | bytes):
     path = tmp_path / "mine.yaml"
     path.write_bytes(content if isinstance(content, bytes) else content.encode())
@@ -38,9 +45,7 @@ def test_a_mapping_of_names_is_read_as_it_is_and_root_underscores_dropped(tmp_pa
 ])
 def test_a_document_that_is_not_settings_is_refused_with_its_place(tmp_path, content, message):
     path = _file(tmp_path, content)
-    with pytest.raises(ScenarioError) as raised:
-        read_yaml_mapping(path)
-    assert str(raised.value) == f"scenario file {path} is not valid YAML ({message})"
+    assert _refusal(path) == f"scenario file {path} is not valid YAML ({message})"
 
 
 def test_a_key_merged_in_and_given_again_is_the_one_given(tmp_path):
@@ -73,10 +78,8 @@ def test_a_file_of_the_most_bytes_is_read_and_one_more_refused(tmp_path):
     path = _file(tmp_path, head + "x" * (MAX_BYTES - len(head)))
     assert len(read_yaml_mapping(path)["a"]) == MAX_BYTES - len(head)
     path = _file(tmp_path, head + "x" * (MAX_BYTES - len(head) + 1))
-    with pytest.raises(ScenarioError) as raised:
-        read_yaml_mapping(path)
-    assert str(raised.value) == (f"scenario file {path} is longer than 16 MiB; a scenario "
-                                 "holds settings, not data")
+    assert _refusal(path) == (f"scenario file {path} is longer than 16 MiB; a scenario "
+                              "holds settings, not data")
 
 
 @pytest.mark.parametrize(("content", "message"), [
@@ -89,15 +92,11 @@ def test_a_file_of_the_most_bytes_is_read_and_one_more_refused(tmp_path):
 ])
 def test_bytes_that_are_not_a_mapping_are_refused_by_name(tmp_path, content, message):
     path = _file(tmp_path, content)
-    with pytest.raises(ScenarioError) as raised:
-        read_yaml_mapping(path)
-    assert str(raised.value) == f"scenario file {path} {message}"
+    assert _refusal(path) == f"scenario file {path} {message}"
 
 
 def test_a_file_that_cannot_be_read_is_named(tmp_path):
-    with pytest.raises(ScenarioError) as raised:
-        read_yaml_mapping(tmp_path)
-    assert str(raised.value) == f"scenario file {tmp_path} cannot be read (Is a directory)"
+    assert _refusal(tmp_path) == f"scenario file {tmp_path} cannot be read (Is a directory)"
 
 
 def test_a_value_is_read_as_a_files_is_without_a_place():
