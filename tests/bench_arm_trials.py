@@ -25,8 +25,8 @@ from example_arms import EXAMPLE_ARMS, arm_settings
 from lapack_floor import dgeev_microseconds
 from test_arm_tuning import fastest_modes
 
-from drake_sdre.experiment import build_experiment
-from drake_sdre.scenario import load_scenario
+from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.scenario_loading import load_scenario
 
 
 def trial_seconds(experiment, repeats: int):

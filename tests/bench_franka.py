@@ -30,7 +30,7 @@ from lapack_floor import (  # noqa: E402
     steal_share,
 )
 
-from drake_sdre.results import read_summary  # noqa: E402
+from drake_sdre.results.store import read_summary  # noqa: E402
 from tests.franka_sim_robot import drake_sdre, franka_sim  # noqa: E402
 
 

@@ -25,8 +25,8 @@ sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 
 from lapack_floor import dgeev_microseconds  # noqa: E402
 
-from drake_sdre.experiment import build_wire_experiment  # noqa: E402
-from drake_sdre.scenario import load_scenario  # noqa: E402
+from drake_sdre.experiments.experiment import build_wire_experiment  # noqa: E402
+from drake_sdre.experiments.scenario_loading import load_scenario  # noqa: E402
 from drake_sdre.wire.control_step import ControlStep  # noqa: E402
 
 
@@ -130,8 +130,9 @@ def main(samples: int = 3000) -> None:
 def kernels(samples: int = 3000) -> None:
     """The Riccati kernels alone along the same move: the full solve (compiled_gains) and
     the warm start (warm_gains) in turn at each sample, with dgeev beside."""
-    from drake_sdre import riccati_kernels, tree_kernels
-    from drake_sdre.scaling_law import r_law_time_to_go
+    from drake_sdre.control import riccati_kernels
+    from drake_sdre.control.scaling_law import r_law_time_to_go
+    from drake_sdre.model import tree_kernels
 
     setup = build_wire_experiment(load_scenario("franka_regulation"))
     model, size, h = setup.model, setup.model.num_coordinates, setup.sample_period

@@ -18,8 +18,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 from example_arms import EXAMPLE_ARMS, arm_settings
 
-from drake_sdre.results import millimetres
-from drake_sdre.study import run_named
+from drake_sdre.apps.study import run_named
+from drake_sdre.results.store import millimetres
 
 
 def main() -> None:

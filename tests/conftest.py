@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drake_sdre.dynamics import ManipulatorModel, literal_spherical_arm_inertias
-from drake_sdre.model_files import model_path
+from drake_sdre.model.dynamics import ManipulatorModel, literal_spherical_arm_inertias
+from drake_sdre.model.model_files import model_path
 
 ARM_URDF = model_path("spherical_3dof.urdf")
 PENDULUM_URDF = model_path("vp_pendulum.urdf")

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from drake_sdre.model_loading import ModelSource
+from drake_sdre.model.model_loading import ModelSource
 
 
 def example_robot_data() -> Path:

@@ -98,4 +98,4 @@ def franka_sim(folder: Path, enforce: bool = True) -> Iterator[FrankaSim]:
 
 def drake_sdre(*arguments: str) -> list[str]:
     """The command line of this environment's drake-sdre."""
-    return [sys.executable, "-m", "drake_sdre.cli", *arguments]
+    return [sys.executable, "-m", "drake_sdre.apps.cli", *arguments]

@@ -8,7 +8,7 @@ equivalent mutant (one that cannot change any result), which the audit's reader 
 
 Usage (from the repository's root; not collected by pytest):
 
-    python tests/mutation_audit.py drake_sdre/learning.py --tests tests/test_learning.py \\
+    python tests/mutation_audit.py drake_sdre/learning/rules.py --tests tests/test_learning.py \\
         [--functions NAME,...] [--keyword EXPR] [--kernels numpy|numba] [--most 40] \\
         [--lines N,...] [--seed 0] [--timeout 600] [--json OUT]
 

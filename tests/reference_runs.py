@@ -17,9 +17,9 @@ import json
 import sys
 from pathlib import Path
 
-from drake_sdre.experiment import build_experiment
-from drake_sdre.scenario import load_scenario
-from drake_sdre.trials import TrialHistory
+from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.experiments.trials import TrialHistory
 
 DATA = Path(__file__).parent / "data"
 GRID_INDICES = [0, 500, 1500, 2950, 3500, 4000]

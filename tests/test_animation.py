@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_sdre.animation import CAMERA_DIRECTION, FIELD_OF_VIEW, framing_camera
+from drake_sdre.results.animation import CAMERA_DIRECTION, FIELD_OF_VIEW, framing_camera
 
 
 def test_every_point_lies_in_the_view_and_the_farthest_touches_its_edge(rng):

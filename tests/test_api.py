@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 import drake_sdre
-from drake_sdre import errors
+from drake_sdre.core import errors
 
 MODULES = sorted(info.name for info in pkgutil.iter_modules(drake_sdre.__path__)
                  if not info.name.startswith("_"))
@@ -24,9 +24,9 @@ def test_every_public_module_declares_what_it_exports(name):
 
 
 def test_the_exceptions_live_in_one_module():
-    from drake_sdre.dynamics import ModelError
-    from drake_sdre.riccati import RiccatiError
-    from drake_sdre.scenario import ScenarioError
+    from drake_sdre.control.riccati import RiccatiError
+    from drake_sdre.core.errors import ScenarioError
+    from drake_sdre.model.dynamics import ModelError
 
     assert (ModelError, RiccatiError, ScenarioError) == (
         errors.ModelError, errors.RiccatiError, errors.ScenarioError)
@@ -71,4 +71,4 @@ def test_no_import_cycle():
     for name in sorted(graph):
         if name not in state:
             visit(name, [])
-    assert "drake_sdre.results" in graph["drake_sdre.study"]  # the graph is really read
+    assert "drake_sdre.results.store" in graph["drake_sdre.apps.study"]  # the graph is really read

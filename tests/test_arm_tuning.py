@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from example_arms import EXAMPLE_ARMS, arm_settings
 
-from drake_sdre.arm_weights import DAMPING_FACTOR, fastest_mode, speed_bound
-from drake_sdre.experiment import build_experiment
-from drake_sdre.scenario import load_scenario
+from drake_sdre.control.arm_weights import DAMPING_FACTOR, fastest_mode, speed_bound
+from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.scenario_loading import load_scenario
 
 
 def fastest_modes(experiment, data) -> tuple[np.ndarray, np.ndarray]:

@@ -1,4 +1,4 @@
-"""Weights sized to the arm (drake_sdre.arm_weights, docs/method.md §16), checked against
+"""Weights sized to the arm (drake_sdre.control.arm_weights, docs/method.md §16), checked against
 Drake's Riccati solver, the closed forms of a mass-spring-damper and the finite-horizon
 gain; and the eigenvector form's scale-free condition."""
 
@@ -10,7 +10,7 @@ import warnings
 import numpy as np
 import pytest
 
-from drake_sdre.arm_weights import (
+from drake_sdre.control.arm_weights import (
     EFFORT_SHARE,
     arm_weights,
     effort_bandwidth,
@@ -18,8 +18,8 @@ from drake_sdre.arm_weights import (
     mass_along_path,
     speed_bound,
 )
-from drake_sdre.gains import pd_type_gains
-from drake_sdre.riccati import (
+from drake_sdre.control.gains import pd_type_gains
+from drake_sdre.control.riccati import (
     RiccatiForm,
     care,
     integrate_riccati_ode,

@@ -15,10 +15,13 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_sdre.experiment import build_experiment
-from drake_sdre.sample_timing import SampleTiming
-from drake_sdre.scenario import ScenarioError, load_scenario
-from drake_sdre.sddre_evaluation import evaluate
+from drake_sdre.control.sddre_evaluation import evaluate
+from drake_sdre.core.errors import ScenarioError
+from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.experiments.trials import TrialHistory
+from drake_sdre.model.sample_timing import SampleTiming
+from drake_sdre.model.vp_hardware import BenchEffects, PivotFriction, RotorActuator, quantize_angle
 from drake_sdre.systems import (
     CoulombFriction,
     Encoder,
@@ -27,8 +30,6 @@ from drake_sdre.systems import (
     PitchServo,
     RotorTorque,
 )
-from drake_sdre.trials import TrialHistory
-from drake_sdre.vp_hardware import BenchEffects, PivotFriction, RotorActuator, quantize_angle
 
 ROTOR = RotorActuator()
 COUNT = 2 * math.pi / 10000  # vp_experiment's encoder: 10000 counts per revolution
@@ -471,7 +472,7 @@ def test_bad_bench_settings_are_refused(name, overrides, message):
 
 
 def test_running_vp_experiment_writes_the_sources_three_figures(tmp_path):
-    from drake_sdre.study import run_named
+    from drake_sdre.apps.study import run_named
 
     run_named("vp_experiment", {"trials": 2}, tmp_path, quiet=True)
     for name in ("sample_intervals.png", "angle_error.png", "servo_command.png"):
@@ -496,7 +497,7 @@ def test_a_batch_over_seeds_retunes_one_diagram_to_the_fresh_result():
 
 
 def test_check_scenario_refuses_the_rotor_on_the_arm():
-    from drake_sdre.experiment import check_scenario
+    from drake_sdre.experiments.experiment import check_scenario
 
     with pytest.raises(ScenarioError, match="one actuated joint"):
         check_scenario(load_scenario("regulation", {"bench.actuator": True}))

@@ -75,7 +75,7 @@ def test_animation_page_draws_the_robot(tmp_path):
     ARTIFACTS.mkdir(exist_ok=True)
     out = tmp_path / "run"
     result = subprocess.run(
-        [sys.executable, "-m", "drake_sdre.cli", "run", "regulation", "--trials", "2",
+        [sys.executable, "-m", "drake_sdre.apps.cli", "run", "regulation", "--trials", "2",
          "--set", "t_final=1.0", "--out", str(out), "--html", "--quiet"],
         capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
@@ -84,9 +84,9 @@ def test_animation_page_draws_the_robot(tmp_path):
 
     from pydrake.geometry import Meshcat
 
-    from drake_sdre.animation import TrialAnimator, framing_camera
-    from drake_sdre.model_files import model_path
-    from drake_sdre.trials import TrialHistory
+    from drake_sdre.experiments.trials import TrialHistory
+    from drake_sdre.model.model_files import model_path
+    from drake_sdre.results.animation import TrialAnimator, framing_camera
 
     empty = Meshcat()
     history = TrialHistory.load(out / "history.npz")
@@ -120,15 +120,15 @@ def test_a_real_arms_page_shows_its_meshes(tmp_path):
     from example_arms import example_arm_source
     from pydrake.geometry import Meshcat
 
-    from drake_sdre.animation import TrialAnimator, framing_camera
-    from drake_sdre.trials import TrialHistory
+    from drake_sdre.experiments.trials import TrialHistory
+    from drake_sdre.results.animation import TrialAnimator, framing_camera
 
     browser = chromium()
     ARTIFACTS.mkdir(exist_ok=True)
     source = example_arm_source("ur5")
     out = tmp_path / "ur5"
     result = subprocess.run(
-        [sys.executable, "-m", "drake_sdre.cli", "run", "robot_regulation", "--trials", "2",
+        [sys.executable, "-m", "drake_sdre.apps.cli", "run", "robot_regulation", "--trials", "2",
          "--set", f"model.file={source.file}", "--set",
          f"model.packages={{example-robot-data: {source.packages['example-robot-data']}}}",
          "--set", "t_final=0.5", "--out", str(out), "--html", "--quiet"],

@@ -1,5 +1,5 @@
 """Caches never fail a run, and a damaged mesh is named with what is wrong with it
-(drake_sdre.user_cache, drake_sdre.mesh_cache, the loader's visuals)."""
+(drake_sdre.core.user_cache, drake_sdre.model.mesh_cache, the loader's visuals)."""
 
 from __future__ import annotations
 
@@ -17,10 +17,10 @@ from pydrake.geometry import Role
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_sdre import user_cache
-from drake_sdre.errors import MeshError
-from drake_sdre.mesh_cache import as_obj
-from drake_sdre.model_loading import ModelSource, load_model
+from drake_sdre.core import user_cache
+from drake_sdre.core.errors import MeshError
+from drake_sdre.model.mesh_cache import as_obj
+from drake_sdre.model.model_loading import ModelSource, load_model
 
 BOX_STL = trimesh.exchange.stl.export_stl(trimesh.creation.box())  # 12 triangles, 684 bytes
 
@@ -156,7 +156,7 @@ def test_a_run_with_its_page_goes_on_through_an_unwritable_cache_and_a_damaged_m
     blocked.write_text("")
     out = tmp_path / "out"
     result = subprocess.run(
-        [sys.executable, "-m", "drake_sdre.cli", "run", "robot_regulation", "--trials", "1",
+        [sys.executable, "-m", "drake_sdre.apps.cli", "run", "robot_regulation", "--trials", "1",
          "--set", f"model.file={urdf}", "--set", "model.weld=base", "--set", "t_final=0.5",
          "--out", str(out), "--html", "--quiet"],
         capture_output=True, text=True, timeout=600,
@@ -195,7 +195,7 @@ def test_a_run_with_its_page_goes_on_through_an_unwritable_cache_and_a_damaged_m
 ])
 def test_a_visual_meshcat_draws_as_it_is_is_checked_to_its_edges(tmp_path, name, content,
                                                                   problem):
-    from drake_sdre.mesh_cache import visual_problem
+    from drake_sdre.model.mesh_cache import visual_problem
 
     (tmp_path / "beside.bin").write_bytes(b"\0\0\0")
     path = tmp_path / name
@@ -204,7 +204,7 @@ def test_a_visual_meshcat_draws_as_it_is_is_checked_to_its_edges(tmp_path, name,
 
 
 def test_a_visual_is_checked_again_once_it_changes(tmp_path):
-    from drake_sdre.mesh_cache import visual_problem
+    from drake_sdre.model.mesh_cache import visual_problem
 
     path = tmp_path / "arm.obj"
     path.write_bytes(b"v 0 0 0\n")

@@ -1,6 +1,6 @@
-"""End-effector paths on any arm: the shapes and their timing (drake_sdre.cartesian_path)
+"""End-effector paths on any arm: the shapes and their timing (drake_sdre.model.cartesian_path)
 against closed forms, and the joint trajectory by inverse kinematics
-(drake_sdre.trajectory.path_trajectory) against the arm's forward kinematics."""
+(drake_sdre.experiments.trajectory.path_trajectory) against the arm's forward kinematics."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from example_arms import example_arm_source
 
-from drake_sdre.cartesian_path import circle_path, line_path, waypoint_path
-from drake_sdre.dynamics import ManipulatorModel
-from drake_sdre.trajectory import path_trajectory, quintic_time_scaling
+from drake_sdre.experiments.trajectory import path_trajectory, quintic_time_scaling
+from drake_sdre.model.cartesian_path import circle_path, line_path, waypoint_path
+from drake_sdre.model.dynamics import ManipulatorModel
 
 
 def test_a_line_is_the_quintic_between_its_ends():

@@ -10,7 +10,7 @@ import pytest
 from child_signals import assert_keeps_the_finished_trials, with_ctrl_c
 
 from drake_sdre import __version__
-from drake_sdre.bench import (
+from drake_sdre.apps.bench import (
     COMPILED_FLOOR,
     FILTER_OPTIONS,
     NUMPY_TRIAL,
@@ -21,7 +21,7 @@ from drake_sdre.bench import (
 
 
 def run_cli(*arguments: str, cwd=None, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "drake_sdre.cli", *arguments],
+    return subprocess.run([sys.executable, "-m", "drake_sdre.apps.cli", *arguments],
                           capture_output=True, text=True, timeout=timeout, cwd=cwd)
 
 
@@ -228,7 +228,7 @@ def test_kernels_status_says_which_path_runs():
     (lambda text: text.replace("</robot>", ""), "does not parse"),
 ])
 def test_bad_urdfs_exit_2_with_one_line(tmp_path, edit, message):
-    from drake_sdre.model_files import model_path
+    from drake_sdre.model.model_files import model_path
 
     urdf = tmp_path / "edited.urdf"
     urdf.write_text(edit(model_path("spherical_3dof.urdf").read_text()))
@@ -257,7 +257,7 @@ def test_a_one_parameter_series_runs_as_a_resumable_sweep(tmp_path):
 def test_a_reader_that_leaves_early_gets_no_traceback():
     """``drake-sdre list | head -1`` where head has gone before the first line: the pipe
     is closed under the command, which stops with 141 (128 + SIGPIPE) and says nothing."""
-    process = subprocess.Popen([sys.executable, "-m", "drake_sdre.cli", "list"],
+    process = subprocess.Popen([sys.executable, "-m", "drake_sdre.apps.cli", "list"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     process.stdout.close()
     stderr = process.stderr.read().decode()
@@ -271,7 +271,7 @@ def test_ctrl_c_during_run_keeps_the_finished_trials_and_says_so(tmp_path):
 
     out = tmp_path / "run"
     process = subprocess.Popen(
-        [sys.executable, "-m", "drake_sdre.cli", "run", "regulation", "--trials", "30",
+        [sys.executable, "-m", "drake_sdre.apps.cli", "run", "regulation", "--trials", "30",
          "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         preexec_fn=with_ctrl_c)
     deadline = time.monotonic() + 120
@@ -287,10 +287,9 @@ def test_ctrl_c_during_run_keeps_the_finished_trials_and_says_so(tmp_path):
 
 
 def test_an_interrupted_rewrite_leaves_the_run_before_untouched(tmp_path, monkeypatch):
-    from drake_sdre import plots
-    from drake_sdre.experiment import build_experiment
-    from drake_sdre.results import is_finished, write_results
-    from drake_sdre.scenario import load_scenario
+    from drake_sdre.experiments.experiment import build_experiment
+    from drake_sdre.experiments.scenario_loading import load_scenario
+    from drake_sdre.results.store import is_finished, plots, write_results
 
     experiment = build_experiment(load_scenario("vp_pendulum", {"trials": 1}))
     history = experiment.run()

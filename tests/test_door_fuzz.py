@@ -26,11 +26,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pydrake.lcm import DrakeLcm
 
-from drake_sdre.cli import main
-from drake_sdre.errors import WireError
-from drake_sdre.experiment import build_wire_experiment
-from drake_sdre.model_loading import ModelSource, load_model
-from drake_sdre.scenario import load_scenario
+from drake_sdre.apps.cli import main
+from drake_sdre.core.errors import WireError
+from drake_sdre.experiments.experiment import build_wire_experiment
+from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.model.model_loading import ModelSource, load_model
 from drake_sdre.wire.controller_node import ControllerNode
 from drake_sdre.wire.messages import (
     RobotMode,
@@ -41,7 +41,7 @@ from drake_sdre.wire.messages import (
     encode_status,
 )
 
-COMMAND = [sys.executable, "-m", "drake_sdre.cli"]
+COMMAND = [sys.executable, "-m", "drake_sdre.apps.cli"]
 SHORT = ["--trials", "1", "--set", "t_final=0.125", "--quiet"]
 BOX_STL = trimesh.exchange.stl.export_stl(trimesh.creation.box())  # 12 triangles
 
@@ -296,7 +296,7 @@ def _arm_with_visuals(folder: Path, names: list[str]) -> Path:
 @pytest.fixture()
 def own_cache(tmp_path, monkeypatch):
     """Conversions into a cache of the test's own (the user's untouched)."""
-    from drake_sdre import user_cache
+    from drake_sdre.core import user_cache
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     monkeypatch.setattr(user_cache, "_CHOSEN", {})

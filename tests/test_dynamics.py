@@ -9,8 +9,8 @@ import pytest
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_sdre import dynamics
-from drake_sdre.dynamics import (
+from drake_sdre.model import dynamics
+from drake_sdre.model.dynamics import (
     SPHERICAL_ARM_LITERAL_TABLE,
     ManipulatorModel,
     ModelError,
@@ -18,8 +18,8 @@ from drake_sdre.dynamics import (
     parse_model_file,
     vp_pendulum_inertia,
 )
-from drake_sdre.kinematics import SphericalArmGeometry
-from drake_sdre.model_files import model_path
+from drake_sdre.model.kinematics import SphericalArmGeometry
+from drake_sdre.model.model_files import model_path
 
 ARM_URDF = model_path("spherical_3dof.urdf")
 PENDULUM_URDF = model_path("vp_pendulum.urdf")
@@ -103,7 +103,7 @@ def test_literal_table_reaches_bodies_and_mass_matrix(literal_arm, rng):
 
 def test_literal_table_is_warned_once(monkeypatch, caplog):
     monkeypatch.setattr(dynamics, "_WARNED_NONPHYSICAL", set())
-    with caplog.at_level(logging.WARNING, logger="drake_sdre.dynamics"):
+    with caplog.at_level(logging.WARNING, logger="drake_sdre.model.dynamics"):
         for _ in range(2):
             ManipulatorModel.from_file(ARM_URDF, inertia_overrides=literal_spherical_arm_inertias())
     warnings = [r for r in caplog.records if "non-physical" in r.getMessage()]

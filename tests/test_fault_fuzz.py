@@ -31,11 +31,11 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from permissions import honouring_permissions
 
-from drake_sdre.results import stored_run_problem
-from drake_sdre.scenario import load_scenario
-from drake_sdre.trial_store import TrialStore
+from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.results.store import stored_run_problem
+from drake_sdre.results.trial_store import TrialStore
 
-COMMAND = [sys.executable, "-m", "drake_sdre.cli", "run", "vp_pendulum", "--trials", "2",
+COMMAND = [sys.executable, "-m", "drake_sdre.apps.cli", "run", "vp_pendulum", "--trials", "2",
            "--quiet"]
 
 

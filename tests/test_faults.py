@@ -17,12 +17,11 @@ import pytest
 from child_signals import assert_keeps_the_finished_trials
 from permissions import honouring_permissions, in_a_read_only_mount
 
-from drake_sdre.errors import StoreError
-from drake_sdre.results import output_lock, stored_failures
-from drake_sdre.scenario import ScenarioError
-from drake_sdre.trials import KeptLogs, TrialHistory
+from drake_sdre.core.errors import ScenarioError, StoreError
+from drake_sdre.experiments.trials import KeptLogs, TrialHistory
+from drake_sdre.results.store import output_lock, stored_failures
 
-COMMAND = [sys.executable, "-m", "drake_sdre.cli"]
+COMMAND = [sys.executable, "-m", "drake_sdre.apps.cli"]
 OVERFLOWING_Q = "Q=[1e300,1e300,1e300,1e300,1e300,1e300]"  # no stabilizing Riccati solution
 
 
@@ -85,7 +84,8 @@ def test_sigterm_and_sighup_are_handled_like_ctrl_c(tmp_path, number, code):
 
 _SIGNAL_IN_A_FINALIZER = """
 import os, signal, sys, weakref
-from drake_sdre import cli, plots
+from drake_sdre.apps import cli
+from drake_sdre.results.store import plots
 drawn = plots.write_trial_plots
 class Thing:
     pass
@@ -202,7 +202,8 @@ def test_a_read_only_file_system_is_refused_before_anything_runs(tmp_path):
 
 _TURNS_READ_ONLY = """
 import os, sys
-from drake_sdre import cli, plots
+from drake_sdre.apps import cli
+from drake_sdre.results.store import plots
 drawn = plots.write_trial_plots
 def draw_then_lock_the_folder(*arguments, **options):
     drawn(*arguments, **options)
@@ -239,7 +240,7 @@ def test_a_run_that_will_not_fit_is_refused_before_its_folder_is_made(tmp_path):
     """Against the real file system's free space: one byte more than it has."""
     import shutil
 
-    from drake_sdre.results import check_free_space
+    from drake_sdre.results.store import check_free_space
 
     out = tmp_path / "new" / "run"
     check_free_space(out, 1_000_000)
@@ -250,10 +251,10 @@ def test_a_run_that_will_not_fit_is_refused_before_its_folder_is_made(tmp_path):
 
 @pytest.mark.parametrize("kept", ["all", "first_last", "none"])
 def test_the_space_a_run_asks_for_bounds_what_it_writes(tmp_path, kept):
-    from drake_sdre.experiment import build_experiment
-    from drake_sdre.results import write_results
-    from drake_sdre.scenario import load_scenario
-    from drake_sdre.trial_store import TrialStore
+    from drake_sdre.experiments.experiment import build_experiment
+    from drake_sdre.experiments.scenario_loading import load_scenario
+    from drake_sdre.results.store import write_results
+    from drake_sdre.results.trial_store import TrialStore
 
     experiment = build_experiment(load_scenario("vp_pendulum", {"trials": 3}))
     store = TrialStore(tmp_path / "run")  # its trials stay on disk till the results are in
@@ -328,7 +329,7 @@ def test_loading_a_damaged_history_raises_one_error_naming_the_file(tmp_path, da
 def test_the_free_space_refusal_gives_its_figures_in_megabytes(tmp_path, monkeypatch):
     import shutil
 
-    from drake_sdre import results
+    from drake_sdre.results.store import store as results
 
     usage = shutil.disk_usage(tmp_path)
     monkeypatch.setattr(results.shutil, "disk_usage",
@@ -346,7 +347,7 @@ def test_a_lock_file_replaced_as_it_is_opened_is_taken_anew(tmp_path, monkeypatc
     import fcntl
     import os
 
-    from drake_sdre import results
+    from drake_sdre.results.store import store as results
 
     path = tmp_path / ".drake-sdre.lock"
     inodes, holders, real_open = [], [], os.open
@@ -373,8 +374,8 @@ def test_a_lock_file_replaced_as_it_is_opened_is_taken_anew(tmp_path, monkeypatc
 
 def test_a_store_error_met_while_the_exit_code_is_decided_is_one_line_and_exit_2(
         monkeypatch, capsys):
-    from drake_sdre import cli
-    from drake_sdre.errors import StoreError
+    from drake_sdre.apps import cli
+    from drake_sdre.core.errors import StoreError
 
     def damaged(_):
         raise StoreError("out/summary.json: does not load (Expecting value)\nmore")

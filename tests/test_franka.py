@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_sdre.dynamics import ManipulatorModel
-from drake_sdre.results import read_summary
+from drake_sdre.model.dynamics import ManipulatorModel
+from drake_sdre.results.store import read_summary
 from tests.child_signals import with_ctrl_c
 from tests.franka_sim_robot import FrankaSim, drake_sdre, franka_sim
 from tests.network_namespace import private_network

@@ -19,9 +19,10 @@ from pathlib import Path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from drake_sdre.cli import main
-from drake_sdre.results import stored_failures
-from drake_sdre.scenario import load_scenario, setting_aliases
+from drake_sdre.apps.cli import main
+from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.experiments.settings import setting_aliases
+from drake_sdre.results.store import stored_failures
 
 SETTINGS = sorted(set(setting_aliases().values()))
 SHORT_RUN = ["--set", "trials=1", "--set", "t_final=0.125", "--quiet"]

@@ -9,9 +9,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from drake_sdre.errors import RiccatiError
-from drake_sdre.gains import pd_type_gains
-from drake_sdre.riccati import care, sddre_gain
+from drake_sdre.control.gains import pd_type_gains
+from drake_sdre.control.riccati import care, sddre_gain
+from drake_sdre.core.errors import RiccatiError
 
 ENTRIES = st.floats(allow_nan=True, allow_infinity=True, width=64) | st.sampled_from(
     [0.0, 1.0, -1.0, 1e-300, 1e300])
@@ -84,7 +84,7 @@ SCALARS = st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from(
 @given(Q=MATRICES, F=MATRICES, R0=MATRICES, r0=SCALARS, rho1=SCALARS, rho2_bar=SCALARS,
        t_final=SCALARS)
 def test_sddre_parameters_take_any_values(Q, F, R0, r0, rho1, rho2_bar, t_final):
-    from drake_sdre.sddre_parameters import SDDREParameters
+    from drake_sdre.control.sddre_parameters import SDDREParameters
 
     try:
         SDDREParameters(Q=Q, F=F, R0=R0, r0=r0, rho1=rho1, rho2_bar=rho2_bar,

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from drake_sdre.gains import (
+from drake_sdre.control.gains import (
     lyapunov_function,
     pd_type_gains,
     position_factor,
@@ -17,8 +17,8 @@ from drake_sdre.gains import (
     top_singular_triple,
     untransformed_gains,
 )
-from drake_sdre.riccati import sddre_gain
-from drake_sdre.scaling_law import (
+from drake_sdre.control.riccati import sddre_gain
+from drake_sdre.control.scaling_law import (
     NormOption,
     RLaw,
     RLawOptions,

@@ -1,5 +1,5 @@
-"""The compiled kernels (drake_sdre.riccati_kernels) against the NumPy path, and the choice
-of path (drake_sdre.kernels): with the real Drake models and numba."""
+"""The compiled kernels (drake_sdre.control.riccati_kernels) against the NumPy path, and the choice
+of path (drake_sdre.control.kernels): with the real Drake models and numba."""
 
 from __future__ import annotations
 
@@ -14,21 +14,23 @@ import time
 import numpy as np
 import pytest
 
-from drake_sdre import _numba, kernels, riccati_kernels, tree_kernels
-from drake_sdre.dynamics import ManipulatorModel
-from drake_sdre.errors import RiccatiError
-from drake_sdre.experiment import build_experiment
-from drake_sdre.kernels import KERNELS_VARIABLE, KernelPath, path_override
-from drake_sdre.model_files import model_path
-from drake_sdre.scaling_law import NormOption, RiccatiWeight, RLaw, RLawOptions
-from drake_sdre.scenario import load_scenario
-from drake_sdre.sddre_evaluation import (
+from drake_sdre.control import kernels, riccati_kernels
+from drake_sdre.control.kernels import KERNELS_VARIABLE, KernelPath, path_override
+from drake_sdre.control.scaling_law import NormOption, RiccatiWeight, RLaw, RLawOptions
+from drake_sdre.control.sddre_evaluation import (
     WarmStart,
     evaluate,
     filtered_dynamics,
     scaling_dynamics,
 )
-from drake_sdre.sddre_parameters import GainMode, SDDREParameters
+from drake_sdre.control.sddre_parameters import GainMode, SDDREParameters
+from drake_sdre.core import _numba
+from drake_sdre.core.errors import RiccatiError
+from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.model import tree_kernels
+from drake_sdre.model.dynamics import ManipulatorModel
+from drake_sdre.model.model_files import model_path
 
 pytest.importorskip("numba")
 
@@ -248,10 +250,10 @@ def _path_in_fresh_process(cache: str, setting: str) -> dict:
     environment, with the user cache at ``cache``."""
     code = ("import json, os, numpy as np\n"
             "from drake_sdre import kernels\n"
-            "from drake_sdre.dynamics import ManipulatorModel\n"
-            "from drake_sdre.model_files import model_path\n"
-            "from drake_sdre.sddre_evaluation import evaluate\n"
-            "from drake_sdre.sddre_parameters import SDDREParameters\n"
+            "from drake_sdre.model.dynamics import ManipulatorModel\n"
+            "from drake_sdre.model.model_files import model_path\n"
+            "from drake_sdre.control.sddre_evaluation import evaluate\n"
+            "from drake_sdre.control.sddre_parameters import SDDREParameters\n"
             "m = ManipulatorModel.from_file(model_path('vp_pendulum.urdf'))\n"
             "p = SDDREParameters(Q=np.eye(2), F=np.eye(2), R0=np.eye(1), r0=1.1)\n"
             "evaluate(m, np.array([0.3, 0.1]), 0.5, 1.1, p)\n"
@@ -315,7 +317,7 @@ def test_the_bench_compares_two_checkouts_alternating():
     """The probe of ``drake-sdre bench --against``, run against this very checkout."""
     from pathlib import Path
 
-    from drake_sdre.bench import alternating_comparison, format_comparison
+    from drake_sdre.apps.bench import alternating_comparison, format_comparison
 
     root = Path(__file__).resolve().parents[1]
     data = alternating_comparison(root, rounds=1, scenarios=("regulation",), trial_repeats=1)
@@ -510,7 +512,7 @@ def test_a_warm_started_controller_runs_the_trial_of_the_full_solve():
 
 
 def test_a_warm_start_is_refused_where_there_is_nothing_to_start_from():
-    from drake_sdre.errors import ScenarioError
+    from drake_sdre.core.errors import ScenarioError
     from drake_sdre.systems.sddre_controller import SDDREController
 
     arm = ManipulatorModel.from_file(model_path("spherical_3dof.urdf"))

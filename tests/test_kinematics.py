@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drake_sdre.kinematics import Elbow, SphericalArmGeometry
+from drake_sdre.model.kinematics import Elbow, SphericalArmGeometry
 
 SCENARIO_POINTS = [(0.7, 0.0, 0.7), (0.0, -0.4, 0.3), (0.7, 0.3, 0.7), (-0.651, 0.57, 0.7)]
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drake_sdre import _lapack
+from drake_sdre.core import _lapack
 
 
 def test_inverse_solve_and_symmetric_eigenvalues_match_numpy(rng):

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drake_sdre.learning import (
+from drake_sdre.experiments.settings import LearningKind
+from drake_sdre.learning.rules import (
     NewtonRule,
     NoLearning,
     NormOptimalRule,
@@ -13,8 +14,7 @@ from drake_sdre.learning import (
     RegulationRule,
     TrackingRule,
 )
-from drake_sdre.scenario import LearningKind
-from drake_sdre.trial_data import TrialData
+from drake_sdre.learning.trial_data import TrialData
 
 
 def tiny_trial() -> TrialData:

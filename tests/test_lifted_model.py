@@ -9,9 +9,10 @@ import pytest
 import scipy.integrate
 import scipy.linalg
 
-from drake_sdre.experiment import build_experiment
-from drake_sdre.learning import NewtonRule, NormOptimalRule
-from drake_sdre.lifted_model import (
+from drake_sdre.core.errors import ScenarioError
+from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.learning.lifted_model import (
     LiftedTrial,
     end_refinement,
     hold_transition,
@@ -20,7 +21,7 @@ from drake_sdre.lifted_model import (
     node_interpolation,
     norm_optimal_step,
 )
-from drake_sdre.scenario import ScenarioError, load_scenario
+from drake_sdre.learning.rules import NewtonRule, NormOptimalRule
 
 # Two horizontal sliders, one on the other, with viscous damping: M constant, no gravity
 # along the joints, so under PD with gravity compensation the closed loop is linear and

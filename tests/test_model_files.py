@@ -6,16 +6,17 @@ import numpy as np
 import pytest
 from pydrake.multibody.parsing import PackageMap
 
-from drake_sdre.dynamics import ManipulatorModel, ModelError
-from drake_sdre.experiment import build_experiment
-from drake_sdre.model_files import (
+from drake_sdre.core.errors import ScenarioError
+from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.model.dynamics import ManipulatorModel, ModelError
+from drake_sdre.model.model_files import (
     MODELS_DIRECTORY,
     add_model_package,
     model_path,
     resolve_model_file,
     shipped_models,
 )
-from drake_sdre.scenario import ScenarioError, load_scenario
 
 
 def test_the_models_live_in_the_package_with_their_package_xml():

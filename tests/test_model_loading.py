@@ -13,9 +13,9 @@ from example_arms import EXAMPLE_ARMS, example_arm_source, example_robot_data
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_sdre import model_loading
-from drake_sdre.dynamics import ManipulatorModel, ModelError, parse_model_file
-from drake_sdre.model_loading import Actuation, ModelSource, load_model
+from drake_sdre.model import model_loading
+from drake_sdre.model.dynamics import ManipulatorModel, ModelError, parse_model_file
+from drake_sdre.model.model_loading import Actuation, ModelSource, load_model
 
 
 def _loaded(source: ModelSource, geometry: bool = False) -> tuple[MultibodyPlant, object]:
@@ -248,7 +248,7 @@ def test_the_loader_reads_a_shipped_model_as_drakes_parser_does(name):
     the file itself, Drake's own tags (drake:rotor_inertia, drake:gear_ratio) included."""
     from pydrake.multibody.parsing import Parser
 
-    from drake_sdre.model_files import model_path
+    from drake_sdre.model.model_files import model_path
 
     direct = MultibodyPlant(time_step=0.0)
     Parser(direct).AddModels(str(model_path(name)))

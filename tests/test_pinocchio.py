@@ -14,8 +14,8 @@ import pytest
 from example_arms import example_arm_source
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_sdre.dynamics import ManipulatorModel
-from drake_sdre.model_loading import load_model
+from drake_sdre.model.dynamics import ManipulatorModel
+from drake_sdre.model.model_loading import load_model
 
 pin = pytest.importorskip("pinocchio")
 

@@ -6,9 +6,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drake_sdre.gains import pd_type_gains, spectral_norm
-from drake_sdre.riccati import care, sddre_gain
-from drake_sdre.scaling_law import scaling_terms
+from drake_sdre.control.gains import pd_type_gains, spectral_norm
+from drake_sdre.control.riccati import care, sddre_gain
+from drake_sdre.control.scaling_law import scaling_terms
 
 SEEDS = st.integers(min_value=0, max_value=2**32 - 1)
 

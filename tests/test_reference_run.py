@@ -5,7 +5,7 @@ Two cases: the default (Riccati at the current r) and the nominal weight, which 
 default before. Both files were written with the eigenvector Riccati form on the NumPy path
 (the default until issue 22) on an earlier machine. What is held at 1e-9, normwise: the
 trials' metrics, the logged positions, gains K_SP and scaling r, on both evaluation paths
-(drake_sdre.kernels). The learned table is held at 1e-6: it is made of the gains times
+(drake_sdre.control.kernels). The learned table is held at 1e-6: it is made of the gains times
 the final velocity error e'(t_f), which the stiff end of the trial (K(tau) -> F in the last
 milliseconds) makes sensitive to rounding. Measured: a relative perturbation of 1e-15 in
 every Riccati gain moves e'(t_f) of trial 2 by up to 5e-7 relative and the table by ~2e-8;
@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 from reference_runs import CASES, RECORD_KEYS, reference_path, run_case, summarize
 
-from drake_sdre.kernels import KernelPath, path_override
+from drake_sdre.control.kernels import KernelPath, path_override
 
 HELD = 1e-9  # metrics and logs, relative, normwise
 TABLE_HELD = 1e-6  # the learned table (see above)

@@ -12,8 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_sdre.errors import StoreError
-from drake_sdre.results import (
+from drake_sdre.core.errors import StoreError
+from drake_sdre.experiments.trials import TrialHistory, TrialRecord
+from drake_sdre.results.store import (
     ProgressBar,
     atomic_write,
     falls_every_trial,
@@ -29,7 +30,6 @@ from drake_sdre.results import (
     stored_run_problem,
     table_row,
 )
-from drake_sdre.trials import TrialHistory, TrialRecord
 
 
 @pytest.mark.parametrize(("metres", "text"), [
@@ -325,7 +325,7 @@ def test_a_history_of_other_trial_numbers_is_not_the_summarys(tmp_path):
 
 def test_publishing_removes_the_old_summary_first_and_moves_the_new_one_last(tmp_path,
                                                                            monkeypatch):
-    from drake_sdre import results
+    from drake_sdre.results.store import store as results
 
     directory, staging = tmp_path / "run", tmp_path / "run" / ".incoming-1"
     staging.mkdir(parents=True)

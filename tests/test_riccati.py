@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drake_sdre.riccati import (
+from drake_sdre.control.riccati import (
     MODAL_CONDITION_LIMIT,
     RiccatiError,
     RiccatiForm,

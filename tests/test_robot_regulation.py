@@ -11,12 +11,13 @@ import numpy as np
 import pytest
 from example_arms import arm_settings, example_arm_source, example_robot_data
 
-from drake_sdre.arm_weights import arm_weights, effort_bandwidth
-from drake_sdre.dynamics import ManipulatorModel
-from drake_sdre.experiment import build_experiment, check_scenario
-from drake_sdre.inverse_kinematics import solve_position
-from drake_sdre.results import falls_every_trial
-from drake_sdre.scenario import ScenarioError, load_scenario
+from drake_sdre.control.arm_weights import arm_weights, effort_bandwidth
+from drake_sdre.core.errors import ScenarioError
+from drake_sdre.experiments.experiment import build_experiment, check_scenario
+from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.model.dynamics import ManipulatorModel
+from drake_sdre.model.inverse_kinematics import solve_position
+from drake_sdre.results.store import falls_every_trial
 
 
 def test_without_a_bandwidth_the_weights_are_the_sources_sized_to_n_joints():
@@ -126,7 +127,7 @@ def test_run_takes_a_scenario_file_of_the_users(tmp_path):
         "trials: 2\nt_final: 0.3\n")
     (folder / "shorter.yaml").write_text("base: arm.yaml\nt_final: 0.2\n")
     out = tmp_path / "out"
-    result = subprocess.run([sys.executable, "-m", "drake_sdre.cli", "run",
+    result = subprocess.run([sys.executable, "-m", "drake_sdre.apps.cli", "run",
                              str(folder / "shorter.yaml"), "--out", str(out), "--quiet"],
                             capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
@@ -134,7 +135,7 @@ def test_run_takes_a_scenario_file_of_the_users(tmp_path):
     assert summary["scenario"] == "shorter"
     assert summary["config"]["t_final"] == 0.2 and len(summary["trials"]) == 2
     assert summary["config"]["model"]["actuate"] == "all"  # from robot_regulation
-    missing = subprocess.run([sys.executable, "-m", "drake_sdre.cli", "run",
+    missing = subprocess.run([sys.executable, "-m", "drake_sdre.apps.cli", "run",
                               str(folder / "absent.yaml")], capture_output=True, text=True,
                              timeout=120)
     assert missing.returncode == 2

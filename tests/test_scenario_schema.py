@@ -12,27 +12,25 @@ from pathlib import Path
 import pytest
 from pydrake.systems.analysis import SimulatorConfig
 
-from drake_sdre import scenario as scenario_module
-from drake_sdre.kinematics import Elbow
-from drake_sdre.learning import PDTypeRule
-from drake_sdre.riccati import RiccatiForm
-from drake_sdre.scaling_law import NormOption, RiccatiWeight, RLaw, RLawOptions
-from drake_sdre.scenario import (
+from drake_sdre.apps.sweep import parse_param
+from drake_sdre.control.riccati import RiccatiForm
+from drake_sdre.control.scaling_law import NormOption, RiccatiWeight, RLaw, RLawOptions
+from drake_sdre.control.sddre_parameters import FactorRate, GainMode, SDDREParameters
+from drake_sdre.core.errors import ScenarioError
+from drake_sdre.experiments import scenario_loading, series
+from drake_sdre.experiments.scenario_loading import load_scenario, parse_override, scenario_names
+from drake_sdre.experiments.series import load_series
+from drake_sdre.experiments.settings import (
     ControllerKind,
     LearningKind,
     Scenario,
-    ScenarioError,
-    load_scenario,
-    load_series,
-    parse_override,
     resolve_setting,
-    scenario_names,
     setting_aliases,
     tunable_settings,
 )
-from drake_sdre.sddre_parameters import FactorRate, GainMode, SDDREParameters
-from drake_sdre.sweep import parse_param
-from drake_sdre.trials import DivergenceBounds
+from drake_sdre.experiments.trials import DivergenceBounds
+from drake_sdre.learning.rules import PDTypeRule
+from drake_sdre.model.kinematics import Elbow
 
 # The flat names of the scenario before it was nested (every README command uses them):
 # each must keep naming the same setting.
@@ -209,7 +207,7 @@ def test_a_flat_scenario_file_loads_like_the_nested_one(tmp_path, monkeypatch):
         "trials: 3\ncontroller: pd\nKp: [1, 1, 1]\nKd: [2, 2, 2]\nlearning: none\n"
         "start: [0.7, 0.0, 0.7]\ntarget: [0.0, -0.4, 0.3]\naccuracy: 1.0e-5\n")
     (tmp_path / "child.yaml").write_text("base: nested\nrho1: 3.0\nsimulator.accuracy: 1.0e-6\n")
-    monkeypatch.setattr(scenario_module, "SCENARIO_DIRECTORY", tmp_path)
+    monkeypatch.setattr(scenario_loading, "SCENARIO_DIRECTORY", tmp_path)
     nested, flat = load_scenario("nested").settings(), load_scenario("flat").settings()
     assert nested == flat | {"name": "nested"}
     assert nested["controller.kind"] == "pd" and nested["simulator.accuracy"] == 1e-5
@@ -235,7 +233,7 @@ def test_bad_settings_name_their_path(overrides, message):
 
 
 def test_the_simulator_group_reaches_the_trial_runner():
-    from drake_sdre.experiment import build_experiment
+    from drake_sdre.experiments.experiment import build_experiment
 
     experiment = build_experiment(load_scenario(
         "regulation", {"trials": 1, "simulator": {"integration_scheme": "runge_kutta5",
@@ -282,14 +280,14 @@ def test_every_setting_the_readme_names_loads():
     ({"rho1": "x" * 59}, "controller.rho1 must be a number, got '" + "x" * 56 + "..."),
 ])
 def test_a_scalar_setting_of_another_type_is_refused_by_its_path(override, message):
-    with pytest.raises(scenario_module.ScenarioError) as raised:
-        scenario_module.load_scenario("vp_pendulum", override)
+    with pytest.raises(ScenarioError) as raised:
+        scenario_loading.load_scenario("vp_pendulum", override)
     assert str(raised.value) == message
 
 
 def test_a_number_given_as_text_that_reads_as_one_is_taken():
     """YAML 1.1 reads 1e-3 as text; Drake's typed loader reads it as the number."""
-    loaded = scenario_module.load_scenario("vp_pendulum", {"rho1": "1e-3", "trials": "3",
+    loaded = scenario_loading.load_scenario("vp_pendulum", {"rho1": "1e-3", "trials": "3",
                                                            "t_final": 2})
     assert (loaded.controller.rho1, loaded.trials, loaded.t_final) == (1e-3, 3, 2.0)
 
@@ -322,8 +320,8 @@ def test_a_number_given_as_text_that_reads_as_one_is_taken():
 def test_a_series_that_is_not_one_is_refused_by_name(tmp_path, document, message):
     path = tmp_path / "mine.yaml"
     path.write_text(document)
-    with pytest.raises(scenario_module.ScenarioError) as raised:
-        scenario_module.load_series(str(path))
+    with pytest.raises(ScenarioError) as raised:
+        series.load_series(str(path))
     assert str(raised.value) == f"series {str(path)!r}: {message}"
 
 
@@ -331,11 +329,11 @@ def test_a_series_at_its_edges_loads(tmp_path):
     path = tmp_path / "mine.yaml"
     path.write_text("series: vp_pendulum\ndescription: d\ntable: first_last\nvariants:\n"
                     "  - {label: 'a b'}\n  - {label: 'a-b', base: regulation, set: {rho1: 2}}\n")
-    base, variants = scenario_module.load_series(str(path))
+    base, variants = series.load_series(str(path))
     assert base == "vp_pendulum"
     assert [(v.label, v.base, v.overrides) for v in variants] == [
         ("a b", "vp_pendulum", {}), ("a-b", "regulation", {"rho1": 2})]
-    assert scenario_module.load_series_layout(str(path)) == "first_last"
+    assert series.load_series_layout(str(path)) == "first_last"
     path.write_text("series: vp_pendulum\nparameter: rho1\nvalues: [1, 1.5]\n")
-    assert scenario_module.series_parameter(str(path)) == ("rho1", [1, 1.5])
-    assert scenario_module.series_parameter("vp_pendulum") is None
+    assert series.series_parameter(str(path)) == ("rho1", [1, 1.5])
+    assert series.series_parameter("vp_pendulum") is None

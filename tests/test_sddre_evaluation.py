@@ -7,11 +7,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from drake_sdre.errors import RiccatiError
-from drake_sdre.riccati import integrate_riccati_ode
-from drake_sdre.scaling_law import RLaw, RLawOptions, scaling_rate, scaling_terms
-from drake_sdre.sddre_evaluation import evaluate, scaling_dynamics
-from drake_sdre.sddre_parameters import SDDREParameters
+from drake_sdre.control.riccati import integrate_riccati_ode
+from drake_sdre.control.scaling_law import RLaw, RLawOptions, scaling_rate, scaling_terms
+from drake_sdre.control.sddre_evaluation import evaluate, scaling_dynamics
+from drake_sdre.control.sddre_parameters import SDDREParameters
+from drake_sdre.core.errors import RiccatiError
 
 Q = 10.0 * np.diag([1, 1, 1, 2, 2, 2])
 PARAMETERS = SDDREParameters(Q=Q, F=5 * Q, R0=np.eye(3), r0=1.1, rho1=1.5, rho2_bar=8.1675)

@@ -17,13 +17,14 @@ import psutil
 import pytest
 from child_signals import with_ctrl_c
 
-from drake_sdre import sweep
-from drake_sdre.bench import batch_growth
-from drake_sdre.experiment import build_experiment
-from drake_sdre.model_files import model_path
-from drake_sdre.scenario import ScenarioError, load_scenario
-from drake_sdre.sweep import SweepPoint, parse_param, plan, run_point, run_sweep
-from drake_sdre.trials import KeptLogs, TrialHistory
+from drake_sdre.apps import sweep
+from drake_sdre.apps.bench import batch_growth
+from drake_sdre.apps.sweep import SweepPoint, parse_param, plan, run_point, run_sweep
+from drake_sdre.core.errors import ScenarioError
+from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.experiments.trials import KeptLogs, TrialHistory
+from drake_sdre.model.model_files import model_path
 
 
 def test_parse_param_and_plan():
@@ -143,7 +144,7 @@ def test_a_sweeps_plot_shows_millimetres_and_gaps():
 
 
 def sweep_command(out: Path, workers: int, values: str = "0,0.5,1,1.5,2,2.5"):
-    return [sys.executable, "-m", "drake_sdre.cli", "sweep", "vp_pendulum",
+    return [sys.executable, "-m", "drake_sdre.apps.cli", "sweep", "vp_pendulum",
             "--param", f"rho1={values}", "--set", "trials=10", "--workers", str(workers),
             "--out", str(out)]
 
@@ -229,7 +230,7 @@ def test_a_sweep_on_an_existing_dask_cluster(tmp_path):
 def test_a_dask_sweep_warns_of_the_literal_inertias_once_and_keeps_no_logs(tmp_path):
     out = tmp_path / "store"
     result = subprocess.run(
-        [sys.executable, "-m", "drake_sdre.cli", "sweep", "regulation", "--param",
+        [sys.executable, "-m", "drake_sdre.apps.cli", "sweep", "regulation", "--param",
          "rho1=1,2", "--set", "trials=2", "--set", "t_final=1", "--workers", "2",
          "--logs", "none", "--quiet", "--out", str(out)],
         capture_output=True, text=True, timeout=600)
@@ -262,7 +263,7 @@ def test_a_scheduler_lost_mid_sweep_ends_in_one_line_and_the_sweep_resumes(tmp_p
                                   stderr=subprocess.DEVNULL,
                                   env={**os.environ, "OPENBLAS_NUM_THREADS": "1"})
         out = tmp_path / "store"
-        command = [sys.executable, "-m", "drake_sdre.cli", "sweep", "regulation", "--param",
+        command = [sys.executable, "-m", "drake_sdre.apps.cli", "sweep", "regulation", "--param",
                    "rho1=0,0.5,1,1.5,2,2.5", "--set", "trials=3", "--out", str(out)]
         with running([*command, "--scheduler", address]) as process:
             deadline = time.monotonic() + 240

@@ -9,16 +9,21 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_sdre.diagram import build_controlled_plant
-from drake_sdre.dynamics import ManipulatorModel
-from drake_sdre.experiment import build_experiment
-from drake_sdre.gains import position_factor
-from drake_sdre.model_files import model_path
-from drake_sdre.riccati import integrate_riccati_ode, sddre_gain
-from drake_sdre.scaling_law import RLawOptions, saturated_rate, scaling_rate_terms, scaling_terms
-from drake_sdre.scenario import load_scenario
-from drake_sdre.sddre_evaluation import evaluate
-from drake_sdre.sddre_parameters import FactorRate
+from drake_sdre.control.gains import position_factor
+from drake_sdre.control.riccati import integrate_riccati_ode, sddre_gain
+from drake_sdre.control.scaling_law import (
+    RLawOptions,
+    saturated_rate,
+    scaling_rate_terms,
+    scaling_terms,
+)
+from drake_sdre.control.sddre_evaluation import evaluate
+from drake_sdre.control.sddre_parameters import FactorRate
+from drake_sdre.experiments.diagram import build_controlled_plant
+from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.model.dynamics import ManipulatorModel
+from drake_sdre.model.model_files import model_path
 from drake_sdre.systems import (
     FeedforwardSource,
     GravityCompensation,

@@ -1,4 +1,4 @@
-"""The compiled path's M(q) and C(q, v) (drake_sdre.kinematic_tree, .tree_kernels) against
+"""The compiled path's M(q) and C(q, v) (drake_sdre.model.kinematic_tree, .tree_kernels) against
 the MultibodyPlant they are read from, and against identities of their own."""
 
 from __future__ import annotations
@@ -10,13 +10,13 @@ import pytest
 from conftest import ARM_URDF
 from example_arms import EXAMPLE_ARMS, example_arm_source
 
-from drake_sdre import tree_kernels
-from drake_sdre.dynamics import ManipulatorModel
-from drake_sdre.kernels import KernelPath, path_override
-from drake_sdre.kinematic_tree import FIXED, UnsupportedTreeError, kinematic_tree
-from drake_sdre.model_files import model_path
-from drake_sdre.sddre_evaluation import evaluate
-from drake_sdre.sddre_parameters import SDDREParameters
+from drake_sdre.control.kernels import KernelPath, path_override
+from drake_sdre.control.sddre_evaluation import evaluate
+from drake_sdre.control.sddre_parameters import SDDREParameters
+from drake_sdre.model import tree_kernels
+from drake_sdre.model.dynamics import ManipulatorModel
+from drake_sdre.model.kinematic_tree import FIXED, UnsupportedTreeError, kinematic_tree
+from drake_sdre.model.model_files import model_path
 
 RTOL = 1e-12
 
@@ -90,7 +90,7 @@ def slider_arm(tmp_path_factory) -> ManipulatorModel:
 
 
 def _shipped(name: str) -> ManipulatorModel:
-    from drake_sdre.dynamics import literal_spherical_arm_inertias
+    from drake_sdre.model.dynamics import literal_spherical_arm_inertias
 
     if name == "literal_arm":
         return ManipulatorModel.from_file(ARM_URDF,
@@ -188,7 +188,7 @@ def test_a_model_whose_tree_disagrees_serves_the_plants_m_and_c_and_says_why(
     NumPy path's (the plant's M and C serve it)."""
     import logging
 
-    from drake_sdre import dynamics
+    from drake_sdre.model import dynamics
 
     def heavier(*arguments):
         tree = kinematic_tree(*arguments)

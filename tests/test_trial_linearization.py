@@ -1,5 +1,5 @@
 """The loop linearised along the measured trial with frozen gains
-(drake_sdre.trial_linearization, docs/method.md §15 e): its Jacobians against central
+(drake_sdre.learning.trial_linearization, docs/method.md §15 e): its Jacobians against central
 differences of the forward dynamics, and its lifted prediction against two simulated
 trials."""
 
@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from example_arms import arm_settings, example_arm_source
 
-from drake_sdre.dynamics import ManipulatorModel
-from drake_sdre.experiment import build_experiment
-from drake_sdre.lifted_model import node_interpolation
-from drake_sdre.scenario import load_scenario
-from drake_sdre.trial_linearization import FrozenGainLinearizer, frozen_gain_jacobians
+from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.learning.lifted_model import node_interpolation
+from drake_sdre.learning.trial_linearization import FrozenGainLinearizer, frozen_gain_jacobians
+from drake_sdre.model.dynamics import ManipulatorModel
 
 
 def test_the_jacobians_are_those_of_the_forward_dynamics_with_frozen_gains():

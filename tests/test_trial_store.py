@@ -1,4 +1,4 @@
-"""Every finished trial on disk as it finishes (drake_sdre.trial_store): the store itself,
+"""Every finished trial on disk as it finishes (drake_sdre.results.trial_store): the store itself,
 a run resumed in the process, and ``drake-sdre run --resume`` after a SIGKILL, as a user
 would meet it."""
 
@@ -14,12 +14,12 @@ import time
 import numpy as np
 import pytest
 
-from drake_sdre.errors import StoreError
-from drake_sdre.experiment import build_experiment, results_bytes
-from drake_sdre.scenario import ScenarioError, load_scenario
-from drake_sdre.trial_store import TrialStore
+from drake_sdre.core.errors import ScenarioError, StoreError
+from drake_sdre.experiments.experiment import build_experiment, results_bytes
+from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.results.trial_store import TrialStore
 
-COMMAND = [sys.executable, "-m", "drake_sdre.cli"]
+COMMAND = [sys.executable, "-m", "drake_sdre.apps.cli"]
 SHORT_REGULATION = {"controller.sample_period": 0.002, "t_final": 0.2, "trials": 1}
 TIMINGS = ("wall_time_s", "update_time_s")  # the machine's, not the run's numbers
 
@@ -259,7 +259,7 @@ def test_a_series_killed_in_its_second_variant_resumes_there(tmp_path):
     """The finished variant is kept as it is (not run again), the unfinished one carries on
     from its stored trials and the one not begun runs afresh: all end as in the series
     uninterrupted."""
-    from drake_sdre.results import folder_name
+    from drake_sdre.results.store import folder_name
 
     series = tmp_path / "two.yaml"
     series.write_text(SERIES)
@@ -312,8 +312,8 @@ def _stored_run(out, trials: int, last_status: str | None = None):
 ])
 def test_a_resumed_run_whose_trials_all_ended_only_writes_them(tmp_path, stored, asked,
                                                                last_status):
-    from drake_sdre import study
-    from drake_sdre.results import read_summary
+    from drake_sdre.apps import study
+    from drake_sdre.results.store import read_summary
 
     out = tmp_path / "run"
     out.mkdir()
@@ -326,7 +326,7 @@ def test_a_resumed_run_whose_trials_all_ended_only_writes_them(tmp_path, stored,
 
 
 def test_a_resumed_run_asking_fewer_trials_than_stored_is_refused(tmp_path):
-    from drake_sdre import study
+    from drake_sdre.apps import study
 
     out = tmp_path / "run"
     out.mkdir()
@@ -340,7 +340,7 @@ def test_a_resumed_run_asking_fewer_trials_than_stored_is_refused(tmp_path):
 
 
 def test_what_a_stopped_command_kept_is_counted_in_its_variants_folders_too(tmp_path):
-    from drake_sdre.cli import _kept_trials
+    from drake_sdre.apps.cli import _kept_trials
 
     out = tmp_path / "out"
     assert _kept_trials(out, "run") == f"no trial finished; {out} is as it was"

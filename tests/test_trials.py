@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import EventStatus
 
-from drake_sdre.experiment import build_experiment
-from drake_sdre.kinematics import SphericalArmGeometry
-from drake_sdre.results import markdown_table, summary, table_row, write_results
-from drake_sdre.scenario import load_scenario
-from drake_sdre.trials import DivergenceBounds, KeptLogs, TrialHistory, TrialRunner
+from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.experiments.trials import DivergenceBounds, KeptLogs, TrialHistory, TrialRunner
+from drake_sdre.model.kinematics import SphericalArmGeometry
+from drake_sdre.results.store import markdown_table, summary, table_row, write_results
 
 
 @pytest.fixture(scope="module")
@@ -349,7 +349,7 @@ def test_effort_limits_saturate_the_plant_bound_the_table_and_are_recorded(tmp_p
     """The 3-DoF arm with 5 N m actuators: the commanded torque goes past the limit (that is
     saturation, recorded per joint, and no divergence even with the torque bound at 6 N m);
     Drake applies at most the limit; the learned table stays within it."""
-    from drake_sdre.model_files import model_path
+    from drake_sdre.model.model_files import model_path
 
     urdf = tmp_path / "weak_arm.urdf"
     urdf.write_text(model_path("spherical_3dof.urdf").read_text().replace(

@@ -17,7 +17,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_sdre.model_loading import ModelSource, load_model
+from drake_sdre.model.model_loading import ModelSource, load_model
 
 WORLD = '<link name="world"/>'
 INERTIA = '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>'

@@ -18,7 +18,7 @@ import pytest
 from child_signals import with_ctrl_c
 from network_namespace import private_network
 
-from drake_sdre.results import read_summary
+from drake_sdre.results.store import read_summary
 
 pytestmark = pytest.mark.realtime  # their timing needs the machine to themselves
 
@@ -29,7 +29,7 @@ ARM_RATE = {"wire.status_period": 0.01}
 
 
 def _command(*arguments: str) -> list[str]:
-    return [sys.executable, "-m", "drake_sdre.cli", *arguments]
+    return [sys.executable, "-m", "drake_sdre.apps.cli", *arguments]
 
 
 def _settings(settings: dict) -> list[str]:

@@ -14,13 +14,17 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 
-from drake_sdre.dynamics import ManipulatorModel
-from drake_sdre.errors import ScenarioError, WireError
-from drake_sdre.experiment import build_experiment, build_simulated_robot, build_wire_experiment
-from drake_sdre.kernels import KernelPath, path_override
-from drake_sdre.learning import NoLearning
-from drake_sdre.model_files import add_model_package
-from drake_sdre.scenario import load_scenario
+from drake_sdre.control.kernels import KernelPath, path_override
+from drake_sdre.core.errors import ScenarioError, WireError
+from drake_sdre.experiments.experiment import (
+    build_experiment,
+    build_simulated_robot,
+    build_wire_experiment,
+)
+from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.learning.rules import NoLearning
+from drake_sdre.model.dynamics import ManipulatorModel
+from drake_sdre.model.model_files import add_model_package
 from drake_sdre.wire.control_step import ControlStep
 from drake_sdre.wire.controller_node import ControllerNode
 from drake_sdre.wire.loop_timing import LoopTiming
@@ -358,7 +362,7 @@ def test_bad_wire_settings_are_refused_by_name(override, words):
 
 
 def test_an_lcm_url_without_a_provider_is_refused_before_anything_runs(tmp_path):
-    from drake_sdre.cli import main
+    from drake_sdre.apps.cli import main
 
     with pytest.raises(ScenarioError, match="--lcm bogus://x: LCM has no such provider"):
         lcm_link("bogus://x")

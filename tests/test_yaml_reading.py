@@ -1,4 +1,4 @@
-"""Scenario YAML read as settings (drake_sdre.yaml_reading), each rule at its edge: what
+"""Scenario YAML read as settings (drake_sdre.experiments.yaml_reading), each rule at its edge: what
 it lets through exactly, and the one line of what it refuses."""
 
 from __future__ import annotations
@@ -7,8 +7,13 @@ import re
 
 import pytest
 
-from drake_sdre.errors import ScenarioError
-from drake_sdre.yaml_reading import MAX_BYTES, MAX_NODES, parse_yaml_value, read_yaml_mapping
+from drake_sdre.core.errors import ScenarioError
+from drake_sdre.experiments.yaml_reading import (
+    MAX_BYTES,
+    MAX_NODES,
+    parse_yaml_value,
+    read_yaml_mapping,
+)
 
 
 def _refusal(path) -> str:

@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- The drake-sdre models as a Drake package: package://drake_sdre/<file> resolves here once
-     drake_sdre.model_files.add_model_package(parser) has registered it. -->
+     drake_sdre.model.model_files.add_model_package(parser) has registered it. -->
 <package format="2">
   <name>drake_sdre</name>
   <version>0.1.0</version>

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_sdre.model.vp_hardware import encoder_reading
 from drake_sdre.systems.sampling import SampledSystem
-from drake_sdre.vp_hardware import encoder_reading
 
 __all__ = ["Encoder"]
 

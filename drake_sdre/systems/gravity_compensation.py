@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_sdre.dynamics import ManipulatorModel
+from drake_sdre.model.dynamics import ManipulatorModel
 
 
 class GravityCompensation(LeafSystem):

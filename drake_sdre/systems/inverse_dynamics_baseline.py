@@ -21,8 +21,8 @@ from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, Leaf
 from pydrake.systems.primitives import Adder, Gain, TrajectorySource
 from pydrake.trajectories import Trajectory
 
-from drake_sdre import _validation
-from drake_sdre.dynamics import ManipulatorModel
+from drake_sdre.core import _validation
+from drake_sdre.model.dynamics import ManipulatorModel
 from drake_sdre.systems.controller_ports import ControllerPorts
 
 __all__ = ["InverseDynamicsBaseline"]

@@ -8,7 +8,7 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import AbstractParameterIndex, BasicVector, LeafSystem
 
-from drake_sdre import _validation
+from drake_sdre.core import _validation
 from drake_sdre.systems.controller_ports import ControllerPorts
 
 

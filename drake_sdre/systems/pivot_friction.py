@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_sdre.vp_hardware import PivotFriction
+from drake_sdre.model.vp_hardware import PivotFriction
 
 __all__ = ["CoulombFriction"]
 

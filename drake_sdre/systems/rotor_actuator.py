@@ -2,14 +2,14 @@
 
 Only the simulated plant has them; the controller's model is the ideal pendulum and
 commands a torque (docs/method.md §10, vp_experiment). The numerics are
-drake_sdre.vp_hardware.RotorActuator's.
+drake_sdre.model.vp_hardware.RotorActuator's.
 """
 
 from __future__ import annotations
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_sdre.vp_hardware import RotorActuator
+from drake_sdre.model.vp_hardware import RotorActuator
 
 __all__ = ["PitchCommand", "PitchServo", "RotorTorque"]
 

@@ -41,11 +41,9 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
-from drake_sdre import _validation
-from drake_sdre.dynamics import ManipulatorModel
-from drake_sdre.gains import lyapunov_function
-from drake_sdre.scaling_law import effective_scaling
-from drake_sdre.sddre_evaluation import (
+from drake_sdre.control.gains import lyapunov_function
+from drake_sdre.control.scaling_law import effective_scaling
+from drake_sdre.control.sddre_evaluation import (
     SDDREEvaluation,
     WarmStart,
     directional_factor_rate,
@@ -53,7 +51,9 @@ from drake_sdre.sddre_evaluation import (
     filtered_dynamics,
     scaling_dynamics,
 )
-from drake_sdre.sddre_parameters import FactorRate, GainMode, SDDREParameters
+from drake_sdre.control.sddre_parameters import FactorRate, GainMode, SDDREParameters
+from drake_sdre.core import _validation
+from drake_sdre.model.dynamics import ManipulatorModel
 from drake_sdre.systems.controller_ports import ControllerPorts
 from drake_sdre.systems.sampling import SampledSystem
 

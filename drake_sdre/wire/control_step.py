@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_sdre.diagram import ControlDiagram
+from drake_sdre.experiments.diagram import ControlDiagram
 
 __all__ = [
     "ControlStep",

@@ -28,10 +28,10 @@ import numpy as np
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import InitializeParams, Simulator
 
-from drake_sdre.errors import WireError
-from drake_sdre.experiment import WireExperiment
-from drake_sdre.trial_data import TrialData
-from drake_sdre.trials import TrialRecord
+from drake_sdre.core.errors import WireError
+from drake_sdre.experiments.experiment import WireExperiment
+from drake_sdre.experiments.trials import TrialRecord
+from drake_sdre.learning.trial_data import TrialData
 from drake_sdre.wire.control_step import ControlStep
 from drake_sdre.wire.loop_timing import LoopTiming
 from drake_sdre.wire.messages import RobotMode, RobotStatus, decode_status, encode_command

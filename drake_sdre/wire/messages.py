@@ -19,7 +19,7 @@ import struct
 import numpy as np
 from drake import lcmt_panda_command, lcmt_panda_status
 
-from drake_sdre.errors import WireError
+from drake_sdre.core.errors import WireError
 
 __all__ = [
     "RobotMode",

@@ -40,10 +40,10 @@ import numpy as np
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import InitializeParams, Simulator
 
-from drake_sdre.diagram import RobotPlant
-from drake_sdre.errors import WireError
-from drake_sdre.sample_timing import SampleTiming
-from drake_sdre.vp_hardware import encoder_reading
+from drake_sdre.core.errors import WireError
+from drake_sdre.experiments.diagram import RobotPlant
+from drake_sdre.model.sample_timing import SampleTiming
+from drake_sdre.model.vp_hardware import encoder_reading
 from drake_sdre.wire.messages import RobotMode, RobotStatus, decode_command, encode_status
 
 __all__ = [

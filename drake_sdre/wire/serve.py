@@ -4,7 +4,7 @@ a Franka robot's own protocol (docs/method.md §14).
 ``serve`` writes into the results store of ``run`` (summary.json, history.npz, the plots)
 and the loop timing of every trial (loop_timing.npz, loop_timing.png: the latency per
 cycle and the robot's command success rate). Each finished trial is saved at once in
-OUT/.serve/ (``drake_sdre.trial_store``, with its cycles' timing); when the run
+OUT/.serve/ (``drake_sdre.results.trial_store``, with its cycles' timing); when the run
 stops before its last trial (the robot stopped or faulted, an interrupt), the results of
 the finished trials are written and ``--resume`` carries on from the next trial with the
 last good table. A run that ends (every trial, or one that diverged) leaves no .serve
@@ -20,17 +20,21 @@ from pathlib import Path
 import numpy as np
 from pydrake.lcm import DrakeLcm
 
-from drake_sdre.errors import RobotFaultError, ScenarioError, error_detail
-from drake_sdre.experiment import build_simulated_robot, build_wire_experiment, results_bytes
-from drake_sdre.results import (
+from drake_sdre.core.errors import RobotFaultError, ScenarioError, error_detail
+from drake_sdre.experiments.experiment import (
+    build_simulated_robot,
+    build_wire_experiment,
+    results_bytes,
+)
+from drake_sdre.experiments.settings import Scenario
+from drake_sdre.experiments.trials import KeptLogs, TrialHistory, TrialRecord, learned_table
+from drake_sdre.results.store import (
     check_free_space,
     output_lock,
     prepare_output_folder,
     write_results,
 )
-from drake_sdre.scenario import Scenario
-from drake_sdre.trial_store import TrialStore
-from drake_sdre.trials import KeptLogs, TrialHistory, TrialRecord, learned_table
+from drake_sdre.results.trial_store import TrialStore
 from drake_sdre.wire.controller_node import ControllerNode
 from drake_sdre.wire.robot import RobotReport, SimulatedRobot, status_intervals
 
@@ -145,7 +149,7 @@ def _write_loop_timing(folder: Path, cycles: list[dict[str, np.ndarray]], title:
                        budget: float, floor: float | None) -> None:
     """loop_timing.npz (each trial's latency, robot time and success rate per cycle) and
     loop_timing.png."""
-    from drake_sdre import plots
+    from drake_sdre.results.store import plots
 
     trials = [trial for trial in cycles if trial]
     if not trials:

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_sdre.trial_data import TrialData
-from drake_sdre.trials import TrialRecord, trial_data, trial_record
+from drake_sdre.experiments.trials import TrialRecord, trial_data, trial_record
+from drake_sdre.learning.trial_data import TrialData
 
 __all__ = [
     "TrialLogs",
