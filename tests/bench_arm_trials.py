@@ -25,7 +25,7 @@ from example_arms import EXAMPLE_ARMS, arm_settings
 from lapack_floor import dgeev_microseconds
 from test_arm_tuning import fastest_modes
 
-from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.build import build_experiment
 from drake_sdre.experiments.scenario_loading import load_scenario
 
 

@@ -25,8 +25,8 @@ sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 
 from lapack_floor import dgeev_microseconds  # noqa: E402
 
-from drake_sdre.experiments.experiment import build_wire_experiment  # noqa: E402
 from drake_sdre.experiments.scenario_loading import load_scenario  # noqa: E402
+from drake_sdre.experiments.wire_side import build_wire_experiment  # noqa: E402
 from drake_sdre.wire.control_step import ControlStep  # noqa: E402
 
 

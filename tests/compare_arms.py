@@ -19,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from example_arms import EXAMPLE_ARMS, arm_settings
 
 from drake_sdre.apps.study import run_named
-from drake_sdre.results.store import millimetres
+from drake_sdre.results.tables import millimetres
 
 
 def main() -> None:

@@ -17,7 +17,7 @@ import json
 import sys
 from pathlib import Path
 
-from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.build import build_experiment
 from drake_sdre.experiments.scenario_loading import load_scenario
 from drake_sdre.experiments.trials import TrialHistory
 

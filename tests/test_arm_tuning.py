@@ -10,7 +10,7 @@ import pytest
 from example_arms import EXAMPLE_ARMS, arm_settings
 
 from drake_sdre.control.arm_weights import DAMPING_FACTOR, fastest_mode, speed_bound
-from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.build import build_experiment
 from drake_sdre.experiments.scenario_loading import load_scenario
 
 

@@ -17,7 +17,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_sdre.control.sddre_evaluation import evaluate
 from drake_sdre.core.errors import ScenarioError
-from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.build import build_experiment
 from drake_sdre.experiments.scenario_loading import load_scenario
 from drake_sdre.experiments.trials import TrialHistory
 from drake_sdre.model.sample_timing import SampleTiming
@@ -497,7 +497,7 @@ def test_a_batch_over_seeds_retunes_one_diagram_to_the_fresh_result():
 
 
 def test_check_scenario_refuses_the_rotor_on_the_arm():
-    from drake_sdre.experiments.experiment import check_scenario
+    from drake_sdre.experiments.build import check_scenario
 
     with pytest.raises(ScenarioError, match="one actuated joint"):
         check_scenario(load_scenario("regulation", {"bench.actuator": True}))

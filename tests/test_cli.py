@@ -287,9 +287,10 @@ def test_ctrl_c_during_run_keeps_the_finished_trials_and_says_so(tmp_path):
 
 
 def test_an_interrupted_rewrite_leaves_the_run_before_untouched(tmp_path, monkeypatch):
-    from drake_sdre.experiments.experiment import build_experiment
+    from drake_sdre.experiments.build import build_experiment
     from drake_sdre.experiments.scenario_loading import load_scenario
-    from drake_sdre.results.store import is_finished, plots, write_results
+    from drake_sdre.results import plots
+    from drake_sdre.results.store import is_finished, write_results
 
     experiment = build_experiment(load_scenario("vp_pendulum", {"trials": 1}))
     history = experiment.run()

@@ -28,8 +28,8 @@ from pydrake.lcm import DrakeLcm
 
 from drake_sdre.apps.cli import main
 from drake_sdre.core.errors import WireError
-from drake_sdre.experiments.experiment import build_wire_experiment
 from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.experiments.wire_side import build_wire_experiment
 from drake_sdre.model.model_loading import ModelSource, load_model
 from drake_sdre.wire.controller_node import ControllerNode
 from drake_sdre.wire.messages import (

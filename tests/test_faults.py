@@ -85,7 +85,7 @@ def test_sigterm_and_sighup_are_handled_like_ctrl_c(tmp_path, number, code):
 _SIGNAL_IN_A_FINALIZER = """
 import os, signal, sys, weakref
 from drake_sdre.apps import cli
-from drake_sdre.results.store import plots
+from drake_sdre.results import plots
 drawn = plots.write_trial_plots
 class Thing:
     pass
@@ -203,7 +203,7 @@ def test_a_read_only_file_system_is_refused_before_anything_runs(tmp_path):
 _TURNS_READ_ONLY = """
 import os, sys
 from drake_sdre.apps import cli
-from drake_sdre.results.store import plots
+from drake_sdre.results import plots
 drawn = plots.write_trial_plots
 def draw_then_lock_the_folder(*arguments, **options):
     drawn(*arguments, **options)
@@ -251,7 +251,7 @@ def test_a_run_that_will_not_fit_is_refused_before_its_folder_is_made(tmp_path):
 
 @pytest.mark.parametrize("kept", ["all", "first_last", "none"])
 def test_the_space_a_run_asks_for_bounds_what_it_writes(tmp_path, kept):
-    from drake_sdre.experiments.experiment import build_experiment
+    from drake_sdre.experiments.build import build_experiment
     from drake_sdre.experiments.scenario_loading import load_scenario
     from drake_sdre.results.store import write_results
     from drake_sdre.results.trial_store import TrialStore
@@ -329,7 +329,7 @@ def test_loading_a_damaged_history_raises_one_error_naming_the_file(tmp_path, da
 def test_the_free_space_refusal_gives_its_figures_in_megabytes(tmp_path, monkeypatch):
     import shutil
 
-    from drake_sdre.results.store import store as results
+    from drake_sdre.results import store as results
 
     usage = shutil.disk_usage(tmp_path)
     monkeypatch.setattr(results.shutil, "disk_usage",
@@ -347,7 +347,7 @@ def test_a_lock_file_replaced_as_it_is_opened_is_taken_anew(tmp_path, monkeypatc
     import fcntl
     import os
 
-    from drake_sdre.results.store import store as results
+    from drake_sdre.results import store as results
 
     path = tmp_path / ".drake-sdre.lock"
     inodes, holders, real_open = [], [], os.open

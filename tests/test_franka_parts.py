@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from drake_sdre.core.errors import ScenarioError
-from drake_sdre.experiments.experiment import build_wire_experiment
 from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.experiments.wire_side import build_wire_experiment
 from drake_sdre.wire import franka_node
 from drake_sdre.wire.franka_node import FrankaNode, FrankaURL
 from drake_sdre.wire.trial_logs import TrialLogs

@@ -11,7 +11,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_sdre.apps.study import run_named
 from drake_sdre.model.dynamics import ManipulatorModel
-from drake_sdre.results.store import markdown_table, table_row
+from drake_sdre.results.tables import markdown_table, table_row
 from drake_sdre.systems import InverseDynamicsBaseline
 
 
@@ -99,7 +99,7 @@ def test_the_control_is_in_the_velocities_order_where_the_actuators_are_listed_r
 def test_a_built_inverse_dynamics_controller_is_not_retuned_to_another_bandwidth():
     """Drake's controller holds kp, kd from build: a scenario with another bandwidth is
     not a retune of it (a sweep rebuilds), while the SDDRE's weights are retuned."""
-    from drake_sdre.experiments.experiment import build_experiment
+    from drake_sdre.experiments.build import build_experiment
     from drake_sdre.experiments.scenario_loading import load_scenario
 
     base = arm_settings("ur5", trials=1, t_final=0.2)

@@ -26,7 +26,7 @@ from drake_sdre.control.sddre_evaluation import (
 from drake_sdre.control.sddre_parameters import GainMode, SDDREParameters
 from drake_sdre.core import _numba
 from drake_sdre.core.errors import RiccatiError
-from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.build import build_experiment
 from drake_sdre.experiments.scenario_loading import load_scenario
 from drake_sdre.model import tree_kernels
 from drake_sdre.model.dynamics import ManipulatorModel
@@ -249,7 +249,7 @@ def _path_in_fresh_process(cache: str, setting: str) -> dict:
     """kernel_path() of a new process (after one evaluation) and what it left in the
     environment, with the user cache at ``cache``."""
     code = ("import json, os, numpy as np\n"
-            "from drake_sdre import kernels\n"
+            "from drake_sdre.control import kernels\n"
             "from drake_sdre.model.dynamics import ManipulatorModel\n"
             "from drake_sdre.model.model_files import model_path\n"
             "from drake_sdre.control.sddre_evaluation import evaluate\n"

@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drake_sdre.experiments.settings import LearningKind
-from drake_sdre.learning.rules import (
+from drake_sdre import (
     NewtonRule,
     NoLearning,
     NormOptimalRule,
@@ -14,6 +13,7 @@ from drake_sdre.learning.rules import (
     RegulationRule,
     TrackingRule,
 )
+from drake_sdre.experiments.settings import LearningKind
 from drake_sdre.learning.trial_data import TrialData
 
 

@@ -10,7 +10,7 @@ import scipy.integrate
 import scipy.linalg
 
 from drake_sdre.core.errors import ScenarioError
-from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.build import build_experiment
 from drake_sdre.experiments.scenario_loading import load_scenario
 from drake_sdre.learning.lifted_model import (
     LiftedTrial,

@@ -7,7 +7,7 @@ import pytest
 from pydrake.multibody.parsing import PackageMap
 
 from drake_sdre.core.errors import ScenarioError
-from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.build import build_experiment
 from drake_sdre.experiments.scenario_loading import load_scenario
 from drake_sdre.model.dynamics import ManipulatorModel, ModelError
 from drake_sdre.model.model_files import (

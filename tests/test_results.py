@@ -12,15 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from drake_sdre.apps.progress import ProgressBar
 from drake_sdre.core.errors import StoreError
 from drake_sdre.experiments.trials import TrialHistory, TrialRecord
 from drake_sdre.results.store import (
-    ProgressBar,
     atomic_write,
-    falls_every_trial,
     is_finished,
-    markdown_table,
-    millimetres,
     read_failure,
     read_summary,
     read_sweep_plan,
@@ -28,8 +25,8 @@ from drake_sdre.results.store import (
     store_run,
     stored_failures,
     stored_run_problem,
-    table_row,
 )
+from drake_sdre.results.tables import falls_every_trial, markdown_table, millimetres, table_row
 
 
 @pytest.mark.parametrize(("metres", "text"), [
@@ -325,7 +322,7 @@ def test_a_history_of_other_trial_numbers_is_not_the_summarys(tmp_path):
 
 def test_publishing_removes_the_old_summary_first_and_moves_the_new_one_last(tmp_path,
                                                                            monkeypatch):
-    from drake_sdre.results.store import store as results
+    from drake_sdre.results import store as results
 
     directory, staging = tmp_path / "run", tmp_path / "run" / ".incoming-1"
     staging.mkdir(parents=True)

@@ -13,11 +13,11 @@ from example_arms import arm_settings, example_arm_source, example_robot_data
 
 from drake_sdre.control.arm_weights import arm_weights, effort_bandwidth
 from drake_sdre.core.errors import ScenarioError
-from drake_sdre.experiments.experiment import build_experiment, check_scenario
+from drake_sdre.experiments.build import build_experiment, check_scenario
 from drake_sdre.experiments.scenario_loading import load_scenario
 from drake_sdre.model.dynamics import ManipulatorModel
 from drake_sdre.model.inverse_kinematics import solve_position
-from drake_sdre.results.store import falls_every_trial
+from drake_sdre.results.tables import falls_every_trial
 
 
 def test_without_a_bandwidth_the_weights_are_the_sources_sized_to_n_joints():

@@ -233,7 +233,7 @@ def test_bad_settings_name_their_path(overrides, message):
 
 
 def test_the_simulator_group_reaches_the_trial_runner():
-    from drake_sdre.experiments.experiment import build_experiment
+    from drake_sdre.experiments.build import build_experiment
 
     experiment = build_experiment(load_scenario(
         "regulation", {"trials": 1, "simulator": {"integration_scheme": "runge_kutta5",

@@ -11,12 +11,11 @@ from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 from drake_sdre.apps.study import run_named
 from drake_sdre.control.scaling_law import RiccatiWeight
 from drake_sdre.core.errors import ScenarioError
-from drake_sdre.experiments.experiment import build_experiment, check_scenario
+from drake_sdre.experiments.build import build_experiment, check_scenario
 from drake_sdre.experiments.scenario_loading import load_scenario, scenario_names
-from drake_sdre.experiments.series import load_series
+from drake_sdre.experiments.series import folder_name, load_series
 from drake_sdre.experiments.settings import ControllerKind, resolve_setting
 from drake_sdre.experiments.trajectory import cartesian_line, quintic_time_scaling
-from drake_sdre.results.store import folder_name
 
 A, B = np.array([0.7, 0.3, 0.7]), np.array([-0.651, 0.57, 0.7])
 

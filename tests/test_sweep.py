@@ -21,7 +21,7 @@ from drake_sdre.apps import sweep
 from drake_sdre.apps.bench import batch_growth
 from drake_sdre.apps.sweep import SweepPoint, parse_param, plan, run_point, run_sweep
 from drake_sdre.core.errors import ScenarioError
-from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.build import build_experiment
 from drake_sdre.experiments.scenario_loading import load_scenario
 from drake_sdre.experiments.trials import KeptLogs, TrialHistory
 from drake_sdre.model.model_files import model_path

@@ -19,8 +19,8 @@ from drake_sdre.control.scaling_law import (
 )
 from drake_sdre.control.sddre_evaluation import evaluate
 from drake_sdre.control.sddre_parameters import FactorRate
+from drake_sdre.experiments.build import build_experiment
 from drake_sdre.experiments.diagram import build_controlled_plant
-from drake_sdre.experiments.experiment import build_experiment
 from drake_sdre.experiments.scenario_loading import load_scenario
 from drake_sdre.model.dynamics import ManipulatorModel
 from drake_sdre.model.model_files import model_path

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from example_arms import arm_settings, example_arm_source
 
-from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.build import build_experiment
 from drake_sdre.experiments.scenario_loading import load_scenario
 from drake_sdre.learning.lifted_model import node_interpolation
 from drake_sdre.learning.trial_linearization import FrozenGainLinearizer, frozen_gain_jacobians

@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 
 from drake_sdre.core.errors import ScenarioError, StoreError
-from drake_sdre.experiments.experiment import build_experiment, results_bytes
+from drake_sdre.experiments.build import build_experiment
 from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.experiments.trial_grid import results_bytes
 from drake_sdre.results.trial_store import TrialStore
 
 COMMAND = [sys.executable, "-m", "drake_sdre.apps.cli"]
@@ -259,7 +260,7 @@ def test_a_series_killed_in_its_second_variant_resumes_there(tmp_path):
     """The finished variant is kept as it is (not run again), the unfinished one carries on
     from its stored trials and the one not begun runs afresh: all end as in the series
     uninterrupted."""
-    from drake_sdre.results.store import folder_name
+    from drake_sdre.experiments.series import folder_name
 
     series = tmp_path / "two.yaml"
     series.write_text(SERIES)

@@ -11,11 +11,12 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import EventStatus
 
-from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.build import build_experiment
 from drake_sdre.experiments.scenario_loading import load_scenario
 from drake_sdre.experiments.trials import DivergenceBounds, KeptLogs, TrialHistory, TrialRunner
 from drake_sdre.model.kinematics import SphericalArmGeometry
-from drake_sdre.results.store import markdown_table, summary, table_row, write_results
+from drake_sdre.results.store import summary, write_results
+from drake_sdre.results.tables import markdown_table, table_row
 
 
 @pytest.fixture(scope="module")

@@ -16,12 +16,9 @@ from pydrake.systems.analysis import Simulator
 
 from drake_sdre.control.kernels import KernelPath, path_override
 from drake_sdre.core.errors import ScenarioError, WireError
-from drake_sdre.experiments.experiment import (
-    build_experiment,
-    build_simulated_robot,
-    build_wire_experiment,
-)
+from drake_sdre.experiments.build import build_experiment
 from drake_sdre.experiments.scenario_loading import load_scenario
+from drake_sdre.experiments.wire_side import build_simulated_robot, build_wire_experiment
 from drake_sdre.learning.rules import NoLearning
 from drake_sdre.model.dynamics import ManipulatorModel
 from drake_sdre.model.model_files import add_model_package

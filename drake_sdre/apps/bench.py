@@ -49,7 +49,7 @@ from drake_sdre.control.gains import pd_type_gains
 from drake_sdre.control.kernels import KernelPath, kernel_path, path_override
 from drake_sdre.control.riccati import RiccatiForm, care, integrate_riccati_ode, sddre_gain
 from drake_sdre.control.scaling_law import riccati_input_weight
-from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.build import build_experiment
 from drake_sdre.experiments.scenario_loading import load_scenario
 from drake_sdre.model import tree_kernels
 from drake_sdre.model.model_files import model_path
@@ -399,7 +399,8 @@ def accuracy_table() -> list[tuple[str, dict[str, float]]]:
 
 # Run in a fresh interpreter per version: the default trials' wall time (median of
 # ``repeats`` after one warm-up trial) and one controller evaluation (median of 2000).
-# Only API that both versions have.
+# Only API that both versions have: a checkout from before the layers imports its flat
+# modules.
 _VERSION_PROBE = r"""
 import json, os, statistics, sys
 root, scenarios, repeats = sys.argv[1], sys.argv[2].split(","), int(sys.argv[3])
@@ -407,9 +408,13 @@ if root:
     sys.path.insert(0, root)
 import numpy as np
 import drake_sdre
-from drake_sdre.apps.bench import _controller_evaluation, median_microseconds
-from drake_sdre.experiments.experiment import build_experiment
-from drake_sdre.experiments.scenario import load_scenario
+try:
+    from drake_sdre import build_experiment, load_scenario
+    from drake_sdre.apps.bench import _controller_evaluation, median_microseconds
+except ImportError:  # a checkout from before the layers (flat modules)
+    from drake_sdre.bench import _controller_evaluation, median_microseconds
+    from drake_sdre.experiment import build_experiment
+    from drake_sdre.scenario import load_scenario
 if root and not os.path.realpath(drake_sdre.__file__).startswith(os.path.realpath(root)):
     raise SystemExit(f"imported {drake_sdre.__file__}, not the code at {root}")
 results = {}

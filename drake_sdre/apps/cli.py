@@ -293,9 +293,9 @@ def _run(arguments) -> int:
 
 
 def _serve(arguments) -> int:
+    from drake_sdre.apps.progress import ProgressBar
     from drake_sdre.core.errors import RobotUnreachableError, WireError
     from drake_sdre.experiments.scenario_loading import load_scenario, scenario_label
-    from drake_sdre.results.store import ProgressBar
     from drake_sdre.wire.serve import serve
 
     scenario = load_scenario(arguments.scenario, _overrides(arguments))

@@ -5,24 +5,27 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from drake_sdre.apps.progress import ProgressBar
 from drake_sdre.core.errors import ScenarioError
-from drake_sdre.experiments.experiment import build_experiment
+from drake_sdre.experiments.build import build_experiment
 from drake_sdre.experiments.scenario_loading import load_scenario
-from drake_sdre.experiments.series import load_series, load_series_layout, series_parameter
+from drake_sdre.experiments.series import (
+    folder_name,
+    load_series,
+    load_series_layout,
+    series_parameter,
+)
 from drake_sdre.experiments.trials import KeptLogs, TrialHistory
 from drake_sdre.results.store import (
-    ProgressBar,
     atomic_write,
     check_free_space,
-    folder_name,
     is_finished,
-    markdown_table,
     output_lock,
     prepare_output_folder,
     read_summary,
-    table_row,
     write_results,
 )
+from drake_sdre.results.tables import markdown_table, table_row
 from drake_sdre.results.trial_store import TrialStore
 
 __all__ = [

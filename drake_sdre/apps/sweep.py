@@ -27,16 +27,15 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
+from drake_sdre.apps.progress import ProgressBar
 from drake_sdre.core._threads import limit_blas_threads
 from drake_sdre.core.errors import ScenarioError, StoreError
 from drake_sdre.experiments.scenario_loading import load_scenario, parse_override
+from drake_sdre.experiments.series import folder_name
 from drake_sdre.experiments.trials import KeptLogs
 from drake_sdre.results.store import (
-    ProgressBar,
     atomic_write,
-    folder_name,
     is_finished,
-    markdown_table,
     output_lock,
     prepare_output_folder,
     read_failure,
@@ -46,8 +45,8 @@ from drake_sdre.results.store import (
     store_run,
     stored_run_problem,
     summary,
-    table_row,
 )
+from drake_sdre.results.tables import markdown_table, table_row
 
 __all__ = [
     "SweepPoint",
@@ -124,7 +123,7 @@ def run_point(scenario_name: str, overrides: dict, kept: KeptLogs = KeptLogs.ALL
     if not model_warnings:
         for name in ("drake_sdre.model.dynamics", "drake_sdre.model.model_loading"):
             logging.getLogger(name).setLevel(logging.ERROR)
-    from drake_sdre.experiments.experiment import build_experiment
+    from drake_sdre.experiments.build import build_experiment
 
     scenario = load_scenario(scenario_name, overrides)
     experiment = next((candidate for candidate in _WORKER_EXPERIMENTS
@@ -352,7 +351,7 @@ def run_sweep(scenario_name: str, params: list[tuple[str, list]], base: dict, ou
                             f"({os.cpu_count()} cores: at most {most} worker processes)")
     if not params:
         raise ScenarioError("a sweep needs at least one --param")
-    from drake_sdre.experiments.experiment import check_scenario
+    from drake_sdre.experiments.build import check_scenario
 
     points = plan(params)
     for point in points:

@@ -41,12 +41,7 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import Trajectory
 
-from drake_sdre.model.dynamics import (
-    ManipulatorModel,
-    instance_scope,
-    robot_instance,
-    robot_joints,
-)
+from drake_sdre.model.dynamics import ManipulatorModel, instance_scope, robot_instance, robot_joints
 from drake_sdre.model.model_loading import ModelSource, as_model_source, load_model
 from drake_sdre.model.vp_hardware import BenchEffects
 from drake_sdre.systems.encoder import Encoder

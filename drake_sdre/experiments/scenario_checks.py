@@ -3,8 +3,6 @@
 the setting.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import math
 
@@ -21,6 +19,9 @@ from drake_sdre.experiments.settings import (
 from drake_sdre.model.cartesian_path import PathKind
 
 __all__ = [
+    "MAX_STEPS_PER_TRIAL",
+    "MIN_ACCURACY",
+    "MIN_REALTIME_RATE",
 ]
 
 

@@ -7,8 +7,6 @@ be given as a mapping. A scenario file may name another one as its ``base``. Val
 YAML; a matrix may be given as a flat list (its diagonal) or nested lists.
 """
 
-from __future__ import annotations
-
 import enum
 import os
 import typing

@@ -3,8 +3,6 @@
 variant's results go to.
 """
 
-from __future__ import annotations
-
 import json
 import re
 
@@ -106,7 +104,7 @@ def series_parameter(name: str) -> tuple[str, list] | None:
 
 def load_series_layout(name: str) -> str:
     """The table layout a series asks for: "trials" (default), "first_last", "learning"
-    or "comparison" (``drake_sdre.results.store.markdown_table``)."""
+    or "comparison" (``drake_sdre.results.tables.markdown_table``)."""
     layout = (_series(name) or {}).get("table", "trials")
     if layout not in ("trials", "first_last", "learning", "comparison"):
         raise ScenarioError(f"series {name!r}: table must be 'trials', 'first_last', "

@@ -13,8 +13,6 @@ and a group's name stands for its choice (``controller: pd`` is ``controller.kin
 ``learning`` is ``learning.rule``, ``r_law`` is ``r_law.law``).
 """
 
-from __future__ import annotations
-
 import dataclasses
 import enum
 import functools

@@ -1,4 +1,15 @@
-"""The Drake LeafSystems of drake-sdre (docs/method.md §6, §10)."""
+"""Layer 4, systems: the Drake LeafSystems of drake-sdre (docs/method.md §6, §10), thin
+wrappers around the numerics.
+
+The SDDRE controller (``sddre_controller``), the PD controller (``pd_controller``) and
+Drake's inverse dynamics controller (``inverse_dynamics_baseline``) in the same ports
+(``controller_ports``), gravity compensation (``gravity_compensation``), the ILC
+feed-forward source (``feedforward_source``), sampling at scheduled instants
+(``sampling``), and the VP bench's rotor (``rotor_actuator``), pivot friction
+(``pivot_friction``) and encoder (``encoder``).
+
+May import: core, model, control, learning.
+"""
 
 from drake_sdre.systems.encoder import Encoder
 from drake_sdre.systems.feedforward_source import FeedforwardSource

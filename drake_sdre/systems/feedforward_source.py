@@ -7,6 +7,10 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import AbstractParameterIndex, BasicVector, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
 
+__all__ = [
+    "FeedforwardSource",
+]
+
 
 def _table(times, values, size: int, zero_order_hold: bool) -> PiecewisePolynomial:
     times = np.asarray(times, dtype=float)

@@ -6,6 +6,10 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_sdre.model.dynamics import ManipulatorModel
 
+__all__ = [
+    "GravityCompensation",
+]
+
 
 class GravityCompensation(LeafSystem):
     """Outputs the gravity torque g(q) of [E6] computed with the controller's model.

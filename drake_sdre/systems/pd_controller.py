@@ -11,6 +11,11 @@ from pydrake.systems.framework import AbstractParameterIndex, BasicVector, LeafS
 from drake_sdre.core import _validation
 from drake_sdre.systems.controller_ports import ControllerPorts
 
+__all__ = [
+    "PDController",
+    "PDParameters",
+]
+
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class PDParameters:

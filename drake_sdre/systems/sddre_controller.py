@@ -34,12 +34,7 @@ import time
 
 import numpy as np
 from pydrake.common.value import AbstractValue, Value
-from pydrake.systems.framework import (
-    AbstractParameterIndex,
-    BasicVector,
-    LeafSystem,
-    ValueProducer,
-)
+from pydrake.systems.framework import AbstractParameterIndex, BasicVector, LeafSystem, ValueProducer
 
 from drake_sdre.control.gains import lyapunov_function
 from drake_sdre.control.scaling_law import effective_scaling

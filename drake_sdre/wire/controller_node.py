@@ -29,8 +29,8 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import InitializeParams, Simulator
 
 from drake_sdre.core.errors import WireError
-from drake_sdre.experiments.experiment import WireExperiment
 from drake_sdre.experiments.trials import TrialRecord
+from drake_sdre.experiments.wire_side import WireExperiment
 from drake_sdre.learning.trial_data import TrialData
 from drake_sdre.wire.control_step import ControlStep
 from drake_sdre.wire.loop_timing import LoopTiming

@@ -35,8 +35,8 @@ from urllib.parse import parse_qs, urlsplit
 import numpy as np
 
 from drake_sdre.core.errors import RobotFaultError, RobotUnreachableError, ScenarioError, WireError
-from drake_sdre.experiments.experiment import WireExperiment
 from drake_sdre.experiments.trials import TrialRecord
+from drake_sdre.experiments.wire_side import WireExperiment
 from drake_sdre.learning.trial_data import TrialData
 from drake_sdre.wire.control_step import ControlStep
 from drake_sdre.wire.loop_timing import LoopTiming

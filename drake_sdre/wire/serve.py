@@ -21,13 +21,10 @@ import numpy as np
 from pydrake.lcm import DrakeLcm
 
 from drake_sdre.core.errors import RobotFaultError, ScenarioError, error_detail
-from drake_sdre.experiments.experiment import (
-    build_simulated_robot,
-    build_wire_experiment,
-    results_bytes,
-)
 from drake_sdre.experiments.settings import Scenario
+from drake_sdre.experiments.trial_grid import results_bytes
 from drake_sdre.experiments.trials import KeptLogs, TrialHistory, TrialRecord, learned_table
+from drake_sdre.experiments.wire_side import build_simulated_robot, build_wire_experiment
 from drake_sdre.results.store import (
     check_free_space,
     output_lock,
@@ -149,7 +146,7 @@ def _write_loop_timing(folder: Path, cycles: list[dict[str, np.ndarray]], title:
                        budget: float, floor: float | None) -> None:
     """loop_timing.npz (each trial's latency, robot time and success rate per cycle) and
     loop_timing.png."""
-    from drake_sdre.results.store import plots
+    from drake_sdre.results import plots
 
     trials = [trial for trial in cycles if trial]
     if not trials:
