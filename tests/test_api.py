@@ -8,6 +8,8 @@ import importlib
 import json
 import pkgutil
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -37,12 +39,23 @@ def test_every_public_name_resolves_to_what_its_module_defines():
 
     assert len(drake_sdre.__all__) == len(set(drake_sdre.__all__)) > 40
     for name in drake_sdre.__all__:
-        value = getattr(drake_sdre, name)
-        assert getattr(value, "__name__", name).rpartition(".")[2] == name or name == "plots"
+        assert getattr(drake_sdre, name).__name__.rpartition(".")[2] == name
     assert drake_sdre.build_experiment is build_experiment and drake_sdre.plots is plots
     assert set(dir(drake_sdre)) >= set(drake_sdre.__all__)
     with pytest.raises(AttributeError, match="has no attribute 'nonexistent'"):
         drake_sdre.nonexistent  # noqa: B018
+
+
+def test_the_face_imports_a_name_on_its_first_use_only():
+    code = ("import sys, drake_sdre\n"
+            "before = 'pydrake' in sys.modules\n"
+            "first = drake_sdre.load_scenario\n"
+            "print(before, first.__module__, 'pydrake' in sys.modules,\n"
+            "      drake_sdre.load_scenario is first)\n")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            check=True)
+    assert result.stdout.split() == ["False", "drake_sdre.experiments.scenario_loading",
+                                     "True", "True"]
 
 
 def test_the_exceptions_live_in_one_module():
