@@ -22,6 +22,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import DiagramBuilder
 
+from drake_sdre.experiments.trials import TrialHistory
 from drake_sdre.model.dynamics import (
     ManipulatorModel,
     instance_scope,
@@ -29,7 +30,6 @@ from drake_sdre.model.dynamics import (
     robot_instance,
 )
 from drake_sdre.model.model_loading import ModelSource
-from drake_sdre.experiments.trials import TrialHistory
 
 __all__ = [
     "CAMERA_DIRECTION",

@@ -15,8 +15,8 @@ import matplotlib.backends.backend_agg  # noqa: F401
 import matplotlib.pyplot as plt
 import numpy as np
 
-from drake_sdre.model.dynamics import ManipulatorModel
 from drake_sdre.experiments.trials import TrialHistory
+from drake_sdre.model.dynamics import ManipulatorModel
 
 __all__ = [
     "angle_error_figure",

@@ -9,27 +9,21 @@ output folder while it runs (``output_lock``).
 
 from __future__ import annotations
 
-
 import contextlib
 import fcntl
-import itertools
 import json
-import math
 import os
 import shutil
 import signal
-import sys
 import zipfile
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import TextIO
 
 import numpy as np
 
 from drake_sdre.core.errors import ScenarioError, StoreError, error_detail
 from drake_sdre.experiments.settings import Scenario
-from drake_sdre.experiments.series import folder_name
-from drake_sdre.experiments.trials import KeptLogs, TrialHistory, TrialRecord
+from drake_sdre.experiments.trials import KeptLogs, TrialHistory
 
 __all__ = [
     "atomic_write",
@@ -328,8 +322,8 @@ def write_results(directory: str | Path, scenario: Scenario, history: TrialHisto
     import tempfile
     from concurrent.futures import ThreadPoolExecutor
 
-    from drake_sdre.results import plots
     from drake_sdre.model.dynamics import ManipulatorModel
+    from drake_sdre.results import plots
 
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)  # checked before the trials, if by the CLI

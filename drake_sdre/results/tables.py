@@ -4,27 +4,12 @@ they come from a history in memory or from a stored summary.json.
 
 from __future__ import annotations
 
-
-import contextlib
-import fcntl
 import itertools
 import json
 import math
-import os
-import shutil
-import signal
-import sys
-import zipfile
-from collections.abc import Callable, Iterator, Sequence
-from pathlib import Path
-from typing import TextIO
+from collections.abc import Sequence
 
-import numpy as np
-
-from drake_sdre.core.errors import ScenarioError, StoreError, error_detail
-from drake_sdre.experiments.settings import Scenario
-from drake_sdre.experiments.series import folder_name
-from drake_sdre.experiments.trials import KeptLogs, TrialHistory, TrialRecord
+from drake_sdre.experiments.trials import TrialHistory
 
 __all__ = [
     "TABLE_TRIALS",

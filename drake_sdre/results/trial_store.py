@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 
 from drake_sdre.core.errors import ScenarioError, StoreError, error_detail
-from drake_sdre.results.store import atomic_write
 from drake_sdre.experiments.settings import Scenario
-from drake_sdre.learning.trial_data import TrialData
 from drake_sdre.experiments.trials import TrialHistory, TrialRecord
+from drake_sdre.learning.trial_data import TrialData
+from drake_sdre.results.store import atomic_write
 
 __all__ = [
     "TrialStore",
