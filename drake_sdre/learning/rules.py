@@ -230,11 +230,11 @@ class NormOptimalRule:
     """Norm-optimal ILC on the lifted model of the trial (docs/method.md §15 (c)).
 
     The table's change dH is parametrised by its values at the nodes (linear or held in
-    between); it minimises |e^i|^2_Q + |dH|^2_R with e^i = e^{i-1} + G dc predicted by the
+    between); it minimises ‖e^i‖²_Q + ‖dH‖²_R with e^i = e^{i-1} + G dc predicted by the
     model loop linearised along trial i-1. For regulation e is the final [e; e'] (weights
     ``position_weight``, ``velocity_weight``); for tracking e is [e; e'] at every node,
     weighted by the trapezoid rule so the norm approximates the integral over the trial.
-    |dH|^2_R = ``input_weight`` times the integral of |dH|^2 over the trial. The errors
+    ‖dH‖²_R = ``input_weight`` times the integral of ‖dH‖² over the trial. The errors
     are those the controller read (an encoder's, where the plant has one).
     """
 

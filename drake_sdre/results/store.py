@@ -79,13 +79,13 @@ def _read_json(path: Path) -> object:
         raise StoreError(f"{path}: does not load ({error_detail(error)})") from None
 
 
-def read_summary(folder: Path) -> dict:
-    """The summary.json of the run in ``folder``.
+def read_summary(folder: str | Path) -> dict:
+    """The summary.json of the run in ``folder`` (a path or its text).
 
     Raises:
         StoreError: it is missing, does not parse, or holds no list of trial records.
     """
-    path = folder / "summary.json"
+    path = Path(folder) / "summary.json"
     document = _read_json(path)
     trials = document.get("trials") if isinstance(document, dict) else None
     if not (isinstance(trials, list)

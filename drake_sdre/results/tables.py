@@ -135,7 +135,7 @@ def markdown_table(rows: list[dict], layout: str = "trials",
             measure, final or max over the trial, at LEARNING_TRIALS, the first trial below
             0.01 mm or one encoder count, whether it falls or the first trial it does not,
             the seconds per update) or "comparison" (the learning measure in the first and
-            the last trial, the last trial's peak |u| and effort, the seconds per update).
+            the last trial, the last trial's peak ‖u‖ and effort, the seconds per update).
         keys: settings shown as columns before the results (a sweep's swept settings),
             read from each row; without them the first column is the row's label.
     """
