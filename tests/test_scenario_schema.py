@@ -243,9 +243,11 @@ def test_the_simulator_group_reaches_the_trial_runner():
 
 
 def test_every_setting_the_readme_names_loads():
-    """Each ``--set``/``--param`` the README shows names a setting and loads on regulation
+    """Each ``--set``/``--param`` README and the docs show names a setting and loads on regulation
     (placeholders such as KEY=VALUE and r_law=... aside)."""
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    root = Path(__file__).resolve().parents[1]
+    text = "\n".join(path.read_text() for path in [root / "README.md",
+                                                   *sorted((root / "docs").rglob("*.md"))])
     found = re.findall(r"--(set|param)\s+([A-Za-z_][\w.]*)=(\{[^}]*\}|[^\s`]+)", text)
     checked = 0
     for option, key, value in found:
