@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 # own (it pins numpy 1.26 and mujoco < 3.3), as a robot is its own machine.
 FRANKA_SIM := .venv-franka-sim
 
-.PHONY: demo test lint clean
+.PHONY: demo test docs lint clean
 
 $(BIN)/activate:
 	$(PYTHON) -m venv $(VENV)
@@ -15,7 +15,7 @@ $(BIN)/activate:
 # drake-sdre kernels compiles the controller's numba kernels once (cached on disk), so
 # that the first run computes on them (docs/method.md §12).
 $(VENV)/.installed: $(BIN)/activate pyproject.toml
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -e '.[test,docs]'
 	$(BIN)/drake-sdre kernels
 	touch $@
 
@@ -40,3 +40,9 @@ test: $(VENV)/.installed $(FRANKA_SIM)/.installed
 
 clean:
 	rm -rf $(VENV) $(FRANKA_SIM) build *.egg-info results
+
+# The documentation site (the guide, docs/method.md and the API reference of the public
+# face, from the docstrings), offline into docs/_build/html; every warning is an error.
+docs: $(VENV)/.installed
+	rm -rf docs/_build docs/generated
+	$(BIN)/python -m sphinx -W --keep-going -b html docs docs/_build/html

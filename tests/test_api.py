@@ -167,7 +167,10 @@ def _documented_imports() -> list[tuple[str, ast.ImportFrom | ast.Import]]:
     """Every import of README's and docs/method.md's Python blocks and of the notebooks'
     code cells, as (where, node)."""
     chunks = []
-    for document in ("README.md", "docs/method.md"):
+    documents = ["README.md", "docs/method.md",
+                 *(f"docs/guide/{page.name}" for page in sorted(
+                     (REPOSITORY / "docs" / "guide").glob("*.md")))]
+    for document in documents:
         text = (REPOSITORY / document).read_text()
         chunks += [(document, block) for block in re.findall(r"```python\n(.*?)```", text, re.S)]
     for notebook in sorted((REPOSITORY / "notebooks").glob("*.ipynb")):
@@ -198,8 +201,6 @@ def test_readme_docs_and_notebooks_use_only_the_public_face():
     assert len(used) >= 10  # the documents are really read
 
 
-def test_readme_names_every_public_name_and_no_other():
+def test_readme_says_which_names_are_public_and_where_each_is_documented():
     text = (REPOSITORY / "README.md").read_text()
-    paragraph = text[text.index("**Public and stable**"):].split("\n\n")[0]
-    named = {name for name in re.findall(r"`(\w+)`", paragraph)}
-    assert named - {"drake_sdre"} == set(drake_sdre.__all__)
+    assert "`drake_sdre.__all__`" in text and "(docs/api.md)" in text

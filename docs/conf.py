@@ -1,0 +1,67 @@
+"""Sphinx configuration of the drake-sdre site: the guide and docs/method.md (MyST Markdown)
+and the API reference of the public face, generated from the docstrings (autodoc,
+napoleon for their Args/Returns, autosummary for one page per public name)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import drake_sdre
+
+project = "drake-sdre"
+release = drake_sdre.__version__
+extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.autosummary",
+              "sphinx.ext.napoleon"]
+source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
+root_doc = "index"
+exclude_patterns = ["_build"]
+myst_heading_anchors = 3
+autosummary_generate = True
+autodoc_default_options = {"members": True, "undoc-members": False}
+autodoc_typehints = "description"
+napoleon_google_docstring = True
+napoleon_numpy_docstring = False
+napoleon_use_ivar = True
+html_theme = "alabaster"
+suppress_warnings: list[str] = []
+
+# [E15], [E12–E14], [E18, E27]: the first tag of each links to its label in method.md.
+_TAG = re.compile(r"\[E(\d+)((?:[–-]E?\d+)|(?:, E\d+))?\]")
+_LABELS = {int(number) for number in re.findall(r"^\(e(\d+)\)=$",
+                                                (Path(__file__).parent / "method.md").read_text(),
+                                                re.M)}
+
+
+def _link_tags(app, what, name, obj, options, lines):
+    """Turns each equation tag of a docstring into a link to docs/method.md; a public name
+    without a docstring is a warning (and so, under -W, a failed build)."""
+    if not lines and name.startswith("drake_sdre.") and what in {"function", "class", "module"}:
+        from sphinx.util import logging
+
+        logging.getLogger(__name__).warning(f"{name} has no docstring")
+
+    def link(match):
+        number = int(match.group(1))
+        if number not in _LABELS:
+            return match.group(0)
+        return f":ref:`{match.group(0)} <e{number}>`"
+
+    lines[:] = [_TAG.sub(link, line) for line in lines]
+
+
+_SECTION = re.compile(r"^(Args|Arguments|Returns|Raises|Attributes|Yields):$")
+
+
+def _indent_sections(app, what, name, obj, options, lines):
+    """A docstring that opens with a section (``\"\"\"Args:`` with its entries at the
+    quotes' indentation) gets its entries indented under their section, as napoleon reads
+    them."""
+    if not lines or not _SECTION.match(lines[0]):
+        return
+    lines[:] = [line if not line or _SECTION.match(line) else "    " + line for line in lines]
+
+
+def setup(app):
+    app.connect("autodoc-process-docstring", _indent_sections, priority=100)
+    app.connect("autodoc-process-docstring", _link_tags)
