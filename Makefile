@@ -15,7 +15,7 @@ $(BIN)/activate:
 # drake-sdre kernels compiles the controller's numba kernels once (cached on disk), so
 # that the first run computes on them (docs/method.md §12).
 $(VENV)/.installed: $(BIN)/activate pyproject.toml
-	$(BIN)/python -m pip install --quiet -e '.[test,docs]'
+	$(BIN)/python -m pip install --quiet -e '.[test]'
 	$(BIN)/drake-sdre kernels
 	touch $@
 
