@@ -34,7 +34,7 @@ demo: $(VENV)/.installed
 # The tests paced to the wall clock (the wire's two processes) run first, alone on the
 # machine; then the rest, two at a time (pytest-xdist).
 test: $(VENV)/.installed $(FRANKA_SIM)/.installed
-	$(BIN)/ruff check drake_sdre tests
+	$(BIN)/ruff check drake_sdre tests docs/conf.py
 	$(BIN)/python -m pytest -m realtime --durations=10
 	$(BIN)/python -m pytest -n 2 -m "not realtime" --durations=30
 

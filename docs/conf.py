@@ -5,7 +5,6 @@ napoleon for their Args/Returns, autosummary for one page per public name)."""
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import drake_sdre
 
@@ -24,13 +23,10 @@ napoleon_google_docstring = True
 napoleon_numpy_docstring = False
 napoleon_use_ivar = True
 html_theme = "alabaster"
-suppress_warnings: list[str] = []
 
-# [E15], [E12–E14], [E18, E27]: the first tag of each links to its label in method.md.
+# [E15], [E12–E14], [E18, E27]: the first tag of each links to its label in method.md,
+# ``(e15)=``; a tag without one is an undefined label, and so a failed build.
 _TAG = re.compile(r"\[E(\d+)((?:[–-]E?\d+)|(?:, E\d+))?\]")
-_LABELS = {int(number) for number in re.findall(r"^\(e(\d+)\)=$",
-                                                (Path(__file__).parent / "method.md").read_text(),
-                                                re.M)}
 
 
 def _link_tags(app, what, name, obj, options, lines):
@@ -42,10 +38,7 @@ def _link_tags(app, what, name, obj, options, lines):
         logging.getLogger(__name__).warning(f"{name} has no docstring")
 
     def link(match):
-        number = int(match.group(1))
-        if number not in _LABELS:
-            return match.group(0)
-        return f":ref:`{match.group(0)} <e{number}>`"
+        return f":ref:`{match.group(0)} <e{int(match.group(1))}>`"
 
     lines[:] = [_TAG.sub(link, line) for line in lines]
 

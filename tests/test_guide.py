@@ -70,5 +70,6 @@ def test_the_site_builds_without_a_warning_and_links_the_equation_tags(tmp_path)
     pages = {path.stem for path in (build / "generated").glob("drake_sdre.*.html")}
     assert pages == {f"drake_sdre.{name}" for name in drake_sdre.__all__}
     controller = (build / "generated" / "drake_sdre.SDDREController.html").read_text()
-    assert 'href="../method.html#e15"' in controller
+    assert ('href="../method.html#e15"><span class="std std-ref">[E15]</span>'
+            in controller)
     assert 'id="e15"' in (build / "method.html").read_text()
