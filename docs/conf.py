@@ -43,18 +43,5 @@ def _link_tags(app, what, name, obj, options, lines):
     lines[:] = [_TAG.sub(link, line) for line in lines]
 
 
-_SECTION = re.compile(r"^(Args|Arguments|Returns|Raises|Attributes|Yields):$")
-
-
-def _indent_sections(app, what, name, obj, options, lines):
-    """A docstring that opens with a section (``\"\"\"Args:`` with its entries at the
-    quotes' indentation) gets its entries indented under their section, as napoleon reads
-    them."""
-    if not lines or not _SECTION.match(lines[0]):
-        return
-    lines[:] = [line if not line or _SECTION.match(line) else "    " + line for line in lines]
-
-
 def setup(app):
-    app.connect("autodoc-process-docstring", _indent_sections, priority=100)
     app.connect("autodoc-process-docstring", _link_tags)

@@ -33,12 +33,13 @@ class ModelLoopLinearizer:
     def __init__(self, model_loop: ControlledPlant, initial_state: np.ndarray,
                  table_times: np.ndarray, *, hold: bool,
                  simulator_config: SimulatorConfig | None = None):
-        """Args:
-        model_loop: the model loop's diagram (continuous state only).
-        initial_state: x(0) = [q; v].
-        table_times: the table's grid in time (s), its columns' instants.
-        hold: the table is held from each column to the next (a table indexed by sample).
-        simulator_config: the integrator (Drake's default if None).
+        """
+        Args:
+            model_loop: the model loop's diagram (continuous state only).
+            initial_state: x(0) = [q; v].
+            table_times: the table's grid in time (s), its columns' instants.
+            hold: the table is held from each column to the next (a table indexed by sample).
+            simulator_config: the integrator (Drake's default if None).
 
         Raises:
             ValueError: the model loop has discrete or abstract state (a sampled

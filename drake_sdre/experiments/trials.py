@@ -281,20 +281,21 @@ class TrialRunner:
                  bounds: DivergenceBounds | None = None, tracking: bool = False,
                  scaling_limit: float | None = None,
                  sample_timing: SampleTiming | None = None):
-        """Args:
-        controlled: the built diagram.
-        initial_state: x(0) = [q; v] of the simulated plant.
-        t_final: t_f (s), > 0 (None under a SampleTiming: each trial ends at its last
-            instant, and the attribute ``t_final`` is None).
-        grid: the table grid (s), from 0 to t_f (None under a SampleTiming).
-        simulator_config: the integrator (default: Drake's SimulatorConfig(), error-controlled
-            RK3 at accuracy 1e-4 without real-time pacing, docs/method.md §11 e).
-        bounds: the divergence bounds.
-        tracking: report the RMS and max end-effector error over the trial.
-        scaling_limit: r_max of a saturating r law (its first-saturation time is recorded).
-        sample_timing: irregular samples: each trial runs over its own instants, the
-            table indexed by sample (needs scheduled systems in ``controlled`` and a
-            zero-order-hold feedforward).
+        """
+        Args:
+            controlled: the built diagram.
+            initial_state: x(0) = [q; v] of the simulated plant.
+            t_final: t_f (s), > 0 (None under a SampleTiming: each trial ends at its last
+                instant, and the attribute ``t_final`` is None).
+            grid: the table grid (s), from 0 to t_f (None under a SampleTiming).
+            simulator_config: the integrator (default: Drake's SimulatorConfig(), error-controlled
+                RK3 at accuracy 1e-4 without real-time pacing, docs/method.md §11 e).
+            bounds: the divergence bounds.
+            tracking: report the RMS and max end-effector error over the trial.
+            scaling_limit: r_max of a saturating r law (its first-saturation time is recorded).
+            sample_timing: irregular samples: each trial runs over its own instants, the
+                table indexed by sample (needs scheduled systems in ``controlled`` and a
+                zero-order-hold feedforward).
         """
         size = controlled.controller_model.num_coordinates
         self._initial_state = np.asarray(initial_state, dtype=float)

@@ -67,10 +67,11 @@ class RegulationRule:
     name = "regulation"
 
     def __init__(self, beta_R: float, alpha_L: float, position_only: bool = False):
-        """Args:
-        beta_R: the learning rate, in (0, 1).
-        alpha_L: in (0, 1).
-        position_only: drop the K_SD e'(t_f) term of W.
+        """
+        Args:
+            beta_R: the learning rate, in (0, 1).
+            alpha_L: in (0, 1).
+            position_only: drop the K_SD e'(t_f) term of W.
         """
         self.beta_R = _unit_interval("beta_R", beta_R)
         self.alpha_L = _unit_interval("alpha_L", alpha_L)
@@ -97,10 +98,11 @@ class TrackingRule:
     name = "tracking"
 
     def __init__(self, beta_T: float, desired_torque: np.ndarray):
-        """Args:
-        beta_T: the learning rate, in (0, 1).
-        desired_torque: S_d(t) = M(q_d) q''_d + C(q_d, q'_d) q'_d + D_f q'_d (N x K), from
-            the controller's model.
+        """
+        Args:
+            beta_T: the learning rate, in (0, 1).
+            desired_torque: S_d(t) = M(q_d) q''_d + C(q_d, q'_d) q'_d + D_f q'_d (N x K), from
+                the controller's model.
         """
         self.beta_T = _unit_interval("beta_T", beta_T)
         self.desired_torque = np.asarray(desired_torque, dtype=float)
@@ -139,13 +141,14 @@ class PDTypeRule:
 
     def __init__(self, gain_P, gain_D, *, grid_step: float, lookahead: int = 0,
                  cutoff_hz: float = 0.0, filter_order: int = 2):
-        """Args:
-        gain_P: Gamma_P (N x N).
-        gain_D: Gamma_D (N x N).
-        grid_step: the table grid's step dt (s).
-        lookahead: k >= 0, in grid samples.
-        cutoff_hz: the Q-filter's cutoff (Hz); 0 for no filter.
-        filter_order: the Butterworth order (the zero-phase filter doubles it).
+        """
+        Args:
+            gain_P: Gamma_P (N x N).
+            gain_D: Gamma_D (N x N).
+            grid_step: the table grid's step dt (s).
+            lookahead: k >= 0, in grid samples.
+            cutoff_hz: the Q-filter's cutoff (Hz); 0 for no filter.
+            filter_order: the Butterworth order (the zero-phase filter doubles it).
         """
         self.gain_P = np.asarray(gain_P, dtype=float)
         self.gain_D = np.asarray(gain_D, dtype=float)
@@ -243,19 +246,20 @@ class NormOptimalRule:
     def __init__(self, linearize: Linearization, grid: np.ndarray, nodes: np.ndarray, *,
                  hold: bool, tracking: bool, position_weight: float, velocity_weight: float,
                  input_weight: float, input_scale: np.ndarray | float = 1.0):
-        """Args:
-        linearize: (the table, the nodes, its trial) -> the LiftedTrial
-            (ModelLoopLinearizer or FrozenGainLinearizer).
-        grid: the table's grid (K,).
-        nodes: the nodes' indices into the grid.
-        hold: the table is held between columns (indexed by sample).
-        tracking: the error over the trial (else the final error).
-        position_weight, velocity_weight: Q's entries (1/rad^2, s^2/rad^2), >= 0, not
-            both 0.
-        input_weight: R's (1/(N m)^2 s), > 0.
-        input_scale: each joint's factor on R (N,) or one for all, > 0: under weights sized
-            to the arm 1 / (omega^2 N_ii)^2, so that R weighs a table change by the joint
-            error it equals under the nominal position gain (docs/method.md §16).
+        """
+        Args:
+            linearize: (the table, the nodes, its trial) -> the LiftedTrial
+                (ModelLoopLinearizer or FrozenGainLinearizer).
+            grid: the table's grid (K,).
+            nodes: the nodes' indices into the grid.
+            hold: the table is held between columns (indexed by sample).
+            tracking: the error over the trial (else the final error).
+            position_weight, velocity_weight: Q's entries (1/rad^2, s^2/rad^2), >= 0, not
+                both 0.
+            input_weight: R's (1/(N m)^2 s), > 0.
+            input_scale: each joint's factor on R (N,) or one for all, > 0: under weights sized
+                to the arm 1 / (omega^2 N_ii)^2, so that R weighs a table change by the joint
+                error it equals under the nominal position gain (docs/method.md §16).
         """
         check_norm_optimal_weights(position_weight, velocity_weight, input_weight)
         scale = np.asarray(input_scale, dtype=float)
@@ -304,11 +308,12 @@ class NewtonRule:
     name = "newton"
 
     def __init__(self, linearize: Linearization, nodes: np.ndarray, step: float):
-        """Args:
-        linearize: (the table, the nodes, its trial) -> the LiftedTrial
-            (ModelLoopLinearizer or FrozenGainLinearizer).
-        nodes: the nodes' indices into the table's grid.
-        step: the step factor, in (0, 1].
+        """
+        Args:
+            linearize: (the table, the nodes, its trial) -> the LiftedTrial
+                (ModelLoopLinearizer or FrozenGainLinearizer).
+            nodes: the nodes' indices into the table's grid.
+            step: the step factor, in (0, 1].
         """
         check_newton_step(step)
         self.step = float(step)

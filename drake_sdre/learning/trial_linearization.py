@@ -84,11 +84,13 @@ class FrozenGainLinearizer:
 
     def __init__(self, model: ManipulatorModel, table_times: np.ndarray, *, hold: bool,
                  computed_torque: bool = False):
-        """Args:
-        model: the controller's model.
-        table_times: the table's grid in time (s).
-        hold: the table is held from each column to the next.
-        computed_torque: the controller cancels the model's dynamics (``frozen_gain_jacobians``).
+        """
+        Args:
+            model: the controller's model.
+            table_times: the table's grid in time (s).
+            hold: the table is held from each column to the next.
+            computed_torque: the controller cancels the model's dynamics
+                (``frozen_gain_jacobians``).
         """
         self._model = model
         self._computed_torque = bool(computed_torque)

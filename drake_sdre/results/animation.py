@@ -90,13 +90,14 @@ class TrialAnimator:
 
     def __init__(self, model_file: str | Path | ModelSource, meshcat: Meshcat | None = None,
                  robot: str | None = None, end_effector: str | None = None):
-        """Args:
-        model_file: the model to draw (its geometry and kinematics; inertias play no part),
-            or its ModelSource (loaded as the trials loaded it).
-        meshcat: the Meshcat to draw in (the process's shared one if None).
-        robot: the robot's model instance when the file holds other models too (they are
-            drawn at their default poses).
-        end_effector: the body whose path is drawn (None: the model's last body).
+        """
+        Args:
+            model_file: the model to draw (its geometry and kinematics; inertias play no part),
+                or its ModelSource (loaded as the trials loaded it).
+            meshcat: the Meshcat to draw in (the process's shared one if None).
+            robot: the robot's model instance when the file holds other models too (they are
+                drawn at their default poses).
+            end_effector: the body whose path is drawn (None: the model's last body).
         """
         self.meshcat = meshcat or shared_meshcat()
         builder = DiagramBuilder()

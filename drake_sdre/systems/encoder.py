@@ -28,11 +28,12 @@ class Encoder(SampledSystem, LeafSystem):
 
     def __init__(self, size: int, counts_per_revolution: int, sample_period: float,
                  sample_tick: float = 0.0):
-        """Args:
-        size: N, the number of joints (all revolute).
-        counts_per_revolution: counts per turn (quadrature counts), >= 1.
-        sample_period: h (s), > 0.
-        sample_tick: 0 for samples every h; > 0 the clock's resolution of scheduled ones.
+        """
+        Args:
+            size: N, the number of joints (all revolute).
+            counts_per_revolution: counts per turn (quadrature counts), >= 1.
+            sample_period: h (s), > 0.
+            sample_tick: 0 for samples every h; > 0 the clock's resolution of scheduled ones.
         """
         super().__init__()
         if size < 1:

@@ -43,11 +43,12 @@ class FeedforwardSource(LeafSystem):
     """
 
     def __init__(self, size: int, times, values=None, zero_order_hold: bool = False):
-        """Args:
-        size: N, the number of generalized coordinates.
-        times: the default table's time grid (s), strictly increasing, >= 2 points.
-        values: N x len(times) default values (zeros if None).
-        zero_order_hold: hold each value until the next time instead of interpolating.
+        """
+        Args:
+            size: N, the number of generalized coordinates.
+            times: the default table's time grid (s), strictly increasing, >= 2 points.
+            values: N x len(times) default values (zeros if None).
+            zero_order_hold: hold each value until the next time instead of interpolating.
         """
         super().__init__()
         if size < 1:

@@ -19,8 +19,9 @@ class GravityCompensation(LeafSystem):
     """
 
     def __init__(self, model: ManipulatorModel):
-        """Args:
-        model: the controller's model (never the simulated plant).
+        """
+        Args:
+            model: the controller's model (never the simulated plant).
         """
         super().__init__()
         self._model = model

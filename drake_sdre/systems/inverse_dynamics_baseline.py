@@ -54,10 +54,11 @@ class InverseDynamicsBaseline(ControllerPorts, Diagram):
 
     def __init__(self, model: ManipulatorModel, kp, kd,
                  desired_acceleration: Trajectory | None = None):
-        """Args:
-        model: the controller's model (a plant that is the robot alone).
-        kp, kd: the position and velocity gains per joint (1/s^2, 1/s), >= 0.
-        desired_acceleration: q''_d(t) (tracking), or None (zero: regulation).
+        """
+        Args:
+            model: the controller's model (a plant that is the robot alone).
+            kp, kd: the position and velocity gains per joint (1/s^2, 1/s), >= 0.
+            desired_acceleration: q''_d(t) (tracking), or None (zero: regulation).
 
         Raises:
             ValueError: gains of the wrong size or negative, or a model that is one

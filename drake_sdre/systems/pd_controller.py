@@ -54,9 +54,10 @@ class PDController(ControllerPorts, LeafSystem):
     """
 
     def __init__(self, parameters: PDParameters, sample_period: float = 0.0):
-        """Args:
-        parameters: the default gains (each Context may hold others).
-        sample_period: h (s); 0 for the continuous controller.
+        """
+        Args:
+            parameters: the default gains (each Context may hold others).
+            sample_period: h (s); 0 for the continuous controller.
         """
         super().__init__()
         if not isinstance(parameters, PDParameters):

@@ -16,9 +16,10 @@ class CoulombFriction(LeafSystem):
     """
 
     def __init__(self, size: int, friction: PivotFriction):
-        """Args:
-        size: N.
-        friction: F_c and v_s.
+        """
+        Args:
+            size: N.
+            friction: F_c and v_s.
         """
         super().__init__()
         if size < 1:

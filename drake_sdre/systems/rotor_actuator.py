@@ -34,8 +34,9 @@ class PitchCommand(_ScalarMap):
     """
 
     def __init__(self, actuator: RotorActuator):
-        """Args:
-        actuator: the rotor whose ideal map is inverted.
+        """
+        Args:
+            actuator: the rotor whose ideal map is inverted.
         """
         super().__init__("torque", "pitch_command", actuator.pitch_command)
 
@@ -49,8 +50,9 @@ class PitchServo(LeafSystem):
     """
 
     def __init__(self, actuator: RotorActuator):
-        """Args:
-        actuator: the servo's lag, rate limit and range.
+        """
+        Args:
+            actuator: the servo's lag, rate limit and range.
         """
         super().__init__()
         self._actuator = actuator
@@ -82,7 +84,8 @@ class RotorTorque(_ScalarMap):
     """
 
     def __init__(self, actuator: RotorActuator):
-        """Args:
-        actuator: the rotor.
+        """
+        Args:
+            actuator: the rotor.
         """
         super().__init__("pitch", "torque", actuator.torque)

@@ -87,17 +87,18 @@ class SDDREController(ControllerPorts, SampledSystem, LeafSystem):
                  sample_period: float = 0.0, factor_rate: FactorRate = FactorRate.FILTER,
                  directional_step: float = 1e-5, sample_tick: float = 0.0,
                  warm_start: bool = False):
-        """Args:
-        model: the controller's model.
-        parameters: the default tunables (each Context may hold others).
-        sample_period: h (s); 0 for the continuous controller.
-        sample_tick: 0 for samples every h; > 0 the clock's resolution (s) of scheduled
-            samples (sampled controller only).
-        warm_start: each sample's Riccati solve starts from the previous sample's
-            (docs/method.md §3, "Warm start"; held in the discrete state; sampled
-            controller only).
-        factor_rate: the G' estimate of the continuous controller (docs/method.md §11 c).
-        directional_step: the difference step (s) of the directional estimate.
+        """
+        Args:
+            model: the controller's model.
+            parameters: the default tunables (each Context may hold others).
+            sample_period: h (s); 0 for the continuous controller.
+            sample_tick: 0 for samples every h; > 0 the clock's resolution (s) of scheduled
+                samples (sampled controller only).
+            warm_start: each sample's Riccati solve starts from the previous sample's
+                (docs/method.md §3, "Warm start"; held in the discrete state; sampled
+                controller only).
+            factor_rate: the G' estimate of the continuous controller (docs/method.md §11 c).
+            directional_step: the difference step (s) of the directional estimate.
         """
         super().__init__()
         size = model.num_coordinates

@@ -27,13 +27,14 @@ class ControlStep:
     """One sample of a ControlDiagram at a time, by its discrete update."""
 
     def __init__(self, control: ControlDiagram, size: int, *, robot_gravity: bool = False):
-        """Args:
-        control: the control diagram (a sampled controller: one periodic discrete update,
-            or none for a law without state).
-        size: N, the number of joints.
-        robot_gravity: the robot compensates gravity itself; the command then leaves out
-            the diagram's gravity compensation (u_S + H, ``feedback`` plus ``feedforward``:
-            g(q) is not computed for it).
+        """
+        Args:
+            control: the control diagram (a sampled controller: one periodic discrete update,
+                or none for a law without state).
+            size: N, the number of joints.
+            robot_gravity: the robot compensates gravity itself; the command then leaves out
+                the diagram's gravity compensation (u_S + H, ``feedback`` plus ``feedforward``:
+                g(q) is not computed for it).
 
         Raises:
             ValueError: the diagram has discrete updates of more than one period.

@@ -53,10 +53,11 @@ class ControllerNode:
 
     def __init__(self, setup: WireExperiment, lcm: DrakeLcm,
                  say: Callable[[str], None] | None = None):
-        """Args:
-        setup: the scenario's controller side (``build_wire_experiment``).
-        lcm: the LCM link.
-        say: where one-line reports go (default: stderr).
+        """
+        Args:
+            setup: the scenario's controller side (``build_wire_experiment``).
+            lcm: the LCM link.
+            say: where one-line reports go (default: stderr).
         """
         self._setup = setup
         self._wire = setup.scenario.wire

@@ -65,8 +65,9 @@ class FrankaURL:
     RealtimeConfig (default ``enforce``, as libfranka's: a PREEMPT_RT kernel)."""
 
     def __init__(self, url: str):
-        """Raises:
-        ScenarioError: not such a URL."""
+        """
+        Raises:
+            ScenarioError: not such a URL."""
         parts = urlsplit(url)
         options = parse_qs(parts.query)
         realtime = options.pop("realtime", ["enforce"])
@@ -138,11 +139,12 @@ class FrankaNode:
 
     def __init__(self, setup: WireExperiment, url: str,
                  say: Callable[[str], None] | None = None):
-        """Args:
-        setup: the scenario's controller side (``build_wire_experiment``), sampled at the
-            robot's period (h = 1 ms).
-        url: ``franka://HOST[?realtime=...]``.
-        say: where one-line reports go (default: stderr).
+        """
+        Args:
+            setup: the scenario's controller side (``build_wire_experiment``), sampled at the
+                robot's period (h = 1 ms).
+            url: ``franka://HOST[?realtime=...]``.
+            say: where one-line reports go (default: stderr).
 
         Raises:
             ScenarioError: a bad URL, pylibfranka missing, a scenario the robot cannot run

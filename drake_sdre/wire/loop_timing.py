@@ -31,10 +31,11 @@ class LoopTiming:
     """The timing of one trial's statuses."""
 
     def __init__(self, capacity: int = 1024, period: float | None = None):
-        """Args:
-        capacity: the cycles to allocate for.
-        period: the robot's period (s), whose skipped cycles count as held (None: every
-            cycle's status came).
+        """
+        Args:
+            capacity: the cycles to allocate for.
+            period: the robot's period (s), whose skipped cycles count as held (None: every
+                cycle's status came).
         """
         self._values = np.full((len(_FIELDS), max(1, capacity)), np.nan)
         self._clipped = np.zeros(max(1, capacity), dtype=bool)

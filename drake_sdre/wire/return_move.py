@@ -57,13 +57,14 @@ class ReturnMove:
 
     def __init__(self, model, start: np.ndarray, goal: np.ndarray, duration: float,
                  bandwidth_hz: float, inertia_floor: float = 0.0):
-        """Args:
-        model: the controller's ManipulatorModel (g(q), M(q), the effort limits).
-        start: q where the move begins (N,).
-        goal: the trial's start q (N,).
-        duration: T (s), > 0.
-        bandwidth_hz: f (Hz), > 0.
-        inertia_floor: J_floor (kg m^2), >= 0.
+        """
+        Args:
+            model: the controller's ManipulatorModel (g(q), M(q), the effort limits).
+            start: q where the move begins (N,).
+            goal: the trial's start q (N,).
+            duration: T (s), > 0.
+            bandwidth_hz: f (Hz), > 0.
+            inertia_floor: J_floor (kg m^2), >= 0.
         """
         if not (math.isfinite(duration) and duration > 0):
             raise ValueError(f"the return's duration must be > 0, got {duration}")
@@ -105,8 +106,9 @@ class RestTimer:
     """Whether a return is done: the robot at rest for ``rest_time`` without a break."""
 
     def __init__(self, rest_time: float):
-        """Args:
-        rest_time: how long (s) the robot must rest without a break.
+        """
+        Args:
+            rest_time: how long (s) the robot must rest without a break.
         """
         self._rest_time = rest_time
         self._since: float | None = None

@@ -107,18 +107,19 @@ class SimulatedRobot:
                  latency_jitter: float = 0.0, encoder_counts: int | None = None,
                  seed: int = 0, say: Callable[[str], None] | None = None,
                  clock: Callable[[], float] = time.monotonic):
-        """Args:
-        robot: the simulated robot's diagram.
-        initial_state: x(0) = [q; v].
-        intervals: the intervals between statuses (s), ``status_intervals``.
-        lcm: the LCM link.
-        status_channel, command_channel: the channels' names.
-        watchdog_time: the time without a command after which the brakes hold (s).
-        latency, latency_jitter: the transport's delay of a command (s).
-        encoder_counts: the bench's encoder, or None (the state as it is).
-        seed: the jitter's generator seed.
-        say: where the robot's one-line reports go (default: stderr).
-        clock: the wall clock (s), monotonic.
+        """
+        Args:
+            robot: the simulated robot's diagram.
+            initial_state: x(0) = [q; v].
+            intervals: the intervals between statuses (s), ``status_intervals``.
+            lcm: the LCM link.
+            status_channel, command_channel: the channels' names.
+            watchdog_time: the time without a command after which the brakes hold (s).
+            latency, latency_jitter: the transport's delay of a command (s).
+            encoder_counts: the bench's encoder, or None (the state as it is).
+            seed: the jitter's generator seed.
+            say: where the robot's one-line reports go (default: stderr).
+            clock: the wall clock (s), monotonic.
         """
         self._robot = robot
         self._clock = clock

@@ -31,9 +31,10 @@ class TrialLogs:
     """The samples of one trial: their instants and, per name, one column a sample."""
 
     def __init__(self, sizes: dict[str, int], capacity: int):
-        """Args:
-        sizes: log name ("state", "torque", "desired", "gains", ...) -> its rows.
-        capacity: the samples to allocate for (past it the arrays grow by doubling).
+        """
+        Args:
+            sizes: log name ("state", "torque", "desired", "gains", ...) -> its rows.
+            capacity: the samples to allocate for (past it the arrays grow by doubling).
         """
         capacity = max(1, capacity)
         self.times = np.full(capacity, np.nan)
